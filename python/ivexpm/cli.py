@@ -1,0 +1,80 @@
+"""The ``ivexpm`` console script."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+from ivexpm import Interval, IntervalMatrix, expm
+from ivexpm.exponential import METHODS
+
+
+def paper_example_hull() -> list[list[tuple[float, float]]]:
+    """The exact hull of exp(A) for the paper's §4 example A = [[[-9, -7], 0], [1, 2]].
+
+    exp(A) = [[e^a, 0], [(e^2 - e^a) / (2 - a), e^2]] for a in [-9, -7]; both
+    varying entries are increasing in a, so the hull is spanned by a = -9 and
+    a = -7 (values in double precision, for display).
+    """
+
+    def f(a: float) -> float:
+        return (math.exp(2) - math.exp(a)) / (2 - a)
+
+    e2 = math.exp(2)
+    return [
+        [(math.exp(-9), math.exp(-7)), (0.0, 0.0)],
+        [(f(-9), f(-7)), (e2, e2)],
+    ]
+
+
+def _fmt(x: Interval) -> str:
+    return f"[{x.lo: .6e}, {x.hi: .6e}]"
+
+
+def paper_example(out: object = None) -> None:
+    """Prints the §4 example with all three schemes next to the exact hull."""
+    stream = sys.stdout if out is None else out
+    A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
+    hull = paper_example_hull()
+    print("Paper §4 example: A = [[[-9, -7], 0], [1, 2]], t = 1", file=stream)
+    print("exact hull: [[e^a, 0], [(e^2 - e^a)/(2 - a), e^2]] for a in [-9, -7]\n", file=stream)
+    header = f"{'method':<26} {'entry':<6} {'enclosure':<31} {'width':>11} {'/ hull':>10}"
+    print(header, file=stream)
+    print("-" * len(header), file=stream)
+    for i, j in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        lo, hi = hull[i][j]
+        print(
+            f"{'exact hull':<26} ({i + 1},{j + 1})  [{lo: .6e}, {hi: .6e}] {hi - lo:11.4e} {'':>10}",
+            file=stream,
+        )
+    for method in METHODS:
+        E, info = expm(A, method=method, return_info=True)  # type: ignore[arg-type]
+        label = f"{method} K={int(info.order)} s={int(info.squarings)}"
+        for i, j in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            x = E[i, j]
+            lo, hi = hull[i][j]
+            ratio = f"{x.wid / (hi - lo):10.6f}" if hi > lo else f"{'(point)':>10}"
+            print(f"{label:<26} ({i + 1},{j + 1})  {_fmt(x)} {x.wid:11.4e} {ratio}", file=stream)
+    print(
+        "\nThe paper reports, for Horner with reduction (n = 18, s = 40):"
+        " (1,1) [-0.000241, 0.000912], (2,1) [0.656588, 0.821840].",
+        file=stream,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="ivexpm", description="Guaranteed enclosures of interval matrix exponentials."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("paper-example", help="the paper's §4 2x2 example with all three schemes")
+    args = parser.parse_args(argv)
+    if args.command == "paper-example":
+        paper_example()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,165 @@
+"""``expm``: guaranteed enclosures of exp(A t) for interval matrices."""
+
+from __future__ import annotations
+
+import operator
+from dataclasses import dataclass
+from typing import Any, Literal, overload
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ivexpm import _core
+from ivexpm._validate import as_float_array
+from ivexpm.matrix import IntervalMatrix
+
+Method = Literal["taylor", "horner", "scaling_squaring"]
+METHODS: tuple[str, ...] = ("taylor", "horner", "scaling_squaring")
+
+
+@dataclass(frozen=True)
+class ExpmInfo:
+    """How each enclosure was computed; arrays have the result's batch shape."""
+
+    order: NDArray[np.uint64]
+    """Series order K used for each result."""
+    squarings: NDArray[np.uint32]
+    """Number of squarings s used (0 for ``taylor`` and ``horner``)."""
+    bounded: NDArray[np.bool_]
+    """False where no finite bound could be established (entries are then ±inf)."""
+
+
+def _check_count(value: Any, name: str) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a non-negative integer or None, got bool")
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise TypeError(
+            f"{name} must be a non-negative integer or None, got {type(value).__name__}"
+        ) from None
+    if v < 0:
+        raise ValueError(f"{name} must be non-negative, got {v}")
+    return v
+
+
+@overload
+def expm(
+    A: IntervalMatrix | ArrayLike,
+    t: float | ArrayLike = ...,
+    *,
+    method: Method = ...,
+    order: int | None = ...,
+    squarings: int | None = ...,
+    return_info: Literal[False] = ...,
+) -> IntervalMatrix: ...
+@overload
+def expm(
+    A: IntervalMatrix | ArrayLike,
+    t: float | ArrayLike = ...,
+    *,
+    method: Method = ...,
+    order: int | None = ...,
+    squarings: int | None = ...,
+    return_info: Literal[True],
+) -> tuple[IntervalMatrix, ExpmInfo]: ...
+def expm(
+    A: IntervalMatrix | ArrayLike,
+    t: float | ArrayLike = 1.0,
+    *,
+    method: Method = "scaling_squaring",
+    order: int | None = None,
+    squarings: int | None = None,
+    return_info: bool = False,
+) -> IntervalMatrix | tuple[IntervalMatrix, ExpmInfo]:
+    """Encloses ``exp(M t)`` for every point matrix ``M`` in the interval matrix ``A``.
+
+    The result is an over-approximation, always: each entry contains the
+    exact entry for every ``M`` inside ``A``. Where no finite bound can be
+    established an entry is ``[-inf, inf]`` (never NaN), and
+    ``info.bounded`` says so.
+
+    Parameters
+    ----------
+    A : IntervalMatrix or array_like, shape (..., n, n)
+        The matrix, or a batch of them. A plain array is a point matrix.
+    t : float or 1-D array_like, default 1.0
+        The time. With an array of k times the result stacks them in front:
+        shape ``(k, ..., n, n)``. Negative times are allowed.
+    method : {"scaling_squaring", "horner", "taylor"}
+        The paper's schemes (§4): the truncated Taylor series with interval
+        powers, its Horner form (eq. 3), or Horner on ``A t / 2^s`` followed by
+        ``s`` exact squarings (eq. 4, the default and by far the tightest).
+    order, squarings : int, optional
+        Override the series order K and the number of squarings s, which are
+        otherwise chosen from ``||A t||``. An override that leaves no rigorous
+        remainder (``||A t / 2^s|| >= K + 2``) raises ``ValueError`` naming a
+        value that works.
+    return_info : bool
+        Also return an :class:`ExpmInfo` with the parameters used.
+
+    Raises
+    ------
+    ValueError
+        For NaN or ``lo > hi`` entries, a non-square ``A``, a non-finite ``t``,
+        an unknown method or an unusable override.
+    TypeError
+        For arguments of the wrong type.
+
+    Examples
+    --------
+    The paper's §4 example, A = [[[-9, -7], 0], [1, 2]]:
+
+    >>> A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
+    >>> E = expm(A)
+    >>> E[0, 0].lo <= 1.2341e-4 and 9.1188e-4 <= E[0, 0].hi
+    True
+    >>> expm(A, [0.5, 1.0]).shape
+    (2, 2, 2)
+    """
+    if not isinstance(method, str):
+        raise TypeError(f"method must be a string, got {type(method).__name__}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    k_order = _check_count(order, "order")
+    k_sq = _check_count(squarings, "squarings")
+    if k_sq is not None and k_sq > _core.MAX_SQUARINGS:
+        raise ValueError(f"squarings must be at most {_core.MAX_SQUARINGS}, got {k_sq}")
+
+    M = A if isinstance(A, IntervalMatrix) else IntervalMatrix(as_float_array(A, "A"))
+    if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
+        raise ValueError(f"A must be a square matrix of shape (..., n, n), got shape {M.shape}")
+    n = M.shape[-1]
+    if n == 0:
+        raise ValueError("A must not be empty")
+
+    times = as_float_array(t, "t")
+    scalar_t = times.ndim == 0
+    if times.ndim > 1:
+        raise ValueError(f"t must be a float or a 1-D array, got shape {times.shape}")
+    times = np.atleast_1d(times)
+    bad = np.flatnonzero(~np.isfinite(times))
+    if bad.size:
+        where = "t" if scalar_t else f"t[{bad[0]}]"
+        raise ValueError(f"{where} = {times[bad[0]]} is not finite")
+
+    batch = M.shape[:-2]
+    count = int(np.prod(batch, dtype=np.int64))
+    lo, hi, orders, sq, bounded = _core.expm(
+        np.ascontiguousarray(M.lo).ravel(),
+        np.ascontiguousarray(M.hi).ravel(),
+        count,
+        n,
+        times,
+        method,
+        k_order,
+        k_sq,
+    )
+    lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
+    result = IntervalMatrix._trusted(lo.reshape(*lead, n, n), hi.reshape(*lead, n, n))
+    if not return_info:
+        return result
+    info = ExpmInfo(orders.reshape(lead), sq.reshape(lead), bounded.reshape(lead))
+    return result, info

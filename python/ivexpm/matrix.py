@@ -1,0 +1,279 @@
+"""Interval arrays and matrices with numpy batching and directed rounding."""
+
+from __future__ import annotations
+
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ivexpm import _core
+from ivexpm._core import Interval
+from ivexpm._validate import as_float_array, check_bounds, check_no_nan
+
+Operand = Union["IntervalMatrix", Interval, ArrayLike]
+
+
+class IntervalMatrix:
+    """An array of independent intervals ``[lo, hi]``, usually of shape ``(..., n, n)``.
+
+    Leading dimensions are a batch, as in numpy: ``@`` multiplies matching
+    matrices, ``+``, ``-`` and ``*`` work entrywise with broadcasting, and every
+    result encloses the exact set of results over all point arrays inside.
+
+    Parameters
+    ----------
+    lo, hi : array_like
+        Lower and upper bounds of the same shape. With ``hi`` omitted the
+        matrix is a point (zero-width) matrix.
+
+    Raises
+    ------
+    ValueError
+        If a bound is NaN, ``lo > hi`` somewhere, or the shapes differ; the
+        message names the entry.
+
+    Examples
+    --------
+    >>> A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
+    >>> A.shape
+    (2, 2)
+    >>> A[0, 0]
+    Interval(-9.0, -7.0)
+    >>> (A @ A)[1, 0]
+    Interval(-7.0, -5.0)
+    """
+
+    __slots__ = ("_hi", "_lo")
+    __array_ufunc__ = None  # let ndarray + IntervalMatrix reach our __radd__
+
+    def __init__(self, lo: ArrayLike, hi: ArrayLike | None = None) -> None:
+        lo_a = as_float_array(lo, "lo")
+        hi_a = lo_a if hi is None else as_float_array(hi, "hi")
+        if lo_a.ndim == 0:
+            raise ValueError("IntervalMatrix needs at least one dimension; use Interval for scalars")
+        if lo_a.shape != hi_a.shape:
+            raise ValueError(f"lo has shape {lo_a.shape} but hi has shape {hi_a.shape}")
+        check_bounds(lo_a, hi_a, "A")
+        self._lo = lo_a
+        self._hi = hi_a
+        self._lo.flags.writeable = False
+        self._hi.flags.writeable = False
+
+    @classmethod
+    def _trusted(cls, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> IntervalMatrix:
+        """Wraps bounds produced by the core, which are valid by construction."""
+        obj = cls.__new__(cls)
+        obj._lo = lo
+        obj._hi = hi
+        lo.flags.writeable = False
+        hi.flags.writeable = False
+        return obj
+
+    @classmethod
+    def from_midrad(cls, mid: ArrayLike, rad: ArrayLike) -> IntervalMatrix:
+        """The enclosure ``[mid - rad, mid + rad]``, rounded outward.
+
+        >>> IntervalMatrix.from_midrad([[1.0]], [[0.5]])[0, 0]
+        Interval(0.5, 1.5)
+        """
+        m = as_float_array(mid, "mid")
+        r = as_float_array(rad, "rad")
+        m, r = np.broadcast_arrays(m, r)
+        check_no_nan(m, "mid")
+        check_no_nan(r, "rad")
+        bad = np.argwhere(r < 0)
+        if bad.size:
+            raise ValueError(f"rad{list(bad[0])} is negative")
+        if np.any(np.isinf(m)):
+            raise ValueError("mid must be finite")
+        return IntervalMatrix(m) + IntervalMatrix(-r, r)
+
+    # -- properties ---------------------------------------------------------
+    @property
+    def lo(self) -> NDArray[np.float64]:
+        """Lower bounds (read-only float64 array)."""
+        return self._lo
+
+    @property
+    def hi(self) -> NDArray[np.float64]:
+        """Upper bounds (read-only float64 array)."""
+        return self._hi
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self._lo.shape)
+
+    @property
+    def ndim(self) -> int:
+        return int(self._lo.ndim)
+
+    @property
+    def mid(self) -> NDArray[np.float64]:
+        """Midpoints, each a float inside its interval (IEEE 1788 ``mid``)."""
+        mid, _ = _core.midrad(self._lo.ravel(), self._hi.ravel())
+        return mid.reshape(self.shape)
+
+    @property
+    def rad(self) -> NDArray[np.float64]:
+        """Radii about :attr:`mid`, rounded up."""
+        _, rad = _core.midrad(self._lo.ravel(), self._hi.ravel())
+        return rad.reshape(self.shape)
+
+    @property
+    def wid(self) -> NDArray[np.float64]:
+        """Widths ``hi - lo`` (rounded up by at most one unit in the last place)."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            w = self._hi - self._lo
+        return np.where(np.isfinite(w), np.nextafter(w, np.inf), np.inf)
+
+    @property
+    def is_bounded(self) -> bool:
+        """Whether every bound is finite."""
+        return bool(np.all(np.isfinite(self._lo)) and np.all(np.isfinite(self._hi)))
+
+    # -- set relations ------------------------------------------------------
+    def contains(self, m: Operand) -> Any:
+        """Whether the point array (or interval matrix) ``m`` lies inside.
+
+        Reduces over the last two axes (the matrix), so a batch of shape
+        ``(b, n, n)`` gives ``b`` answers.
+
+        >>> A = IntervalMatrix([[0, 1]], [[1, 2]])
+        >>> A.contains([[0.5, 1.5]]), A.contains([[2.0, 1.5]])
+        (True, False)
+        """
+        if isinstance(m, IntervalMatrix):
+            inside = (self._lo <= m._lo) & (m._hi <= self._hi)
+        else:
+            p = as_float_array(m, "M")
+            inside = (self._lo <= p) & (p <= self._hi)
+        axes = tuple(range(-min(2, inside.ndim), 0))
+        out = np.all(inside, axis=axes)
+        return bool(out) if np.ndim(out) == 0 else out
+
+    # -- indexing -----------------------------------------------------------
+    def __getitem__(self, key: Any) -> Any:
+        lo = self._lo[key]
+        hi = self._hi[key]
+        if np.ndim(lo) == 0:
+            return Interval(float(lo), float(hi))
+        return IntervalMatrix._trusted(np.array(lo), np.array(hi))
+
+    def __len__(self) -> int:
+        return int(self._lo.shape[0])
+
+    # -- arithmetic ---------------------------------------------------------
+    def _elementwise(self, op: str, other: Operand, reflected: bool = False) -> IntervalMatrix:
+        b = _coerce(other)
+        a = self
+        if reflected:
+            a, b = b, a
+        alo, ahi, blo, bhi = np.broadcast_arrays(a._lo, a._hi, b._lo, b._hi)
+        shape = alo.shape
+        lo, hi = _core.elementwise(
+            op,
+            np.ascontiguousarray(alo).ravel(),
+            np.ascontiguousarray(ahi).ravel(),
+            np.ascontiguousarray(blo).ravel(),
+            np.ascontiguousarray(bhi).ravel(),
+        )
+        return IntervalMatrix._trusted(lo.reshape(shape), hi.reshape(shape))
+
+    def __add__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("add", other)
+
+    def __radd__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("add", other, reflected=True)
+
+    def __sub__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("sub", other)
+
+    def __rsub__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("sub", other, reflected=True)
+
+    def __mul__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("mul", other)
+
+    def __rmul__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("mul", other, reflected=True)
+
+    def __neg__(self) -> IntervalMatrix:
+        return IntervalMatrix._trusted(-self._hi, -self._lo)
+
+    def __pos__(self) -> IntervalMatrix:
+        return self
+
+    def __matmul__(self, other: Operand) -> IntervalMatrix:
+        return _matmul(self, _coerce(other))
+
+    def __rmatmul__(self, other: Operand) -> IntervalMatrix:
+        return _matmul(_coerce(other), self)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, IntervalMatrix):
+            return NotImplemented
+        return bool(
+            self.shape == other.shape
+            and np.array_equal(self._lo, other._lo)
+            and np.array_equal(self._hi, other._hi)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        if self._lo.size <= 36:
+            rows = np.char.add(
+                np.char.add(np.char.add("[", self._lo.astype(str)), ", "),
+                np.char.add(self._hi.astype(str), "]"),
+            )
+            body = np.array2string(rows, separator=", ", formatter={"all": str})
+            return f"IntervalMatrix({body})"
+        return f"IntervalMatrix(shape={self.shape})"
+
+
+def _coerce(x: Operand) -> IntervalMatrix:
+    if isinstance(x, IntervalMatrix):
+        return x
+    if isinstance(x, Interval):
+        return IntervalMatrix._trusted(np.array(x.lo), np.array(x.hi))
+    arr = as_float_array(x, "operand")
+    check_no_nan(arr, "operand")
+    if np.any(np.isinf(arr)):
+        raise ValueError("point operands must be finite")
+    return IntervalMatrix._trusted(arr, arr.copy())
+
+
+def _matmul(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
+    if a.ndim == 0 or b.ndim == 0:
+        raise ValueError("matmul: operands must have at least one dimension")
+    a_vec = a.ndim == 1
+    b_vec = b.ndim == 1
+    alo, ahi = (a._lo[None, :], a._hi[None, :]) if a_vec else (a._lo, a._hi)
+    blo, bhi = (b._lo[:, None], b._hi[:, None]) if b_vec else (b._lo, b._hi)
+    n, k = alo.shape[-2:]
+    k2, p = blo.shape[-2:]
+    if k != k2:
+        raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not fit ({k} != {k2})")
+    try:
+        batch = np.broadcast_shapes(alo.shape[:-2], blo.shape[:-2])
+    except ValueError:
+        raise ValueError(f"matmul: batch shapes of {a.shape} and {b.shape} differ") from None
+    size = int(np.prod(batch, dtype=np.int64))
+
+    def flat(x: NDArray[np.float64], rows: int, cols: int) -> NDArray[np.float64]:
+        return np.ascontiguousarray(np.broadcast_to(x, (*batch, rows, cols))).ravel()
+
+    lo, hi = _core.matmul(
+        flat(alo, n, k), flat(ahi, n, k), flat(blo, k, p), flat(bhi, k, p), size, n, k, p
+    )
+    shape: tuple[int, ...] = (*batch, n, p)
+    lo, hi = lo.reshape(shape), hi.reshape(shape)
+    # Drop the axes that numpy's matmul adds for 1-D operands.
+    if a_vec and b_vec:
+        lo, hi = lo[..., 0, 0], hi[..., 0, 0]
+    elif a_vec:
+        lo, hi = lo[..., 0, :], hi[..., 0, :]
+    elif b_vec:
+        lo, hi = lo[..., 0], hi[..., 0]
+    return IntervalMatrix._trusted(np.ascontiguousarray(lo), np.ascontiguousarray(hi))

@@ -1,0 +1,76 @@
+//! Diagonal balancing by powers of two.
+//!
+//! `exp(A t) = D exp(D^-1 A D t) D^-1` for any invertible diagonal `D`. With
+//! `D` made of powers of two, `D^-1 A D` is the exact image of the whole set
+//! `A` (each entry is multiplied by a positive constant, so no dependency is
+//! lost), and the rescaling is exact away from over- and underflow, where the
+//! directed rounding of [`Interval::scale`] keeps it rigorous anyway.
+//! Balancing makes the row and column norms comparable (as LAPACK's `gebal`
+//! does), which keeps the width growth of each squaring, about
+//! `2 ||exp(X 2^k)||`, from compounding in badly scaled coordinates such as
+//! positions next to velocities.
+
+use crate::interval::Interval;
+
+/// Exponents `e_i` of `D = diag(2^e_i)` that balance the magnitudes of `x`
+/// (column-major n x n).
+pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
+    let mut e = vec![0i32; n];
+    let mag: Vec<f64> = x.iter().map(|v| v.mag()).collect();
+    if mag.iter().any(|m| !m.is_finite()) {
+        return e;
+    }
+    for _sweep in 0..32 {
+        let mut changed = false;
+        for i in 0..n {
+            // Off-diagonal row and column sums of D^-1 |X| D at the current D.
+            let (mut r, mut c) = (0.0f64, 0.0f64);
+            for j in 0..n {
+                if j != i {
+                    let s = (e[j] - e[i]) as f64;
+                    c += mag[j + i * n] * (-s).exp2();
+                    r += mag[i + j * n] * s.exp2();
+                }
+            }
+            if r == 0.0 || c == 0.0 {
+                continue;
+            }
+            // Scaling d_i by 2^k multiplies the column by 2^k and divides the row.
+            let k = ((r / c).log2() / 2.0).round() as i32;
+            if k != 0 && (r * (-k as f64).exp2() + c * (k as f64).exp2()) < 0.95 * (r + c) {
+                e[i] += k;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    e
+}
+
+/// `D^-1 X D` for `D = diag(2^e_i)`.
+pub(crate) fn similarity(x: &[Interval], n: usize, e: &[i32]) -> Vec<Interval> {
+    let mut out = x.to_vec();
+    for j in 0..n {
+        for i in 0..n {
+            let k = e[j] - e[i];
+            if k != 0 {
+                out[i + j * n] = out[i + j * n].scale((k as f64).exp2());
+            }
+        }
+    }
+    out
+}
+
+/// Undoes [`similarity`]: `D Y D^-1`.
+pub(crate) fn unbalance(y: &mut [Interval], n: usize, e: &[i32]) {
+    for j in 0..n {
+        for i in 0..n {
+            let k = e[i] - e[j];
+            if k != 0 {
+                y[i + j * n] = y[i + j * n].scale((k as f64).exp2());
+            }
+        }
+    }
+}

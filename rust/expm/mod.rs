@@ -1,0 +1,358 @@
+//! Guaranteed enclosures of `exp(A t)` for interval matrices `A`.
+//!
+//! The three schemes of the paper (§4) are [`Method::Taylor`],
+//! [`Method::Horner`] and [`Method::ScalingSquaring`]. Each evaluates a
+//! truncated series in interval arithmetic and adds a rigorous remainder
+//! bound ([`remainder_bound`]) to every entry, so the result is always an
+//! over-approximation: it contains `exp(M t)` for every point matrix `M` in
+//! `A`. Where no finite bound can be established the entries become
+//! `[-inf, +inf]` and [`Expm::bounded`] is false; the result is never NaN.
+
+mod balance;
+mod horner;
+mod remainder;
+mod scaling_squaring;
+mod taylor;
+
+pub use remainder::remainder_bound;
+
+use crate::error::Error;
+use crate::interval::Interval;
+use crate::matrix::{norm_inf, IntervalMatrix};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use std::str::FromStr;
+
+/// Which enclosure scheme to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The truncated Taylor series with interval powers (paper eq. 1).
+    Taylor,
+    /// The Horner form of the series (paper eq. 3).
+    Horner,
+    /// Horner on `A t / 2^s`, then `s` exact squarings (paper eq. 4).
+    ScalingSquaring,
+}
+
+impl Method {
+    /// The name used by the Python API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Taylor => "taylor",
+            Method::Horner => "horner",
+            Method::ScalingSquaring => "scaling_squaring",
+        }
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Method, Error> {
+        match s {
+            "taylor" => Ok(Method::Taylor),
+            "horner" => Ok(Method::Horner),
+            "scaling_squaring" => Ok(Method::ScalingSquaring),
+            other => Err(Error::InvalidParameter {
+                name: "method",
+                message: format!(
+                    "unknown method {other:?}; expected one of \"taylor\", \"horner\", \"scaling_squaring\""
+                ),
+            }),
+        }
+    }
+}
+
+/// Optional overrides of the automatic parameter choice.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Options {
+    /// The series order K.
+    pub order: Option<usize>,
+    /// The number of squarings s (scaling_squaring only).
+    pub squarings: Option<u32>,
+}
+
+/// An enclosure of `exp(A t)` and the parameters that produced it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expm {
+    /// Contains `exp(M t)` for every `M` in `A`.
+    pub matrix: IntervalMatrix,
+    /// The series order K that was used.
+    pub order: usize,
+    /// The number of squarings s that was used (0 for taylor and horner).
+    pub squarings: u32,
+    /// False when no finite bound could be established for some entry.
+    pub bounded: bool,
+}
+
+/// The largest order the automatic choice will use, and the largest number of squarings.
+pub const MAX_ORDER: usize = 4096;
+/// See [`MAX_ORDER`]. Beyond 1074 squarings, `A t / 2^s` underflows to zero.
+pub const MAX_SQUARINGS: u32 = 1100;
+
+/// For a point matrix, scale until `||A t / 2^s|| <= 1`: fewer squarings
+/// amplify rounding errors less (each doubles them) and order ~16 is cheap.
+const SCALED_NORM: f64 = 1.0;
+/// The remainder target, relative to the unit diagonal of exp(X).
+const TOLERANCE: f64 = 1.0 / (1u64 << 62) as f64;
+
+/// Encloses `exp(A t)` with the given scheme.
+///
+/// Fails for a non-square `a`, a non-finite `t`, and overrides that cannot
+/// give a rigorous remainder; the message says which value would work.
+///
+/// ```
+/// use ivexpm::{expm, IntervalMatrix, Method, Options};
+/// use nalgebra::dmatrix;
+/// // The paper's §4 example: A = [[[-9, -7], 0], [1, 2]].
+/// let a = IntervalMatrix::new(&dmatrix![-9.0, 0.0; 1.0, 2.0], &dmatrix![-7.0, 0.0; 1.0, 2.0]).unwrap();
+/// let e = expm(&a, 1.0, Method::ScalingSquaring, Options::default()).unwrap();
+/// assert!(e.matrix.get(0, 0).contains((-8.0f64).exp()));
+/// assert!(e.matrix.get(1, 1).contains(2.0f64.exp()));
+/// ```
+pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result<Expm, Error> {
+    check_square(a)?;
+    check_time(t)?;
+    let n = a.shape().0;
+    let at = a.scale(t);
+    let balance = if method == Method::ScalingSquaring {
+        balance::balancing_exponents(at.as_slice(), n)
+    } else {
+        vec![0; n]
+    };
+    let at = balance::similarity(at.as_slice(), n, &balance);
+    let norm = norm_inf(&at, n, n);
+    let (order, squarings) = match choose(norm, norm_rad(&at, n), method, opts)? {
+        Some(p) => p,
+        None => return Ok(unbounded(n, opts)),
+    };
+    let scale = pow2_neg(squarings);
+    let x: Vec<Interval> = if squarings == 0 {
+        at
+    } else {
+        at.iter().map(|v| v.scale(scale)).collect()
+    };
+    let scaled_norm = norm_inf(&x, n, n);
+    let rho = match remainder_bound(scaled_norm, order) {
+        Some(r) => r,
+        None => return Ok(unbounded(n, opts)),
+    };
+    let mut e = match method {
+        Method::Taylor => taylor::taylor_sum(&x, n, order),
+        Method::Horner | Method::ScalingSquaring => horner::horner_sum(&x, n, order),
+    };
+    let r = Interval::from_bounds(-rho, rho);
+    for v in e.iter_mut() {
+        *v = *v + r;
+    }
+    scaling_squaring::square_repeatedly(&mut e, n, squarings);
+    balance::unbalance(&mut e, n, &balance);
+    let matrix = IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, e));
+    let bounded = matrix.is_bounded();
+    Ok(Expm {
+        matrix,
+        order,
+        squarings,
+        bounded,
+    })
+}
+
+/// Encloses `exp(A_j t_k)` for every time and matrix, in parallel.
+///
+/// The result is ordered time-major: entry `k * mats.len() + j` belongs to
+/// `(t_k, A_j)`. Inputs are checked before any work starts.
+pub fn expm_batch(
+    mats: &[IntervalMatrix],
+    times: &[f64],
+    method: Method,
+    opts: Options,
+) -> Result<Vec<Expm>, Error> {
+    for a in mats {
+        check_square(a)?;
+    }
+    for (k, &t) in times.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(Error::InvalidParameter {
+                name: "t",
+                message: format!("t[{k}] = {t} is not finite"),
+            });
+        }
+    }
+    let jobs = mats.len() * times.len();
+    let run = |idx: usize| expm(&mats[idx % mats.len()], times[idx / mats.len()], method, opts);
+    let work_per_job = mats.first().map_or(0, |a| a.shape().0.pow(3));
+    if jobs * work_per_job < 4096 {
+        (0..jobs).map(run).collect()
+    } else {
+        (0..jobs).into_par_iter().with_min_len(8).map(run).collect()
+    }
+}
+
+fn check_square(a: &IntervalMatrix) -> Result<(), Error> {
+    let (r, c) = a.shape();
+    if r != c || r == 0 {
+        return Err(Error::Shape {
+            what: format!("A must be a nonempty square matrix, got shape ({r}, {c})"),
+        });
+    }
+    Ok(())
+}
+
+fn check_time(t: f64) -> Result<(), Error> {
+    if t.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: "t",
+            message: format!("t = {t} is not finite"),
+        })
+    }
+}
+
+fn unbounded(n: usize, opts: Options) -> Expm {
+    Expm {
+        matrix: IntervalMatrix::from_intervals(DMatrix::from_element(n, n, Interval::ENTIRE)),
+        order: opts.order.unwrap_or(0),
+        squarings: opts.squarings.unwrap_or(0),
+        bounded: false,
+    }
+}
+
+/// 2^-s, exactly (s <= 1074 gives a nonzero power; more gives 0).
+fn pow2_neg(s: u32) -> f64 {
+    let mut x = 1.0;
+    let mut s = s;
+    while s > 1000 {
+        x *= 2f64.powi(-1000);
+        s -= 1000;
+    }
+    x * 2f64.powi(-(s as i32))
+}
+
+/// Automatic squarings from `norm = ||A t||` and `rad_norm = ||rad(A t)||`.
+///
+/// Each squaring doubles the relative rounding error, about `2^s u`, while
+/// the overestimation of the series on a wide `X = A t / 2^s` shrinks like
+/// `||A t|| ||rad(A t)|| 2^-s` (measured on the paper's §4 example: it
+/// halves with each extra squaring). Balancing the two gives
+/// `4^s ~ ||A t|| ||rad(A t)|| / (512 u)` (the constant also fitted on that
+/// example, to balance the excess of the wide entries against the widening
+/// of the point entries); a point matrix needs only
+/// `||X|| <= 1`.
+fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
+    let s_point = squarings_for(norm, SCALED_NORM);
+    let wide = norm * rad_norm / (256.0 * f64::EPSILON);
+    if !(wide > 1.0) {
+        return s_point;
+    }
+    let s_wide = (0.5 * wide.log2()).ceil() as u32;
+    s_wide.clamp(s_point, (s_point + 40).min(MAX_SQUARINGS))
+}
+
+/// A floating-point estimate of `max_i sum_j rad(x_ij)`, only for choosing parameters.
+fn norm_rad(x: &[Interval], n: usize) -> f64 {
+    (0..n)
+        .map(|i| (0..n).map(|j| x[i + j * n].rad()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// The smallest s with `norm / 2^s <= target`.
+fn squarings_for(norm: f64, target: f64) -> u32 {
+    let mut s = 0;
+    let mut v = norm;
+    while v > target && s < MAX_SQUARINGS {
+        v *= 0.5;
+        s += 1;
+    }
+    s
+}
+
+/// The smallest order whose remainder estimate meets the tolerance at the scaled norm.
+fn order_for(scaled_norm: f64) -> Option<usize> {
+    let mut k = (scaled_norm.ceil() as usize).saturating_sub(1);
+    while k <= MAX_ORDER {
+        if remainder_estimate(scaled_norm, k) <= TOLERANCE {
+            return Some(k);
+        }
+        k += 1;
+    }
+    None
+}
+
+use remainder::remainder_estimate;
+
+/// Chooses (order, squarings) from `norm = ||A t||`, honouring overrides.
+/// `Ok(None)` means no finite bound exists (an infinite norm, or a scheme
+/// without scaling whose needed order exceeds [`MAX_ORDER`]).
+fn choose(
+    norm: f64,
+    rad_norm: f64,
+    method: Method,
+    opts: Options,
+) -> Result<Option<(usize, u32)>, Error> {
+    if method != Method::ScalingSquaring && opts.squarings.is_some_and(|s| s != 0) {
+        return Err(Error::InvalidParameter {
+            name: "squarings",
+            message: format!(
+                "squarings applies only to method=\"scaling_squaring\", not {:?}",
+                method.name()
+            ),
+        });
+    }
+    if let Some(s) = opts.squarings {
+        if s > MAX_SQUARINGS {
+            return Err(Error::InvalidParameter {
+                name: "squarings",
+                message: format!("squarings = {s} exceeds the maximum {MAX_SQUARINGS}"),
+            });
+        }
+    }
+    if !norm.is_finite() {
+        return Ok(None);
+    }
+    let squarings = match (method, opts.squarings, opts.order) {
+        (Method::ScalingSquaring, Some(s), _) => s,
+        (Method::ScalingSquaring, None, None) => auto_squarings(norm, rad_norm),
+        (Method::ScalingSquaring, None, Some(k)) => {
+            // Scale until the given order meets the tolerance.
+            let mut s = squarings_for(norm, SCALED_NORM.min((k + 1) as f64));
+            while s < MAX_SQUARINGS && remainder_estimate(norm * pow2_neg(s), k) > TOLERANCE {
+                s += 1;
+            }
+            s
+        }
+        _ => 0,
+    };
+    let scaled = norm * pow2_neg(squarings);
+    match opts.order {
+        Some(k) => {
+            // Compare with a little slack for the rounding of the scaled norm.
+            if scaled * (1.0 + 1e-12) >= (k + 2) as f64 {
+                let need_order = (scaled * (1.0 + 1e-12)).floor() as usize - 1;
+                let hint = if method == Method::ScalingSquaring {
+                    let need_s = squarings_for(norm, (k + 1) as f64);
+                    format!("use order >= {need_order} or squarings >= {need_s}")
+                } else {
+                    format!("use order >= {need_order} or method=\"scaling_squaring\"")
+                };
+                return Err(Error::InvalidParameter {
+                    name: "order",
+                    message: format!(
+                        "order = {k} gives no rigorous remainder: the remainder bound needs \
+                         ||A t / 2^s|| < order + 2, but ||A t / 2^{squarings}|| = {scaled:.6e}; {hint}"
+                    ),
+                });
+            }
+            Ok(Some((k, squarings)))
+        }
+        None => match order_for(scaled) {
+            Some(k) => Ok(Some((k, squarings))),
+            None if method == Method::ScalingSquaring => Err(Error::InvalidParameter {
+                name: "squarings",
+                message: format!(
+                    "squarings = {squarings} leaves ||A t / 2^s|| = {scaled:.6e}, which needs an order above {MAX_ORDER}; use more squarings"
+                ),
+            }),
+            None => Ok(None),
+        },
+    }
+}

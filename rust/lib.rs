@@ -1,0 +1,29 @@
+//! # ivexpm
+//!
+//! Guaranteed enclosures of the matrix exponential `exp(A t)` for interval
+//! matrices `A`, as in Trabelsi, Yvars, Louati & Haddar (Int. J. Interactive
+//! Design and Manufacturing 9(2), 2015, §4) and Goldsztejn & Neumaier
+//! (Reliable Computing 2014).
+//!
+//! * [`round`]: directed rounding by error-free transformations, with no
+//!   change of the FPU rounding mode;
+//! * [`Interval`]: tightest IEEE 1788 interval arithmetic on `f64` bounds;
+//! * [`IntervalMatrix`]: products, the exact square and norms over nalgebra;
+//! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures.
+//!
+//! Every result is an over-approximation of the exact set. The crate knows
+//! nothing about Python: the bindings live behind the `python` feature.
+
+pub mod error;
+pub mod expm;
+pub mod interval;
+pub mod matrix;
+pub mod round;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use error::Error;
+pub use expm::{expm, expm_batch, Expm, Method, Options};
+pub use interval::Interval;
+pub use matrix::IntervalMatrix;

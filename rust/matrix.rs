@@ -1,0 +1,312 @@
+//! Interval matrices over nalgebra: sums, products, the exact square, norms.
+//!
+//! Every operation returns an enclosure of the set of exact results over all
+//! point matrices inside the operands. Entries are stored column-major in a
+//! `DMatrix<Interval>`; the kernels work on the raw slices so the expm loops
+//! can reuse their buffers.
+
+use crate::error::Error;
+use crate::interval::Interval;
+use crate::round;
+use nalgebra::{DMatrix, DVector};
+
+/// A matrix whose entries are independent intervals.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntervalMatrix {
+    m: DMatrix<Interval>,
+}
+
+impl IntervalMatrix {
+    /// The interval matrix `[lo, hi]`, entry by entry.
+    ///
+    /// Fails if the shapes differ, or if an entry has a NaN bound or `lo > hi`;
+    /// the error names the entry, e.g. `A[1, 0]`.
+    ///
+    /// ```
+    /// use ivexpm::IntervalMatrix;
+    /// use nalgebra::dmatrix;
+    /// let a = IntervalMatrix::new(&dmatrix![-9.0, 0.0; 1.0, 2.0], &dmatrix![-7.0, 0.0; 1.0, 2.0]).unwrap();
+    /// assert_eq!(a.get(0, 0).wid(), 2.0);
+    /// ```
+    pub fn new(lo: &DMatrix<f64>, hi: &DMatrix<f64>) -> Result<IntervalMatrix, Error> {
+        if lo.shape() != hi.shape() {
+            return Err(Error::Shape {
+                what: format!(
+                    "lo has shape {:?} but hi has shape {:?}",
+                    lo.shape(),
+                    hi.shape()
+                ),
+            });
+        }
+        let mut entries = Vec::with_capacity(lo.len());
+        for j in 0..lo.ncols() {
+            for i in 0..lo.nrows() {
+                entries.push(Interval::checked(
+                    lo[(i, j)],
+                    hi[(i, j)],
+                    &format!("A[{i}, {j}]"),
+                )?);
+            }
+        }
+        Ok(IntervalMatrix {
+            m: DMatrix::from_vec(lo.nrows(), lo.ncols(), entries),
+        })
+    }
+
+    /// The point (zero-width) interval matrix of `m`; fails on NaN or infinite entries.
+    pub fn point(m: &DMatrix<f64>) -> Result<IntervalMatrix, Error> {
+        Self::new(m, m)
+    }
+
+    /// Wraps a matrix of intervals.
+    pub fn from_intervals(m: DMatrix<Interval>) -> IntervalMatrix {
+        IntervalMatrix { m }
+    }
+
+    /// The `n x n` identity.
+    pub fn identity(n: usize) -> IntervalMatrix {
+        IntervalMatrix {
+            m: DMatrix::from_fn(n, n, |i, j| if i == j { Interval::ONE } else { Interval::ZERO }),
+        }
+    }
+
+    /// Rows and columns.
+    pub fn shape(&self) -> (usize, usize) {
+        self.m.shape()
+    }
+
+    /// Entry `(i, j)`; panics outside the matrix, as nalgebra indexing does.
+    pub fn get(&self, i: usize, j: usize) -> Interval {
+        self.m[(i, j)]
+    }
+
+    /// The entries as a nalgebra matrix of intervals.
+    pub fn as_matrix(&self) -> &DMatrix<Interval> {
+        &self.m
+    }
+
+    /// The entries, column-major.
+    pub fn as_slice(&self) -> &[Interval] {
+        self.m.as_slice()
+    }
+
+    /// Lower bounds.
+    pub fn lo(&self) -> DMatrix<f64> {
+        self.m.map(|x| x.lo())
+    }
+
+    /// Upper bounds.
+    pub fn hi(&self) -> DMatrix<f64> {
+        self.m.map(|x| x.hi())
+    }
+
+    /// Whether every entry has finite bounds.
+    pub fn is_bounded(&self) -> bool {
+        self.m.iter().all(|x| x.is_bounded())
+    }
+
+    /// Whether the point matrix `p` lies inside, entry by entry.
+    pub fn contains(&self, p: &DMatrix<f64>) -> bool {
+        p.shape() == self.shape() && self.m.iter().zip(p.iter()).all(|(x, &v)| x.contains(v))
+    }
+
+    fn same_shape(&self, other: &IntervalMatrix, op: &str) -> Result<(), Error> {
+        if self.shape() == other.shape() {
+            Ok(())
+        } else {
+            Err(Error::Shape {
+                what: format!(
+                    "{op}: shapes {:?} and {:?} differ",
+                    self.shape(),
+                    other.shape()
+                ),
+            })
+        }
+    }
+
+    /// The entrywise sum.
+    pub fn add(&self, other: &IntervalMatrix) -> Result<IntervalMatrix, Error> {
+        self.same_shape(other, "add")?;
+        Ok(IntervalMatrix {
+            m: self.m.zip_map(&other.m, |a, b| a + b),
+        })
+    }
+
+    /// The entrywise difference.
+    pub fn sub(&self, other: &IntervalMatrix) -> Result<IntervalMatrix, Error> {
+        self.same_shape(other, "sub")?;
+        Ok(IntervalMatrix {
+            m: self.m.zip_map(&other.m, |a, b| a - b),
+        })
+    }
+
+    /// Every entry times the finite float `c`.
+    pub fn scale(&self, c: f64) -> IntervalMatrix {
+        IntervalMatrix {
+            m: self.m.map(|x| x.scale(c)),
+        }
+    }
+
+    /// The interval matrix product: entry `(i, j)` encloses
+    /// `{sum_k a_ik b_kj}` over all point choices, with directed rounding.
+    ///
+    /// ```
+    /// use ivexpm::IntervalMatrix;
+    /// use nalgebra::dmatrix;
+    /// let a = IntervalMatrix::point(&dmatrix![1.0, 2.0; 3.0, 4.0]).unwrap();
+    /// let p = a.mul(&IntervalMatrix::identity(2)).unwrap();
+    /// assert_eq!(p, a);
+    /// ```
+    pub fn mul(&self, other: &IntervalMatrix) -> Result<IntervalMatrix, Error> {
+        let (n, k) = self.shape();
+        let (k2, p) = other.shape();
+        if k != k2 {
+            return Err(Error::Shape {
+                what: format!(
+                    "matmul: shapes {:?} and {:?} do not fit",
+                    self.shape(),
+                    other.shape()
+                ),
+            });
+        }
+        let mut out = vec![Interval::ZERO; n * p];
+        mul_into(self.as_slice(), other.as_slice(), &mut out, n, k, p);
+        Ok(IntervalMatrix {
+            m: DMatrix::from_vec(n, p, out),
+        })
+    }
+
+    /// The matrix-vector product, enclosing `{A x}` for all `A` and `x` inside.
+    pub fn mul_vec(&self, x: &DVector<Interval>) -> Result<DVector<Interval>, Error> {
+        let (n, k) = self.shape();
+        if x.len() != k {
+            return Err(Error::Shape {
+                what: format!(
+                    "matvec: matrix has {k} columns but the vector has {} entries",
+                    x.len()
+                ),
+            });
+        }
+        let mut out = vec![Interval::ZERO; n];
+        mul_into(self.as_slice(), x.as_slice(), &mut out, n, k, 1);
+        Ok(DVector::from_vec(out))
+    }
+
+    /// The exact square: each entry of `X^2` is evaluated as a single-use
+    /// expression, so it is the exact range of `(M^2)_ij` over `M in X`, up
+    /// to outward rounding (Goldsztejn & Neumaier, Reliable Computing 2014).
+    /// Fails for a non-square matrix.
+    ///
+    /// ```
+    /// use ivexpm::{Interval, IntervalMatrix};
+    /// use nalgebra::dmatrix;
+    /// // [[x, 1], [0, 0]]^2 = [[x^2, x], [0, 0]]: x^2 for x in [-1, 1] is [0, 1], not [-1, 1].
+    /// let x = IntervalMatrix::new(&dmatrix![-1.0, 1.0; 0.0, 0.0], &dmatrix![1.0, 1.0; 0.0, 0.0]).unwrap();
+    /// assert_eq!(x.square().unwrap().get(0, 0), Interval::new(0.0, 1.0).unwrap());
+    /// ```
+    pub fn square(&self) -> Result<IntervalMatrix, Error> {
+        let (n, k) = self.shape();
+        if n != k {
+            return Err(Error::Shape {
+                what: format!("square: matrix must be square, got shape {:?}", self.shape()),
+            });
+        }
+        let mut out = vec![Interval::ZERO; n * n];
+        square_into(self.as_slice(), &mut out, n);
+        Ok(IntervalMatrix {
+            m: DMatrix::from_vec(n, n, out),
+        })
+    }
+
+    /// An upper bound of `max_i sum_j mag(x_ij)`, which bounds `||M||_inf` for every `M` inside.
+    pub fn norm_inf(&self) -> f64 {
+        norm_inf(self.as_slice(), self.m.nrows(), self.m.ncols())
+    }
+}
+
+/// `out = a * b` for column-major `a` (n x k) and `b` (k x p).
+pub(crate) fn mul_into(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize) {
+    for j in 0..p {
+        let bj = &b[j * k..(j + 1) * k];
+        for i in 0..n {
+            let mut lo = 0.0;
+            let mut hi = 0.0;
+            for (l, &blj) in bj.iter().enumerate() {
+                let t = a[i + l * n] * blj;
+                lo = round::add_down(lo, t.lo());
+                hi = round::add_up(hi, t.hi());
+            }
+            out[i + j * n] = Interval::from_bounds(lo, hi);
+        }
+    }
+}
+
+/// `out = x^2` by the exact square, for column-major square `x` (n x n).
+pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
+    for j in 0..n {
+        for i in 0..n {
+            let first = if i == j {
+                x[i + i * n].sqr()
+            } else {
+                x[i + j * n] * (x[i + i * n] + x[j + j * n])
+            };
+            let mut lo = first.lo();
+            let mut hi = first.hi();
+            for l in 0..n {
+                if l == i || l == j {
+                    continue;
+                }
+                let t = x[i + l * n] * x[l + j * n];
+                lo = round::add_down(lo, t.lo());
+                hi = round::add_up(hi, t.hi());
+            }
+            out[i + j * n] = Interval::from_bounds(lo, hi);
+        }
+    }
+}
+
+/// Upper bound of the infinity norm of a column-major n x p interval matrix.
+pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
+    let mut best = 0.0_f64;
+    for i in 0..n {
+        let mut s = 0.0;
+        for j in 0..p {
+            s = round::add_up(s, x[i + j * n].mag());
+        }
+        best = best.max(s);
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::dmatrix;
+
+    #[test]
+    fn exact_square_beats_the_product_on_a_dependent_entry() {
+        let lo = dmatrix![-1.0, 1.0; 0.0, 0.0];
+        let hi = dmatrix![1.0, 1.0; 0.0, 0.0];
+        let x = IntervalMatrix::new(&lo, &hi).unwrap();
+        let prod = x.mul(&x).unwrap();
+        let sq = x.square().unwrap();
+        assert!(sq.get(0, 1).subset(prod.get(0, 1)));
+        assert_eq!(sq.get(0, 1), Interval::new(-1.0, 1.0).unwrap());
+        assert_eq!(sq.get(0, 0), Interval::new(0.0, 1.0).unwrap());
+        assert_eq!(prod.get(0, 0), Interval::new(-1.0, 1.0).unwrap());
+    }
+
+    #[test]
+    fn errors_name_the_entry() {
+        let lo = dmatrix![0.0, 2.0; 0.0, 0.0];
+        let hi = dmatrix![0.0, 1.0; 0.0, 0.0];
+        let err = IntervalMatrix::new(&lo, &hi).unwrap_err();
+        assert!(err.to_string().contains("A[0, 1]"), "{err}");
+    }
+
+    #[test]
+    fn norm_bounds_rows() {
+        let x = IntervalMatrix::new(&dmatrix![-3.0, 1.0; 0.0, 0.5], &dmatrix![2.0, 1.0; 0.0, 0.5]).unwrap();
+        assert_eq!(x.norm_inf(), 4.0);
+    }
+}

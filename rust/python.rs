@@ -1,0 +1,415 @@
+//! The Python bindings (`ivexpm._core`): the only module that knows pyo3.
+//!
+//! Arrays cross the boundary as C-contiguous float64 numpy arrays; the thin
+//! Python package (`python/ivexpm`) validates shapes and names offending
+//! entries before calling in, and the core checks again. Core errors become
+//! `ValueError`; a panic, which would be a bug, is caught and reported as
+//! `RuntimeError` instead of reaching Python as `PanicException`.
+
+use crate::error::Error;
+use crate::expm::{expm_batch, Method, Options};
+use crate::interval::Interval;
+use crate::matrix::{mul_into, IntervalMatrix};
+use nalgebra::DMatrix;
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyFloat, PyInt};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+impl From<Error> for PyErr {
+    fn from(e: Error) -> PyErr {
+        PyValueError::new_err(e.to_string())
+    }
+}
+
+/// Runs `f` and turns a panic into `RuntimeError`.
+fn guarded<T>(f: impl FnOnce() -> Result<T, Error>) -> PyResult<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r.map_err(PyErr::from),
+        Err(_) => Err(PyRuntimeError::new_err(
+            "internal error in ivexpm._core (a Rust panic); please report it",
+        )),
+    }
+}
+
+/// A closed interval [lo, hi] with f64 bounds and tightest outward-rounded arithmetic.
+#[pyclass(name = "Interval", module = "ivexpm", frozen, eq)]
+#[derive(Clone, Copy, PartialEq)]
+pub struct PyInterval {
+    inner: Interval,
+}
+
+/// Converts a Python number or Interval to an enclosing interval.
+/// Floats are taken exactly; integers that floats cannot hold exactly are
+/// enclosed by the two neighbouring floats.
+fn operand(x: &Bound<'_, PyAny>) -> PyResult<Option<Interval>> {
+    if let Ok(iv) = x.cast::<PyInterval>() {
+        return Ok(Some(iv.get().inner));
+    }
+    if x.is_instance_of::<PyInt>() && !x.is_instance_of::<pyo3::types::PyBool>() {
+        let f: f64 = x.extract()?;
+        let exact = match x.extract::<i64>() {
+            Ok(v) => f.is_finite() && (f as i128) == v as i128,
+            Err(_) => false,
+        };
+        return if exact {
+            Ok(Some(Interval::point(f)?))
+        } else {
+            Ok(Some(Interval::checked(f.next_down(), f.next_up(), "integer operand")?))
+        };
+    }
+    if x.is_instance_of::<PyFloat>() || x.is_instance_of::<PyInt>() {
+        let f: f64 = x.extract()?;
+        return Ok(Some(Interval::checked(f, f, "operand")?));
+    }
+    Ok(None)
+}
+
+fn wrap(inner: Interval) -> PyInterval {
+    PyInterval { inner }
+}
+
+#[pymethods]
+impl PyInterval {
+    #[new]
+    #[pyo3(signature = (lo, hi=None))]
+    fn new(lo: &Bound<'_, PyAny>, hi: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let lo_f: f64 = lo.extract().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "Interval: lo must be a real number, got {}",
+                lo.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            ))
+        })?;
+        let hi_f: f64 = match hi {
+            None => lo_f,
+            Some(h) => h.extract().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "Interval: hi must be a real number, got {}",
+                    h.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                ))
+            })?,
+        };
+        Ok(wrap(Interval::checked(lo_f, hi_f, "Interval")?))
+    }
+
+    #[getter]
+    fn lo(&self) -> f64 {
+        self.inner.lo()
+    }
+    #[getter]
+    fn hi(&self) -> f64 {
+        self.inner.hi()
+    }
+    #[getter]
+    fn mid(&self) -> f64 {
+        self.inner.mid()
+    }
+    #[getter]
+    fn rad(&self) -> f64 {
+        self.inner.rad()
+    }
+    #[getter]
+    fn wid(&self) -> f64 {
+        self.inner.wid()
+    }
+    #[getter]
+    fn mag(&self) -> f64 {
+        self.inner.mag()
+    }
+    fn sqr(&self) -> Self {
+        wrap(self.inner.sqr())
+    }
+    fn sqrt(&self) -> PyResult<Self> {
+        Ok(wrap(self.inner.sqrt()?))
+    }
+    fn abs(&self) -> Self {
+        wrap(self.inner.abs())
+    }
+    fn hull(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let o = require(other, "hull")?;
+        Ok(wrap(self.inner.hull(o)))
+    }
+    fn intersection(&self, other: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let o = require(other, "intersection")?;
+        Ok(wrap(self.inner.intersection(o)?))
+    }
+    fn contains(&self, x: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let o = require(x, "contains")?;
+        Ok(o.subset(self.inner))
+    }
+    fn subset(&self, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let o = require(other, "subset")?;
+        Ok(self.inner.subset(o))
+    }
+    fn __contains__(&self, x: &Bound<'_, PyAny>) -> PyResult<bool> {
+        self.contains(x)
+    }
+    fn __neg__(&self) -> Self {
+        wrap(-self.inner)
+    }
+    fn __pos__(&self) -> Self {
+        *self
+    }
+    fn __abs__(&self) -> Self {
+        self.abs()
+    }
+    fn __add__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(self.inner + b)))
+    }
+    fn __radd__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(b + self.inner)))
+    }
+    fn __sub__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(self.inner - b)))
+    }
+    fn __rsub__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(b - self.inner)))
+    }
+    fn __mul__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(self.inner * b)))
+    }
+    fn __rmul__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        Ok(operand(o)?.map(|b| wrap(b * self.inner)))
+    }
+    fn __truediv__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        match operand(o)? {
+            Some(b) => Ok(Some(wrap(divide(self.inner, b)?))),
+            None => Ok(None),
+        }
+    }
+    fn __rtruediv__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
+        match operand(o)? {
+            Some(b) => Ok(Some(wrap(divide(b, self.inner)?))),
+            None => Ok(None),
+        }
+    }
+    fn __hash__(&self) -> u64 {
+        let lo = self.inner.lo() + 0.0;
+        let hi = self.inner.hi() + 0.0;
+        lo.to_bits().rotate_left(17) ^ hi.to_bits()
+    }
+    fn __repr__(&self) -> String {
+        format!("Interval({}, {})", py_float(self.inner.lo()), py_float(self.inner.hi()))
+    }
+    fn __str__(&self) -> String {
+        format!("[{}, {}]", py_float(self.inner.lo()), py_float(self.inner.hi()))
+    }
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (f64, f64))> {
+        Ok((py.get_type::<PyInterval>().into_any(), (self.inner.lo(), self.inner.hi())))
+    }
+}
+
+fn divide(a: Interval, b: Interval) -> PyResult<Interval> {
+    a.checked_div(b)
+        .map_err(|_| PyValueError::new_err("Interval division by [0, 0]: the result is the empty set"))
+}
+
+fn require(x: &Bound<'_, PyAny>, op: &str) -> PyResult<Interval> {
+    operand(x)?.ok_or_else(|| {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "Interval.{op}: expected an Interval or a real number, got {}",
+            x.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+        ))
+    })
+}
+
+/// Python's repr of a float (shortest round-trip), with inf spelled as Python does.
+fn py_float(x: f64) -> String {
+    if x == f64::INFINITY {
+        "inf".into()
+    } else if x == f64::NEG_INFINITY {
+        "-inf".into()
+    } else {
+        let s = format!("{x:?}");
+        s
+    }
+}
+
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+fn read<'a>(a: &'a PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 array")))
+}
+
+fn intervals(lo: &[f64], hi: &[f64], what: &str) -> Result<Vec<Interval>, Error> {
+    if lo.len() != hi.len() {
+        return Err(Error::Shape {
+            what: format!("{what}: lo has {} entries but hi has {}", lo.len(), hi.len()),
+        });
+    }
+    lo.iter()
+        .zip(hi)
+        .enumerate()
+        .map(|(k, (&l, &h))| Interval::checked(l, h, &format!("{what}[{k}]")))
+        .collect()
+}
+
+fn split<'py>(py: Python<'py>, v: &[Interval]) -> Pair<'py> {
+    let lo: Vec<f64> = v.iter().map(|x| x.lo()).collect();
+    let hi: Vec<f64> = v.iter().map(|x| x.hi()).collect();
+    (lo.into_pyarray(py), hi.into_pyarray(py))
+}
+
+/// Entrywise interval operation `op` on flat arrays of equal length.
+#[pyfunction]
+fn elementwise<'py>(
+    py: Python<'py>,
+    op: &str,
+    alo: PyReadonlyArray1<'py, f64>,
+    ahi: PyReadonlyArray1<'py, f64>,
+    blo: PyReadonlyArray1<'py, f64>,
+    bhi: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Pair<'py>> {
+    let a = intervals(read(&alo, "a.lo")?, read(&ahi, "a.hi")?, "a")?;
+    let b = intervals(read(&blo, "b.lo")?, read(&bhi, "b.hi")?, "b")?;
+    if a.len() != b.len() {
+        return Err(PyValueError::new_err("elementwise: operands differ in size"));
+    }
+    let f: fn(Interval, Interval) -> Interval = match op {
+        "add" => |x, y| x + y,
+        "sub" => |x, y| x - y,
+        "mul" => |x, y| x * y,
+        _ => return Err(PyValueError::new_err(format!("elementwise: unknown op {op:?}"))),
+    };
+    let out = py.detach(|| a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>());
+    Ok(split(py, &out))
+}
+
+/// IEEE 1788 midpoints and radii of a flat interval array.
+#[pyfunction]
+fn midrad<'py>(
+    py: Python<'py>,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Pair<'py>> {
+    let a = intervals(read(&lo, "lo")?, read(&hi, "hi")?, "A")?;
+    let mid: Vec<f64> = a.iter().map(|x| x.mid()).collect();
+    let rad: Vec<f64> = a.iter().map(|x| x.rad()).collect();
+    Ok((mid.into_pyarray(py), rad.into_pyarray(py)))
+}
+
+/// Batched interval matrix product of row-major (b, n, k) and (b, k, p) arrays, flattened.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn matmul<'py>(
+    py: Python<'py>,
+    alo: PyReadonlyArray1<'py, f64>,
+    ahi: PyReadonlyArray1<'py, f64>,
+    blo: PyReadonlyArray1<'py, f64>,
+    bhi: PyReadonlyArray1<'py, f64>,
+    batch: usize,
+    n: usize,
+    k: usize,
+    p: usize,
+) -> PyResult<Pair<'py>> {
+    let a = intervals(read(&alo, "a.lo")?, read(&ahi, "a.hi")?, "a")?;
+    let b = intervals(read(&blo, "b.lo")?, read(&bhi, "b.hi")?, "b")?;
+    if a.len() != batch * n * k || b.len() != batch * k * p {
+        return Err(PyValueError::new_err("matmul: array sizes do not match the shapes"));
+    }
+    let out = py.detach(|| {
+        guarded(|| {
+            let mut out = vec![Interval::ZERO; batch * n * p];
+            for i in 0..batch {
+                // A row-major n x k buffer is the column-major buffer of A^T, and
+                // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T)
+                // writes A B in row-major order.
+                mul_into(
+                    &b[i * k * p..(i + 1) * k * p],
+                    &a[i * n * k..(i + 1) * n * k],
+                    &mut out[i * n * p..(i + 1) * n * p],
+                    p,
+                    k,
+                    n,
+                );
+            }
+            Ok(out)
+        })
+    })?;
+    Ok(split(py, &out))
+}
+
+type ExpmOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<u64>>,
+    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+/// Encloses exp(A_j t_k) for row-major (batch, n, n) bounds and times (k,).
+/// Returns flat (k, batch, n, n) bounds and per-result order, squarings, bounded.
+#[pyfunction]
+#[pyo3(signature = (lo, hi, batch, n, times, method, order=None, squarings=None))]
+#[allow(clippy::too_many_arguments)]
+fn expm<'py>(
+    py: Python<'py>,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
+    batch: usize,
+    n: usize,
+    times: PyReadonlyArray1<'py, f64>,
+    method: &str,
+    order: Option<usize>,
+    squarings: Option<u32>,
+) -> PyResult<ExpmOut<'py>> {
+    let method: Method = method.parse()?;
+    let lo = read(&lo, "lo")?;
+    let hi = read(&hi, "hi")?;
+    let times = read(&times, "times")?.to_vec();
+    if lo.len() != batch * n * n || hi.len() != lo.len() {
+        return Err(PyValueError::new_err("expm: array sizes do not match the shapes"));
+    }
+    let mut mats = Vec::with_capacity(batch);
+    for b in 0..batch {
+        let entries = intervals(
+            &lo[b * n * n..(b + 1) * n * n],
+            &hi[b * n * n..(b + 1) * n * n],
+            "A",
+        )?;
+        // Row-major input: the transpose of the column-major buffer.
+        let m = DMatrix::from_vec(n, n, entries).transpose();
+        mats.push(IntervalMatrix::from_intervals(m));
+    }
+    let opts = Options { order, squarings };
+    let results = py.detach(|| guarded(|| expm_batch(&mats, &times, method, opts)))?;
+    let total = results.len();
+    let mut out_lo = Vec::with_capacity(total * n * n);
+    let mut out_hi = Vec::with_capacity(total * n * n);
+    let mut orders = Vec::with_capacity(total);
+    let mut sq = Vec::with_capacity(total);
+    let mut bounded = Vec::with_capacity(total);
+    for r in &results {
+        let m = r.matrix.as_matrix();
+        for i in 0..n {
+            for j in 0..n {
+                out_lo.push(m[(i, j)].lo());
+                out_hi.push(m[(i, j)].hi());
+            }
+        }
+        orders.push(r.order as u64);
+        sq.push(r.squarings);
+        bounded.push(r.bounded);
+    }
+    Ok((
+        out_lo.into_pyarray(py),
+        out_hi.into_pyarray(py),
+        orders.into_pyarray(py),
+        sq.into_pyarray(py),
+        bounded.into_pyarray(py),
+    ))
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyInterval>()?;
+    m.add_function(wrap_pyfunction!(elementwise, m)?)?;
+    m.add_function(wrap_pyfunction!(midrad, m)?)?;
+    m.add_function(wrap_pyfunction!(matmul, m)?)?;
+    m.add_function(wrap_pyfunction!(expm, m)?)?;
+    m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
+    m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
+    Ok(())
+}
