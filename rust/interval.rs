@@ -367,8 +367,20 @@ impl Interval {
             } else {
                 (f64::NEG_INFINITY, f64::INFINITY)
             }
-        } else {
+        } else if (b1 < 0.0 && b2 > 0.0) || (a1 < 0.0 && a2 > 0.0) {
             (f64::NEG_INFINITY, f64::INFINITY)
+        } else if a1 == 0.0 {
+            // a = [0, a2] with a2 > 0: the quotient keeps the sign of the divisor.
+            if b1 == 0.0 {
+                (0.0, f64::INFINITY)
+            } else {
+                (f64::NEG_INFINITY, 0.0)
+            }
+        } else if b1 == 0.0 {
+            // a = [a1, 0] with a1 < 0.
+            (f64::NEG_INFINITY, 0.0)
+        } else {
+            (0.0, f64::INFINITY)
         };
         Ok(Interval {
             lo: lo + 0.0,
