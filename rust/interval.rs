@@ -511,8 +511,14 @@ mod tests {
 
     #[test]
     fn division_by_intervals_containing_zero() {
-        assert_eq!(iv(1.0, 2.0).checked_div(iv(0.0, 1.0)).unwrap(), iv(1.0, f64::INFINITY));
-        assert_eq!(iv(1.0, 2.0).checked_div(iv(-1.0, 1.0)).unwrap(), Interval::ENTIRE);
+        assert_eq!(
+            iv(1.0, 2.0).checked_div(iv(0.0, 1.0)).unwrap(),
+            iv(1.0, f64::INFINITY)
+        );
+        assert_eq!(
+            iv(1.0, 2.0).checked_div(iv(-1.0, 1.0)).unwrap(),
+            Interval::ENTIRE
+        );
         assert!(iv(1.0, 2.0).checked_div(Interval::ZERO).is_err());
     }
 

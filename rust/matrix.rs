@@ -66,7 +66,13 @@ impl IntervalMatrix {
     /// The `n x n` identity.
     pub fn identity(n: usize) -> IntervalMatrix {
         IntervalMatrix {
-            m: DMatrix::from_fn(n, n, |i, j| if i == j { Interval::ONE } else { Interval::ZERO }),
+            m: DMatrix::from_fn(n, n, |i, j| {
+                if i == j {
+                    Interval::ONE
+                } else {
+                    Interval::ZERO
+                }
+            }),
         }
     }
 
@@ -208,7 +214,10 @@ impl IntervalMatrix {
         let (n, k) = self.shape();
         if n != k {
             return Err(Error::Shape {
-                what: format!("square: matrix must be square, got shape {:?}", self.shape()),
+                what: format!(
+                    "square: matrix must be square, got shape {:?}",
+                    self.shape()
+                ),
             });
         }
         let mut out = vec![Interval::ZERO; n * n];
@@ -225,7 +234,14 @@ impl IntervalMatrix {
 }
 
 /// `out = a * b` for column-major `a` (n x k) and `b` (k x p).
-pub(crate) fn mul_into(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize) {
+pub(crate) fn mul_into(
+    a: &[Interval],
+    b: &[Interval],
+    out: &mut [Interval],
+    n: usize,
+    k: usize,
+    p: usize,
+) {
     for j in 0..p {
         let bj = &b[j * k..(j + 1) * k];
         for i in 0..n {
@@ -306,7 +322,11 @@ mod tests {
 
     #[test]
     fn norm_bounds_rows() {
-        let x = IntervalMatrix::new(&dmatrix![-3.0, 1.0; 0.0, 0.5], &dmatrix![2.0, 1.0; 0.0, 0.5]).unwrap();
+        let x = IntervalMatrix::new(
+            &dmatrix![-3.0, 1.0; 0.0, 0.5],
+            &dmatrix![2.0, 1.0; 0.0, 0.5],
+        )
+        .unwrap();
         assert_eq!(x.norm_inf(), 4.0);
     }
 }

@@ -56,7 +56,11 @@ fn operand(x: &Bound<'_, PyAny>) -> PyResult<Option<Interval>> {
         return if exact {
             Ok(Some(Interval::point(f)?))
         } else {
-            Ok(Some(Interval::checked(f.next_down(), f.next_up(), "integer operand")?))
+            Ok(Some(Interval::checked(
+                f.next_down(),
+                f.next_up(),
+                "integer operand",
+            )?))
         };
     }
     if x.is_instance_of::<PyFloat>() || x.is_instance_of::<PyInt>() {
@@ -78,7 +82,10 @@ impl PyInterval {
         let lo_f: f64 = lo.extract().map_err(|_| {
             pyo3::exceptions::PyTypeError::new_err(format!(
                 "Interval: lo must be a real number, got {}",
-                lo.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                lo.get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
             ))
         })?;
         let hi_f: f64 = match hi {
@@ -86,7 +93,10 @@ impl PyInterval {
             Some(h) => h.extract().map_err(|_| {
                 pyo3::exceptions::PyTypeError::new_err(format!(
                     "Interval: hi must be a real number, got {}",
-                    h.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                    h.get_type()
+                        .name()
+                        .map(|n| n.to_string())
+                        .unwrap_or_default()
                 ))
             })?,
         };
@@ -154,35 +164,29 @@ impl PyInterval {
     fn __abs__(&self) -> Self {
         self.abs()
     }
-    fn __add__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(self.inner + b)))
+    fn __add__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(self.inner + b))
     }
-    fn __radd__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(b + self.inner)))
+    fn __radd__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(b + self.inner))
     }
-    fn __sub__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(self.inner - b)))
+    fn __sub__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(self.inner - b))
     }
-    fn __rsub__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(b - self.inner)))
+    fn __rsub__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(b - self.inner))
     }
-    fn __mul__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(self.inner * b)))
+    fn __mul__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(self.inner * b))
     }
-    fn __rmul__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        Ok(operand(o)?.map(|b| wrap(b * self.inner)))
+    fn __rmul__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| Ok(b * self.inner))
     }
-    fn __truediv__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        match operand(o)? {
-            Some(b) => Ok(Some(wrap(divide(self.inner, b)?))),
-            None => Ok(None),
-        }
+    fn __truediv__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| divide(self.inner, b))
     }
-    fn __rtruediv__(&self, o: &Bound<'_, PyAny>) -> PyResult<Option<Self>> {
-        match operand(o)? {
-            Some(b) => Ok(Some(wrap(divide(b, self.inner)?))),
-            None => Ok(None),
-        }
+    fn __rtruediv__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        binop(py, o, |b| divide(b, self.inner))
     }
     fn __hash__(&self) -> u64 {
         let lo = self.inner.lo() + 0.0;
@@ -190,26 +194,54 @@ impl PyInterval {
         lo.to_bits().rotate_left(17) ^ hi.to_bits()
     }
     fn __repr__(&self) -> String {
-        format!("Interval({}, {})", py_float(self.inner.lo()), py_float(self.inner.hi()))
+        format!(
+            "Interval({}, {})",
+            py_float(self.inner.lo()),
+            py_float(self.inner.hi())
+        )
     }
     fn __str__(&self) -> String {
-        format!("[{}, {}]", py_float(self.inner.lo()), py_float(self.inner.hi()))
+        format!(
+            "[{}, {}]",
+            py_float(self.inner.lo()),
+            py_float(self.inner.hi())
+        )
     }
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (f64, f64))> {
-        Ok((py.get_type::<PyInterval>().into_any(), (self.inner.lo(), self.inner.hi())))
+        Ok((
+            py.get_type::<PyInterval>().into_any(),
+            (self.inner.lo(), self.inner.hi()),
+        ))
+    }
+}
+
+/// Applies `f` to the converted operand, or returns `NotImplemented` so that
+/// Python tries the other operand and finally raises `TypeError`.
+fn binop(
+    py: Python<'_>,
+    o: &Bound<'_, PyAny>,
+    f: impl FnOnce(Interval) -> PyResult<Interval>,
+) -> PyResult<Py<PyAny>> {
+    match operand(o)? {
+        Some(b) => Ok(Py::new(py, wrap(f(b)?))?.into_any()),
+        None => Ok(py.NotImplemented().into_any()),
     }
 }
 
 fn divide(a: Interval, b: Interval) -> PyResult<Interval> {
-    a.checked_div(b)
-        .map_err(|_| PyValueError::new_err("Interval division by [0, 0]: the result is the empty set"))
+    a.checked_div(b).map_err(|_| {
+        PyValueError::new_err("Interval division by [0, 0]: the result is the empty set")
+    })
 }
 
 fn require(x: &Bound<'_, PyAny>, op: &str) -> PyResult<Interval> {
     operand(x)?.ok_or_else(|| {
         pyo3::exceptions::PyTypeError::new_err(format!(
             "Interval.{op}: expected an Interval or a real number, got {}",
-            x.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            x.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
         ))
     })
 }
@@ -236,7 +268,11 @@ fn read<'a>(a: &'a PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<&'a [f64]>
 fn intervals(lo: &[f64], hi: &[f64], what: &str) -> Result<Vec<Interval>, Error> {
     if lo.len() != hi.len() {
         return Err(Error::Shape {
-            what: format!("{what}: lo has {} entries but hi has {}", lo.len(), hi.len()),
+            what: format!(
+                "{what}: lo has {} entries but hi has {}",
+                lo.len(),
+                hi.len()
+            ),
         });
     }
     lo.iter()
@@ -265,13 +301,19 @@ fn elementwise<'py>(
     let a = intervals(read(&alo, "a.lo")?, read(&ahi, "a.hi")?, "a")?;
     let b = intervals(read(&blo, "b.lo")?, read(&bhi, "b.hi")?, "b")?;
     if a.len() != b.len() {
-        return Err(PyValueError::new_err("elementwise: operands differ in size"));
+        return Err(PyValueError::new_err(
+            "elementwise: operands differ in size",
+        ));
     }
     let f: fn(Interval, Interval) -> Interval = match op {
         "add" => |x, y| x + y,
         "sub" => |x, y| x - y,
         "mul" => |x, y| x * y,
-        _ => return Err(PyValueError::new_err(format!("elementwise: unknown op {op:?}"))),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "elementwise: unknown op {op:?}"
+            )))
+        }
     };
     let out = py.detach(|| a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>());
     Ok(split(py, &out))
@@ -307,7 +349,9 @@ fn matmul<'py>(
     let a = intervals(read(&alo, "a.lo")?, read(&ahi, "a.hi")?, "a")?;
     let b = intervals(read(&blo, "b.lo")?, read(&bhi, "b.hi")?, "b")?;
     if a.len() != batch * n * k || b.len() != batch * k * p {
-        return Err(PyValueError::new_err("matmul: array sizes do not match the shapes"));
+        return Err(PyValueError::new_err(
+            "matmul: array sizes do not match the shapes",
+        ));
     }
     let out = py.detach(|| {
         guarded(|| {
@@ -360,7 +404,9 @@ fn expm<'py>(
     let hi = read(&hi, "hi")?;
     let times = read(&times, "times")?.to_vec();
     if lo.len() != batch * n * n || hi.len() != lo.len() {
-        return Err(PyValueError::new_err("expm: array sizes do not match the shapes"));
+        return Err(PyValueError::new_err(
+            "expm: array sizes do not match the shapes",
+        ));
     }
     let mut mats = Vec::with_capacity(batch);
     for b in 0..batch {

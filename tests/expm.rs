@@ -4,14 +4,21 @@ use ivexpm::{expm, expm_batch, Interval, IntervalMatrix, Method, Options};
 use nalgebra::{dmatrix, DMatrix};
 
 fn paper_matrix() -> IntervalMatrix {
-    IntervalMatrix::new(&dmatrix![-9.0, 0.0; 1.0, 2.0], &dmatrix![-7.0, 0.0; 1.0, 2.0]).unwrap()
+    IntervalMatrix::new(
+        &dmatrix![-9.0, 0.0; 1.0, 2.0],
+        &dmatrix![-7.0, 0.0; 1.0, 2.0],
+    )
+    .unwrap()
 }
 
 /// The exact hull of exp(A) for the paper's §4 example (double-precision ends).
 fn paper_hull() -> [[(f64, f64); 2]; 2] {
     let f = |a: f64| (2f64.exp() - a.exp()) / (2.0 - a);
     let e2 = 2f64.exp();
-    [[((-9f64).exp(), (-7f64).exp()), (0.0, 0.0)], [(f(-9.0), f(-7.0)), (e2, e2)]]
+    [
+        [((-9f64).exp(), (-7f64).exp()), (0.0, 0.0)],
+        [(f(-9.0), f(-7.0)), (e2, e2)],
+    ]
 }
 
 fn run(a: &IntervalMatrix, t: f64, m: Method) -> IntervalMatrix {
@@ -26,7 +33,10 @@ fn paper_example_every_scheme_contains_the_hull() {
         for (i, row) in hull.iter().enumerate() {
             for (j, &(lo, hi)) in row.iter().enumerate() {
                 let x = e.get(i, j);
-                assert!(x.lo() <= lo && hi <= x.hi(), "{m:?} ({i},{j}) {x:?} misses [{lo}, {hi}]");
+                assert!(
+                    x.lo() <= lo && hi <= x.hi(),
+                    "{m:?} ({i},{j}) {x:?} misses [{lo}, {hi}]"
+                );
             }
         }
     }
@@ -45,8 +55,12 @@ fn paper_example_scaling_squaring_is_within_two_percent() {
     assert!(e.get(0, 1).wid() <= 1e-9);
     assert!(e.get(1, 1).wid() <= 1e-6 * 2f64.exp());
     // Tighter than the paper's Horner with reduction (n = 18, s = 40).
-    assert!(e.get(0, 0).subset(Interval::new(-0.000241, 0.000912).unwrap()));
-    assert!(e.get(1, 0).subset(Interval::new(0.656588, 0.821840).unwrap()));
+    assert!(e
+        .get(0, 0)
+        .subset(Interval::new(-0.000241, 0.000912).unwrap()));
+    assert!(e
+        .get(1, 0)
+        .subset(Interval::new(0.656588, 0.821840).unwrap()));
 }
 
 #[test]
@@ -58,24 +72,44 @@ fn paper_example_ranking_taylor_horner_scaling() {
         run(&a, 1.0, Method::ScalingSquaring),
     );
     for (i, j) in [(0, 0), (1, 0)] {
-        assert!(t.get(i, j).wid() > h.get(i, j).wid(), "taylor vs horner at ({i},{j})");
-        assert!(h.get(i, j).wid() > s.get(i, j).wid(), "horner vs scaling_squaring at ({i},{j})");
+        assert!(
+            t.get(i, j).wid() > h.get(i, j).wid(),
+            "taylor vs horner at ({i},{j})"
+        );
+        assert!(
+            h.get(i, j).wid() > s.get(i, j).wid(),
+            "horner vs scaling_squaring at ({i},{j})"
+        );
     }
 }
 
 #[test]
 fn goldsztejn_neumaier_example() {
     // [[0, 1], [0, [-3, -2]]]: exp = [[1, (e^a - 1)/a], [0, e^a]], a in [-3, -2].
-    let a = IntervalMatrix::new(&dmatrix![0.0, 1.0; 0.0, -3.0], &dmatrix![0.0, 1.0; 0.0, -2.0]).unwrap();
+    let a = IntervalMatrix::new(
+        &dmatrix![0.0, 1.0; 0.0, -3.0],
+        &dmatrix![0.0, 1.0; 0.0, -2.0],
+    )
+    .unwrap();
     let e = run(&a, 1.0, Method::ScalingSquaring);
     let g = |x: f64| ((x).exp() - 1.0) / x;
-    let hull = [((1.0, 1.0), (g(-3.0), g(-2.0))), ((0.0, 0.0), ((-3f64).exp(), (-2f64).exp()))];
+    let hull = [
+        ((1.0, 1.0), (g(-3.0), g(-2.0))),
+        ((0.0, 0.0), ((-3f64).exp(), (-2f64).exp())),
+    ];
     for (i, row) in hull.iter().enumerate() {
         for (j, &(lo, hi)) in [row.0, row.1].iter().enumerate() {
             let x = e.get(i, j);
-            assert!(x.lo() <= lo && hi <= x.hi(), "({i},{j}) {x:?} misses [{lo}, {hi}]");
+            assert!(
+                x.lo() <= lo && hi <= x.hi(),
+                "({i},{j}) {x:?} misses [{lo}, {hi}]"
+            );
             if hi > lo {
-                assert!(x.wid() / (hi - lo) <= 1.02, "({i},{j}) ratio {}", x.wid() / (hi - lo));
+                assert!(
+                    x.wid() / (hi - lo) <= 1.02,
+                    "({i},{j}) ratio {}",
+                    x.wid() / (hi - lo)
+                );
             }
         }
     }
@@ -105,24 +139,57 @@ fn negative_time_and_zero_time() {
 #[test]
 fn overrides_that_leave_no_remainder_are_refused_with_a_hint() {
     let a = paper_matrix();
-    let err = expm(&a, 1.0, Method::Taylor, Options { order: Some(5), squarings: None }).unwrap_err();
+    let err = expm(
+        &a,
+        1.0,
+        Method::Taylor,
+        Options {
+            order: Some(5),
+            squarings: None,
+        },
+    )
+    .unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("order") && msg.contains("use order >= 8"), "{msg}");
+    assert!(
+        msg.contains("order") && msg.contains("use order >= 8"),
+        "{msg}"
+    );
     let err = expm(
         &a,
         1.0,
         Method::ScalingSquaring,
-        Options { order: Some(2), squarings: Some(1) },
+        Options {
+            order: Some(2),
+            squarings: Some(1),
+        },
     )
     .unwrap_err();
     assert!(err.to_string().contains("squarings >= 2"), "{err}");
-    let err = expm(&a, 1.0, Method::Horner, Options { order: None, squarings: Some(3) }).unwrap_err();
+    let err = expm(
+        &a,
+        1.0,
+        Method::Horner,
+        Options {
+            order: None,
+            squarings: Some(3),
+        },
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("squarings"), "{err}");
 }
 
 #[test]
 fn overrides_that_work_are_used() {
-    let e = expm(&paper_matrix(), 1.0, Method::ScalingSquaring, Options { order: Some(18), squarings: Some(40) }).unwrap();
+    let e = expm(
+        &paper_matrix(),
+        1.0,
+        Method::ScalingSquaring,
+        Options {
+            order: Some(18),
+            squarings: Some(40),
+        },
+    )
+    .unwrap();
     assert_eq!((e.order, e.squarings), (18, 40));
     assert!(e.matrix.get(0, 0).contains((-8f64).exp()));
 }
@@ -131,8 +198,20 @@ fn overrides_that_work_are_used() {
 fn non_square_and_non_finite_time_are_refused() {
     let a = IntervalMatrix::point(&DMatrix::from_element(2, 3, 1.0)).unwrap();
     assert!(expm(&a, 1.0, Method::Horner, Options::default()).is_err());
-    assert!(expm(&paper_matrix(), f64::NAN, Method::Horner, Options::default()).is_err());
-    assert!(expm(&paper_matrix(), f64::INFINITY, Method::Horner, Options::default()).is_err());
+    assert!(expm(
+        &paper_matrix(),
+        f64::NAN,
+        Method::Horner,
+        Options::default()
+    )
+    .is_err());
+    assert!(expm(
+        &paper_matrix(),
+        f64::INFINITY,
+        Method::Horner,
+        Options::default()
+    )
+    .is_err());
 }
 
 #[test]
@@ -151,8 +230,16 @@ fn batch_matches_single_calls() {
 
 #[test]
 fn unbounded_input_gives_entire_not_nan() {
-    let a = IntervalMatrix::new(&dmatrix![0.0, f64::NEG_INFINITY; 0.0, 0.0], &dmatrix![0.0, 1.0; 0.0, 0.0]).unwrap();
+    let a = IntervalMatrix::new(
+        &dmatrix![0.0, f64::NEG_INFINITY; 0.0, 0.0],
+        &dmatrix![0.0, 1.0; 0.0, 0.0],
+    )
+    .unwrap();
     let e = expm(&a, 1.0, Method::ScalingSquaring, Options::default()).unwrap();
     assert!(!e.bounded);
-    assert!(e.matrix.as_slice().iter().all(|x| !x.lo().is_nan() && !x.hi().is_nan()));
+    assert!(e
+        .matrix
+        .as_slice()
+        .iter()
+        .all(|x| !x.lo().is_nan() && !x.hi().is_nan()));
 }

@@ -43,9 +43,22 @@ fn is_up(hi: f64, x: &BigRational) -> bool {
     !prev.is_finite() || *x > q(prev)
 }
 
-fn check(name: &str, a: f64, b: f64, lo: f64, hi: f64, x: &BigRational) -> Result<(), TestCaseError> {
-    prop_assert!(is_down(lo, x), "{name}({a:e}, {b:e}): lower bound {lo:e} is not the downward rounding");
-    prop_assert!(is_up(hi, x), "{name}({a:e}, {b:e}): upper bound {hi:e} is not the upward rounding");
+fn check(
+    name: &str,
+    a: f64,
+    b: f64,
+    lo: f64,
+    hi: f64,
+    x: &BigRational,
+) -> Result<(), TestCaseError> {
+    prop_assert!(
+        is_down(lo, x),
+        "{name}({a:e}, {b:e}): lower bound {lo:e} is not the downward rounding"
+    );
+    prop_assert!(
+        is_up(hi, x),
+        "{name}({a:e}, {b:e}): upper bound {hi:e} is not the upward rounding"
+    );
     Ok(())
 }
 

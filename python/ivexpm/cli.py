@@ -6,6 +6,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from typing import TextIO
 
 from ivexpm import Interval, IntervalMatrix, expm
 from ivexpm.exponential import METHODS
@@ -33,7 +34,7 @@ def _fmt(x: Interval) -> str:
     return f"[{x.lo: .6e}, {x.hi: .6e}]"
 
 
-def paper_example(out: object = None) -> None:
+def paper_example(out: TextIO | None = None) -> None:
     """Prints the §4 example with all three schemes next to the exact hull."""
     stream = sys.stdout if out is None else out
     A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
@@ -46,11 +47,11 @@ def paper_example(out: object = None) -> None:
     for i, j in ((0, 0), (1, 0), (0, 1), (1, 1)):
         lo, hi = hull[i][j]
         print(
-            f"{'exact hull':<26} ({i + 1},{j + 1})  [{lo: .6e}, {hi: .6e}] {hi - lo:11.4e} {'':>10}",
+            f"{'exact hull':<26} ({i + 1},{j + 1})  [{lo: .6e}, {hi: .6e}] {hi - lo:11.4e}",
             file=stream,
         )
     for method in METHODS:
-        E, info = expm(A, method=method, return_info=True)  # type: ignore[arg-type]
+        E, info = expm(A, method=method, return_info=True)
         label = f"{method} K={int(info.order)} s={int(info.squarings)}"
         for i, j in ((0, 0), (1, 0), (0, 1), (1, 1)):
             x = E[i, j]

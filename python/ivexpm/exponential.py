@@ -14,7 +14,7 @@ from ivexpm._validate import as_float_array
 from ivexpm.matrix import IntervalMatrix
 
 Method = Literal["taylor", "horner", "scaling_squaring"]
-METHODS: tuple[str, ...] = ("taylor", "horner", "scaling_squaring")
+METHODS: tuple[Method, ...] = ("taylor", "horner", "scaling_squaring")
 
 
 @dataclass(frozen=True)

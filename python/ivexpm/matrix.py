@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core
 from ivexpm._core import Interval
-from ivexpm._validate import as_float_array, check_bounds, check_no_nan
+from ivexpm._validate import as_float_array, check_bounds, check_no_nan, entry
 
 Operand = Union["IntervalMatrix", Interval, ArrayLike]
 
@@ -51,7 +51,9 @@ class IntervalMatrix:
         lo_a = as_float_array(lo, "lo")
         hi_a = lo_a if hi is None else as_float_array(hi, "hi")
         if lo_a.ndim == 0:
-            raise ValueError("IntervalMatrix needs at least one dimension; use Interval for scalars")
+            raise ValueError(
+                "IntervalMatrix needs at least one dimension; use Interval for scalars"
+            )
         if lo_a.shape != hi_a.shape:
             raise ValueError(f"lo has shape {lo_a.shape} but hi has shape {hi_a.shape}")
         check_bounds(lo_a, hi_a, "A")
@@ -84,7 +86,7 @@ class IntervalMatrix:
         check_no_nan(r, "rad")
         bad = np.argwhere(r < 0)
         if bad.size:
-            raise ValueError(f"rad{list(bad[0])} is negative")
+            raise ValueError(f"rad{entry(tuple(bad[0]))} is negative")
         if np.any(np.isinf(m)):
             raise ValueError("mid must be finite")
         return IntervalMatrix(m) + IntervalMatrix(-r, r)
@@ -169,7 +171,12 @@ class IntervalMatrix:
         a = self
         if reflected:
             a, b = b, a
-        alo, ahi, blo, bhi = np.broadcast_arrays(a._lo, a._hi, b._lo, b._hi)
+        try:
+            alo, ahi, blo, bhi = np.broadcast_arrays(a._lo, a._hi, b._lo, b._hi)
+        except ValueError:
+            raise ValueError(
+                f"{op}: shapes {a.shape} and {b.shape} do not broadcast together"
+            ) from None
         shape = alo.shape
         lo, hi = _core.elementwise(
             op,

@@ -178,7 +178,14 @@ pub fn expm_batch(
         }
     }
     let jobs = mats.len() * times.len();
-    let run = |idx: usize| expm(&mats[idx % mats.len()], times[idx / mats.len()], method, opts);
+    let run = |idx: usize| {
+        expm(
+            &mats[idx % mats.len()],
+            times[idx / mats.len()],
+            method,
+            opts,
+        )
+    };
     let work_per_job = mats.first().map_or(0, |a| a.shape().0.pow(3));
     if jobs * work_per_job < 4096 {
         (0..jobs).map(run).collect()
@@ -241,7 +248,7 @@ fn pow2_neg(s: u32) -> f64 {
 fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
     let s_point = squarings_for(norm, SCALED_NORM);
     let wide = norm * rad_norm / (256.0 * f64::EPSILON);
-    if !(wide > 1.0) {
+    if wide.is_nan() || wide <= 1.0 {
         return s_point;
     }
     let s_wide = (0.5 * wide.log2()).ceil() as u32;

@@ -18,12 +18,12 @@ use crate::round;
 /// assert!(remainder_bound(12.0, 10).is_none());
 /// ```
 pub fn remainder_bound(n: f64, order: usize) -> Option<f64> {
-    if !(n >= 0.0) || !n.is_finite() {
+    if n.is_nan() || n < 0.0 || !n.is_finite() {
         return None;
     }
     let k2 = (order + 2) as f64;
     let ratio = round::div_up(n, k2);
-    if !(ratio < 1.0) {
+    if ratio.is_nan() || ratio >= 1.0 {
         return None;
     }
     // n^(K+1)/(K+1)! as a product of n/j, which neither overflows early nor underflows early.

@@ -93,11 +93,12 @@ def main() -> None:
                 continue
             counted += 1
             call = f'"{op}", &[{", ".join(rust_interval(a) for a in args)}]'  # type: ignore[arg-type]
+            src = line.strip()
             if expected == "empty":
-                lines.append(f"    check_empty(&mut failures, {call}); // {line.strip()}")
+                lines.append(f"    check_empty(&mut failures, {call}); // {src}")
             else:
                 lines.append(
-                    f"    check(&mut failures, {call}, {rust_interval(expected)}); // {line.strip()}"
+                    f"    check(&mut failures, {call}, {rust_interval(expected)}); // {src}"
                 )  # type: ignore[arg-type]
         body_rs = "\n".join(lines)
         tests.append(

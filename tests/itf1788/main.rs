@@ -35,628 +35,7037 @@ fn check(failures: &mut Vec<String>, op: &str, args: &[Interval], expected: Inte
 
 fn check_empty(failures: &mut Vec<String>, op: &str, args: &[Interval]) {
     if let Ok(got) = apply(op, args) {
-        failures.push(format!("{op} {args:?}: got {got:?}, expected the empty set"));
+        failures.push(format!(
+            "{op} {args:?}: got {got:?}, expected the empty set"
+        ));
     }
 }
-
 
 #[test]
 fn minimal_pos_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000))); // pos [1.0,2.0] = [1.0,2.0];
-    check(&mut failures, "pos", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // pos [entire] = [entire];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)); // pos [1.0,infinity] = [1.0,infinity];
-    check(&mut failures, "pos", &[iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // pos [-infinity,-1.0] = [-infinity,-1.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))); // pos [0.0,2.0] = [0.0,2.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))); // pos [-0.0,2.0] = [0.0,2.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0xc004000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0xc004000000000000), f64::from_bits(0x0000000000000000))); // pos [-2.5,-0.0] = [-2.5,0.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0xc004000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0xc004000000000000), f64::from_bits(0x0000000000000000))); // pos [-2.5,0.0] = [-2.5,0.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // pos [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "pos", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // pos [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // pos [1.0,2.0] = [1.0,2.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // pos [entire] = [entire];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)],
+        iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+    ); // pos [1.0,infinity] = [1.0,infinity];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // pos [-infinity,-1.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // pos [0.0,2.0] = [0.0,2.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // pos [-0.0,2.0] = [0.0,2.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0xc004000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0xc004000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // pos [-2.5,-0.0] = [-2.5,0.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0xc004000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0xc004000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // pos [-2.5,0.0] = [-2.5,0.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // pos [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "pos",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // pos [0.0,0.0] = [0.0,0.0];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_neg_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0xc000000000000000), f64::from_bits(0xbff0000000000000))); // neg [1.0,2.0] = [-2.0,-1.0];
-    check(&mut failures, "neg", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // neg [entire] = [entire];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // neg [1.0,infinity] = [-infinity,-1.0];
-    check(&mut failures, "neg", &[iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0xbff0000000000000), f64::INFINITY)); // neg [-infinity,1.0] = [-1.0,infinity];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0xc000000000000000), f64::from_bits(0x0000000000000000))); // neg [0.0,2.0] = [-2.0,0.0];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0xc000000000000000), f64::from_bits(0x0000000000000000))); // neg [-0.0,2.0] = [-2.0,0.0];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))); // neg [-2.0,0.0] = [0.0,2.0];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))); // neg [-2.0,-0.0] = [0.0,2.0];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // neg [0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "neg", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // neg [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0xc000000000000000),
+            f64::from_bits(0xbff0000000000000),
+        ),
+    ); // neg [1.0,2.0] = [-2.0,-1.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // neg [entire] = [entire];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // neg [1.0,infinity] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000))],
+        iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+    ); // neg [-infinity,1.0] = [-1.0,infinity];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0xc000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // neg [0.0,2.0] = [-2.0,0.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0xc000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // neg [-0.0,2.0] = [-2.0,0.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0xc000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // neg [-2.0,0.0] = [0.0,2.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0xc000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // neg [-2.0,-0.0] = [0.0,2.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // neg [0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "neg",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // neg [-0.0,-0.0] = [0.0,0.0];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_add_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [entire] [-infinity,1.0] = [entire];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [entire] [-1.0,1.0] = [entire];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xbff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [entire] [-1.0,infinity] = [entire];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [entire] [entire] = [entire];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [-infinity,1.0] [entire] = [entire];
-    check(&mut failures, "add", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [-1.0,1.0] [entire] = [entire];
-    check(&mut failures, "add", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [-1.0,infinity] [entire] = [entire];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000))); // add [-infinity,2.0] [-infinity,4.0] = [-infinity,6.0];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000))); // add [-infinity,2.0] [3.0,4.0] = [-infinity,6.0];
-    check(&mut failures, "add", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [-infinity,2.0] [3.0,infinity] = [entire];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000))); // add [1.0,2.0] [-infinity,4.0] = [-infinity,6.0];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0x4010000000000000), f64::from_bits(0x4018000000000000))); // add [1.0,2.0] [3.0,4.0] = [4.0,6.0];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x4010000000000000), f64::INFINITY)); // add [1.0,2.0] [3.0,infinity] = [4.0,infinity];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [1.0,infinity] [-infinity,4.0] = [entire];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0x4010000000000000), f64::INFINITY)); // add [1.0,infinity] [3.0,4.0] = [4.0,infinity];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x4010000000000000), f64::INFINITY)); // add [1.0,infinity] [3.0,infinity] = [4.0,infinity];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0x4010000000000000), f64::INFINITY)); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [3.0,4.0] = [4.0,infinity];
-    check(&mut failures, "add", &[iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000))); // add [-0x1.FFFFFFFFFFFFFp1023,2.0] [-3.0,4.0] = [-infinity,6.0];
-    check(&mut failures, "add", &[iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x7fefffffffffffff))], iv(f64::NEG_INFINITY, f64::INFINITY)); // add [-0x1.FFFFFFFFFFFFFp1023,2.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [entire];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff))); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [0.0,0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff))); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [-0.0,-0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4010000000000000))); // add [0.0,0.0] [-3.0,4.0] = [-3.0,4.0];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x7fefffffffffffff))], iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x7fefffffffffffff))); // add [-0.0,-0.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [-3.0,0x1.FFFFFFFFFFFFFp1023];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x4000ccccccccccc4), f64::from_bits(0x4000ccccccccccc5))); // add [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.0CCCCCCCCCCC4P+1,0X1.0CCCCCCCCCCC5P+1];
-    check(&mut failures, "add", &[iv(f64::from_bits(0x3ffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0xbfb999999999999a))], iv(f64::from_bits(0x3ffe666666666656), f64::from_bits(0x3ffe666666666657))); // add [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [-0X1.999999999999AP-4,-0X1.999999999999AP-4] = [0X1.E666666666656P+0,0X1.E666666666657P+0];
-    check(&mut failures, "add", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0xbffe666666666657), f64::from_bits(0x4000ccccccccccc5))); // add [-0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [-0X1.E666666666657P+0,0X1.0CCCCCCCCCCC5P+1];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [entire] [-infinity,1.0] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x3ff0000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [entire] [-1.0,1.0] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [entire] [-1.0,infinity] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [entire] [entire] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [-infinity,1.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x3ff0000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [-1.0,1.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [-1.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000)),
+    ); // add [-infinity,2.0] [-infinity,4.0] = [-infinity,6.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000)),
+    ); // add [-infinity,2.0] [3.0,4.0] = [-infinity,6.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [-infinity,2.0] [3.0,infinity] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000)),
+    ); // add [1.0,2.0] [-infinity,4.0] = [-infinity,6.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4010000000000000),
+            f64::from_bits(0x4018000000000000),
+        ),
+    ); // add [1.0,2.0] [3.0,4.0] = [4.0,6.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x4010000000000000), f64::INFINITY),
+    ); // add [1.0,2.0] [3.0,infinity] = [4.0,infinity];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [1.0,infinity] [-infinity,4.0] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4010000000000000), f64::INFINITY),
+    ); // add [1.0,infinity] [3.0,4.0] = [4.0,infinity];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x4010000000000000), f64::INFINITY),
+    ); // add [1.0,infinity] [3.0,infinity] = [4.0,infinity];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4010000000000000), f64::INFINITY),
+    ); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [3.0,4.0] = [4.0,infinity];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0xffefffffffffffff),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4018000000000000)),
+    ); // add [-0x1.FFFFFFFFFFFFFp1023,2.0] [-3.0,4.0] = [-infinity,6.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0xffefffffffffffff),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // add [-0x1.FFFFFFFFFFFFFp1023,2.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [entire];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x7fefffffffffffff),
+        ),
+    ); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [0.0,0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x7fefffffffffffff),
+        ),
+    ); // add [1.0,0x1.FFFFFFFFFFFFFp1023] [-0.0,-0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc008000000000000),
+            f64::from_bits(0x4010000000000000),
+        ),
+    ); // add [0.0,0.0] [-3.0,4.0] = [-3.0,4.0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc008000000000000),
+            f64::from_bits(0x7fefffffffffffff),
+        ),
+    ); // add [-0.0,-0.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [-3.0,0x1.FFFFFFFFFFFFFp1023];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4000ccccccccccc4),
+            f64::from_bits(0x4000ccccccccccc5),
+        ),
+    ); // add [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.0CCCCCCCCCCC4P+1,0X1.0CCCCCCCCCCC5P+1];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0x3ffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0xbfb999999999999a),
+                f64::from_bits(0xbfb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ffe666666666656),
+            f64::from_bits(0x3ffe666666666657),
+        ),
+    ); // add [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [-0X1.999999999999AP-4,-0X1.999999999999AP-4] = [0X1.E666666666656P+0,0X1.E666666666657P+0];
+    check(
+        &mut failures,
+        "add",
+        &[
+            iv(
+                f64::from_bits(0xbffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xbffe666666666657),
+            f64::from_bits(0x4000ccccccccccc5),
+        ),
+    ); // add [-0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [-0X1.E666666666657P+0,0X1.0CCCCCCCCCCC5P+1];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_sub_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [entire] [-infinity,1.0] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [entire] [-1.0,1.0] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xbff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [entire] [-1.0,infinity] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [entire] [entire] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [-infinity,1.0] [entire] = [entire];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [-1.0,1.0] [entire] = [entire];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [-1.0,infinity] [entire] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [-infinity,2.0] [-infinity,4.0] = [entire];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // sub [-infinity,2.0] [3.0,4.0] = [-infinity,-1.0];
-    check(&mut failures, "sub", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // sub [-infinity,2.0] [3.0,infinity] = [-infinity,-1.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::INFINITY)); // sub [1.0,2.0] [-infinity,4.0] = [-3.0,infinity];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::from_bits(0xbff0000000000000))); // sub [1.0,2.0] [3.0,4.0] = [-3.0,-1.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // sub [1.0,2.0] [3.0,infinity] = [-infinity,-1.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::INFINITY)); // sub [1.0,infinity] [-infinity,4.0] = [-3.0,infinity];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::INFINITY)); // sub [1.0,infinity] [3.0,4.0] = [-3.0,infinity];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [1.0,infinity] [3.0,infinity] = [entire];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc008000000000000), f64::INFINITY)); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [-3.0,4.0] = [-3.0,infinity];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // sub [-0x1.FFFFFFFFFFFFFp1023,2.0] [3.0,4.0] = [-infinity,-1.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4010000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // sub [-0x1.FFFFFFFFFFFFFp1023,2.0] [-0x1.FFFFFFFFFFFFFp1023,4.0] = [entire];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff))); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [0.0,0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x7fefffffffffffff))); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [-0.0,-0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4010000000000000))], iv(f64::from_bits(0xc010000000000000), f64::from_bits(0x4008000000000000))); // sub [0.0,0.0] [-3.0,4.0] = [-4.0,3.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x7fefffffffffffff))], iv(f64::from_bits(0xffefffffffffffff), f64::from_bits(0x4008000000000000))); // sub [-0.0,-0.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [-0x1.FFFFFFFFFFFFFp1023,3.0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x3ffe666666666656), f64::from_bits(0x3ffe666666666657))); // sub [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.E666666666656P+0,0X1.E666666666657P+0];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0x3ffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0xbfb999999999999a))], iv(f64::from_bits(0x4000ccccccccccc4), f64::from_bits(0x4000ccccccccccc5))); // sub [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [-0X1.999999999999AP-4,-0X1.999999999999AP-4] = [0X1.0CCCCCCCCCCC4P+1,0X1.0CCCCCCCCCCC5P+1];
-    check(&mut failures, "sub", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0xc000ccccccccccc5), f64::from_bits(0x3ffe666666666657))); // sub [-0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [-0X1.0CCCCCCCCCCC5P+1,0X1.E666666666657P+0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [entire] [-infinity,1.0] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x3ff0000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [entire] [-1.0,1.0] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [entire] [-1.0,infinity] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [entire] [entire] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x3ff0000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [-infinity,1.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x3ff0000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [-1.0,1.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [-1.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [-infinity,2.0] [-infinity,4.0] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // sub [-infinity,2.0] [3.0,4.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4000000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // sub [-infinity,2.0] [3.0,infinity] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+    ); // sub [1.0,2.0] [-infinity,4.0] = [-3.0,infinity];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc008000000000000),
+            f64::from_bits(0xbff0000000000000),
+        ),
+    ); // sub [1.0,2.0] [3.0,4.0] = [-3.0,-1.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // sub [1.0,2.0] [3.0,infinity] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4010000000000000)),
+        ],
+        iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+    ); // sub [1.0,infinity] [-infinity,4.0] = [-3.0,infinity];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+    ); // sub [1.0,infinity] [3.0,4.0] = [-3.0,infinity];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [1.0,infinity] [3.0,infinity] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+    ); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [-3.0,4.0] = [-3.0,infinity];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0xffefffffffffffff),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // sub [-0x1.FFFFFFFFFFFFFp1023,2.0] [3.0,4.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0xffefffffffffffff),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xffefffffffffffff),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // sub [-0x1.FFFFFFFFFFFFFp1023,2.0] [-0x1.FFFFFFFFFFFFFp1023,4.0] = [entire];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x7fefffffffffffff),
+        ),
+    ); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [0.0,0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x7fefffffffffffff),
+        ),
+    ); // sub [1.0,0x1.FFFFFFFFFFFFFp1023] [-0.0,-0.0] = [1.0,0x1.FFFFFFFFFFFFFp1023];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4010000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc010000000000000),
+            f64::from_bits(0x4008000000000000),
+        ),
+    ); // sub [0.0,0.0] [-3.0,4.0] = [-4.0,3.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x7fefffffffffffff),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xffefffffffffffff),
+            f64::from_bits(0x4008000000000000),
+        ),
+    ); // sub [-0.0,-0.0] [-3.0,0x1.FFFFFFFFFFFFFp1023] = [-0x1.FFFFFFFFFFFFFp1023,3.0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ffe666666666656),
+            f64::from_bits(0x3ffe666666666657),
+        ),
+    ); // sub [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.E666666666656P+0,0X1.E666666666657P+0];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0x3ffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0xbfb999999999999a),
+                f64::from_bits(0xbfb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4000ccccccccccc4),
+            f64::from_bits(0x4000ccccccccccc5),
+        ),
+    ); // sub [0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [-0X1.999999999999AP-4,-0X1.999999999999AP-4] = [0X1.0CCCCCCCCCCC4P+1,0X1.0CCCCCCCCCCC5P+1];
+    check(
+        &mut failures,
+        "sub",
+        &[
+            iv(
+                f64::from_bits(0xbffffffffffffff0),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc000ccccccccccc5),
+            f64::from_bits(0x3ffe666666666657),
+        ),
+    ); // sub [-0X1.FFFFFFFFFFFFP+0,0X1.FFFFFFFFFFFFP+0] [0X1.999999999999AP-4,0X1.999999999999AP-4] = [-0X1.0CCCCCCCCCCC5P+1,0X1.E666666666657P+0];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_mul_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [entire] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [entire] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [-5.0, -1.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [-5.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [1.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [-infinity, -1.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [1.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [entire] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [1.0,infinity] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [1.0,infinity] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // mul [1.0,infinity] [-5.0, -1.0] = [-infinity,-1.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [1.0,infinity] [-5.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)); // mul [1.0,infinity] [1.0, 3.0] = [1.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // mul [1.0,infinity] [-infinity, -1.0] = [-infinity,-1.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [1.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [1.0,infinity] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)); // mul [1.0,infinity] [1.0, infinity] = [1.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [1.0,infinity] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-1.0,infinity] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-1.0,infinity] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000))); // mul [-1.0,infinity] [-5.0, -1.0] = [-infinity,5.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [-5.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc008000000000000), f64::INFINITY)); // mul [-1.0,infinity] [1.0, 3.0] = [-3.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [-infinity, -1.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [1.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,infinity] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-infinity,3.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-infinity,3.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0xc02e000000000000), f64::INFINITY)); // mul [-infinity,3.0] [-5.0, -1.0] = [-15.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [-5.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4022000000000000))); // mul [-infinity,3.0] [1.0, 3.0] = [-infinity,9.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [-infinity, -1.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [1.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,3.0] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-infinity,-3.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-infinity,-3.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x4008000000000000), f64::INFINITY)); // mul [-infinity,-3.0] [-5.0, -1.0] = [3.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,-3.0] [-5.0, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))); // mul [-infinity,-3.0] [1.0, 3.0] = [-infinity,-3.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x4008000000000000), f64::INFINITY)); // mul [-infinity,-3.0] [-infinity, -1.0] = [3.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,-3.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,-3.0] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))); // mul [-infinity,-3.0] [1.0, infinity] = [-infinity,-3.0];
-    check(&mut failures, "mul", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-infinity,-3.0] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-5.0, -1.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-5.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [1.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-infinity, -1.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-infinity, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [-5.0, infinity] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [1.0, infinity] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [0.0,0.0] [entire] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-5.0, -1.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-5.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [1.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-infinity, -1.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-infinity, 3.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [-5.0, infinity] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [1.0, infinity] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-0.0,-0.0] [entire] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [1.0,5.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [1.0,5.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0xc039000000000000), f64::from_bits(0xbff0000000000000))); // mul [1.0,5.0] [-5.0, -1.0] = [-25.0,-1.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc039000000000000), f64::from_bits(0x402e000000000000))); // mul [1.0,5.0] [-5.0, 3.0] = [-25.0,15.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x402e000000000000))); // mul [1.0,5.0] [1.0, 3.0] = [1.0,15.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))); // mul [1.0,5.0] [-infinity, -1.0] = [-infinity,-1.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000))); // mul [1.0,5.0] [-infinity, 3.0] = [-infinity,15.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::from_bits(0xc039000000000000), f64::INFINITY)); // mul [1.0,5.0] [-5.0, infinity] = [-25.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)); // mul [1.0,5.0] [1.0, infinity] = [1.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [1.0,5.0] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-1.0,5.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-1.0,5.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0xc039000000000000), f64::from_bits(0x4014000000000000))); // mul [-1.0,5.0] [-5.0, -1.0] = [-25.0,5.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc039000000000000), f64::from_bits(0x402e000000000000))); // mul [-1.0,5.0] [-5.0, 3.0] = [-25.0,15.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x4049000000000000))); // mul [-10.0,2.0] [-5.0, 3.0] = [-30.0,50.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4024000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4049000000000000))); // mul [-1.0,5.0] [-1.0, 10.0] = [-10.0,50.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4024000000000000))); // mul [-2.0,2.0] [-5.0, 3.0] = [-10.0,10.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x402e000000000000))); // mul [-1.0,5.0] [1.0, 3.0] = [-3.0,15.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,5.0] [-infinity, -1.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,5.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,5.0] [-5.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,5.0] [1.0, infinity] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4014000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-1.0,5.0] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-10.0,-5.0] [0.0,0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // mul [-10.0,-5.0] [-0.0,-0.0] = [0.0,0.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x4014000000000000), f64::from_bits(0x4049000000000000))); // mul [-10.0,-5.0] [-5.0, -1.0] = [5.0,50.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x4049000000000000))); // mul [-10.0,-5.0] [-5.0, 3.0] = [-30.0,50.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc014000000000000))); // mul [-10.0,-5.0] [1.0, 3.0] = [-30.0,-5.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // mul [-10.0,-5.0] [-infinity, -1.0] = [5.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0xc03e000000000000), f64::INFINITY)); // mul [-10.0,-5.0] [-infinity, 3.0] = [-30.0,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x4049000000000000))); // mul [-10.0,-5.0] [-5.0, infinity] = [-infinity,50.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // mul [-10.0,-5.0] [1.0, infinity] = [-infinity,-5.0];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc014000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // mul [-10.0,-5.0] [entire] = [entire];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0xbffffffffffffff0), f64::INFINITY)], iv(f64::from_bits(0xc00fffffffffffe1), f64::INFINITY)); // mul [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] [-0X1.FFFFFFFFFFFFP+0, infinity] = [-0X1.FFFFFFFFFFFE1P+1,infinity];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0x3ffffffffffffff0)), iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0xbfb999999999999a))], iv(f64::from_bits(0xc00fffffffffffe1), f64::from_bits(0x3fc999999999998e))); // mul [-0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] [-0X1.FFFFFFFFFFFFP+0,-0X1.999999999999AP-4] = [-0X1.FFFFFFFFFFFE1P+1,0X1.999999999998EP-3];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0x3fb999999999999a)), iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0xbfc999999999998e), f64::from_bits(0x3fc999999999998e))); // mul [-0X1.999999999999AP-4,0X1.999999999999AP-4] [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [-0X1.999999999998EP-3,0X1.999999999998EP-3];
-    check(&mut failures, "mul", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0xbfb999999999999a)), iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3ffffffffffffff0))], iv(f64::from_bits(0xc00fffffffffffe1), f64::from_bits(0xbf847ae147ae147b))); // mul [-0X1.FFFFFFFFFFFFP+0,-0X1.999999999999AP-4] [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] = [-0X1.FFFFFFFFFFFE1P+1,-0X1.47AE147AE147BP-7];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [entire] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [entire] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [-5.0, -1.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [-5.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [1.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [-infinity, -1.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [1.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [entire] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [1.0,infinity] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [1.0,infinity] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // mul [1.0,infinity] [-5.0, -1.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [1.0,infinity] [-5.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+    ); // mul [1.0,infinity] [1.0, 3.0] = [1.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // mul [1.0,infinity] [-infinity, -1.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [1.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [1.0,infinity] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+    ); // mul [1.0,infinity] [1.0, infinity] = [1.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [1.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-1.0,infinity] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-1.0,infinity] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000)),
+    ); // mul [-1.0,infinity] [-5.0, -1.0] = [-infinity,5.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [-5.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+    ); // mul [-1.0,infinity] [1.0, 3.0] = [-3.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [-infinity, -1.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [1.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::from_bits(0xbff0000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-infinity,3.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-infinity,3.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+    ); // mul [-infinity,3.0] [-5.0, -1.0] = [-15.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [-5.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4022000000000000)),
+    ); // mul [-infinity,3.0] [1.0, 3.0] = [-infinity,9.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [-infinity, -1.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [1.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,3.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-infinity,-3.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-infinity,-3.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+    ); // mul [-infinity,-3.0] [-5.0, -1.0] = [3.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,-3.0] [-5.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+    ); // mul [-infinity,-3.0] [1.0, 3.0] = [-infinity,-3.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+    ); // mul [-infinity,-3.0] [-infinity, -1.0] = [3.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,-3.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,-3.0] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+    ); // mul [-infinity,-3.0] [1.0, infinity] = [-infinity,-3.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-infinity,-3.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-5.0, -1.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-5.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [1.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-infinity, -1.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-infinity, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [-5.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [1.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [0.0,0.0] [entire] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-5.0, -1.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-5.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [1.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-infinity, -1.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-infinity, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [-5.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [1.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-0.0,-0.0] [entire] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [1.0,5.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [1.0,5.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc039000000000000),
+            f64::from_bits(0xbff0000000000000),
+        ),
+    ); // mul [1.0,5.0] [-5.0, -1.0] = [-25.0,-1.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc039000000000000),
+            f64::from_bits(0x402e000000000000),
+        ),
+    ); // mul [1.0,5.0] [-5.0, 3.0] = [-25.0,15.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3ff0000000000000),
+            f64::from_bits(0x402e000000000000),
+        ),
+    ); // mul [1.0,5.0] [1.0, 3.0] = [1.0,15.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+    ); // mul [1.0,5.0] [-infinity, -1.0] = [-infinity,-1.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+    ); // mul [1.0,5.0] [-infinity, 3.0] = [-infinity,15.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0xc039000000000000), f64::INFINITY),
+    ); // mul [1.0,5.0] [-5.0, infinity] = [-25.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+    ); // mul [1.0,5.0] [1.0, infinity] = [1.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [1.0,5.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-1.0,5.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-1.0,5.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc039000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // mul [-1.0,5.0] [-5.0, -1.0] = [-25.0,5.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc039000000000000),
+            f64::from_bits(0x402e000000000000),
+        ),
+    ); // mul [-1.0,5.0] [-5.0, 3.0] = [-25.0,15.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc03e000000000000),
+            f64::from_bits(0x4049000000000000),
+        ),
+    ); // mul [-10.0,2.0] [-5.0, 3.0] = [-30.0,50.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4024000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x4049000000000000),
+        ),
+    ); // mul [-1.0,5.0] [-1.0, 10.0] = [-10.0,50.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc000000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // mul [-2.0,2.0] [-5.0, 3.0] = [-10.0,10.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc008000000000000),
+            f64::from_bits(0x402e000000000000),
+        ),
+    ); // mul [-1.0,5.0] [1.0, 3.0] = [-3.0,15.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,5.0] [-infinity, -1.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,5.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,5.0] [-5.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,5.0] [1.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-1.0,5.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-10.0,-5.0] [0.0,0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // mul [-10.0,-5.0] [-0.0,-0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4014000000000000),
+            f64::from_bits(0x4049000000000000),
+        ),
+    ); // mul [-10.0,-5.0] [-5.0, -1.0] = [5.0,50.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc03e000000000000),
+            f64::from_bits(0x4049000000000000),
+        ),
+    ); // mul [-10.0,-5.0] [-5.0, 3.0] = [-30.0,50.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc03e000000000000),
+            f64::from_bits(0xc014000000000000),
+        ),
+    ); // mul [-10.0,-5.0] [1.0, 3.0] = [-30.0,-5.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // mul [-10.0,-5.0] [-infinity, -1.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::from_bits(0xc03e000000000000), f64::INFINITY),
+    ); // mul [-10.0,-5.0] [-infinity, 3.0] = [-30.0,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4049000000000000)),
+    ); // mul [-10.0,-5.0] [-5.0, infinity] = [-infinity,50.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(f64::from_bits(0x3ff0000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // mul [-10.0,-5.0] [1.0, infinity] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc014000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // mul [-10.0,-5.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(f64::from_bits(0xbffffffffffffff0), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0xc00fffffffffffe1), f64::INFINITY),
+    ); // mul [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] [-0X1.FFFFFFFFFFFFP+0, infinity] = [-0X1.FFFFFFFFFFFE1P+1,infinity];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbfb999999999999a),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+            iv(
+                f64::from_bits(0xbffffffffffffff0),
+                f64::from_bits(0xbfb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc00fffffffffffe1),
+            f64::from_bits(0x3fc999999999998e),
+        ),
+    ); // mul [-0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] [-0X1.FFFFFFFFFFFFP+0,-0X1.999999999999AP-4] = [-0X1.FFFFFFFFFFFE1P+1,0X1.999999999998EP-3];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbfb999999999999a),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+            iv(
+                f64::from_bits(0xbffffffffffffff0),
+                f64::from_bits(0x3fb999999999999a),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xbfc999999999998e),
+            f64::from_bits(0x3fc999999999998e),
+        ),
+    ); // mul [-0X1.999999999999AP-4,0X1.999999999999AP-4] [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [-0X1.999999999998EP-3,0X1.999999999998EP-3];
+    check(
+        &mut failures,
+        "mul",
+        &[
+            iv(
+                f64::from_bits(0xbffffffffffffff0),
+                f64::from_bits(0xbfb999999999999a),
+            ),
+            iv(
+                f64::from_bits(0x3fb999999999999a),
+                f64::from_bits(0x3ffffffffffffff0),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc00fffffffffffe1),
+            f64::from_bits(0xbf847ae147ae147b),
+        ),
+    ); // mul [-0X1.FFFFFFFFFFFFP+0,-0X1.999999999999AP-4] [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] = [-0X1.FFFFFFFFFFFE1P+1,-0X1.47AE147AE147BP-7];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_div_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-5.0, -3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [3.0, 5.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-infinity, -3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [3.0,infinity] = [entire];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [entire] [0.0,0.0] = [empty];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [entire] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-3.0, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-3.0, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-infinity, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-infinity, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [-0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [entire] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,-15.0] [-5.0, -3.0] = [3.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc008000000000000))); // div [-30.0,-15.0] [3.0, 5.0] = [-10.0,-3.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,-15.0] [-infinity, -3.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-30.0,-15.0] [3.0,infinity] = [-10.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,-15.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [-30.0,-15.0] [-3.0, 0.0] = [5.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,-15.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [-30.0,-15.0] [-3.0, -0.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-15.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [-30.0,-15.0] [0.0, 3.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-15.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [-30.0,-15.0] [-0.0, 3.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-15.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-15.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-15.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-15.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-15.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-15.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,15.0] [-5.0, -3.0] = [-5.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4014000000000000))); // div [-30.0,15.0] [3.0, 5.0] = [-10.0,5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,15.0] [-infinity, -3.0] = [-5.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4014000000000000))); // div [-30.0,15.0] [3.0,infinity] = [-10.0,5.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,15.0] [0.0,0.0] = [empty];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,15.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-3.0, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-3.0, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-infinity, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-infinity, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [-0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,15.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc008000000000000))); // div [15.0,30.0] [-5.0, -3.0] = [-10.0,-3.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4024000000000000))); // div [15.0,30.0] [3.0, 5.0] = [3.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [15.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [15.0,30.0] [3.0,infinity] = [0.0,10.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [15.0,30.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [15.0,30.0] [-3.0, 0.0] = [-infinity,-5.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [15.0,30.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [15.0,30.0] [-3.0, -0.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,30.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [15.0,30.0] [0.0, 3.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [15.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [15.0,30.0] [-0.0, 3.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [15.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,30.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,30.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [15.0,30.0] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [15.0,30.0] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,30.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-5.0, -3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [3.0, 5.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-infinity, -3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [3.0,infinity] = [0.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-3.0, 0.0] = [0.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-3.0, -0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-3.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [0.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-infinity, 0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-0.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-infinity, -0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-infinity, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-3.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [0.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [-0.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,0.0] [entire] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-5.0, -3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [3.0, 5.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-infinity, -3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [3.0,infinity] = [0.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,-0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-3.0, 0.0] = [0.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,-0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-3.0, -0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-3.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [0.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-infinity, 0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-0.0, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-infinity, -0.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-infinity, 3.0] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-3.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [0.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [-0.0, infinity] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,-0.0] [entire] = [0.0,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x4008000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-5.0, -3.0] = [3.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))); // div [-infinity,-15.0] [3.0, 5.0] = [-infinity,-3.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-infinity, -3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-15.0] [3.0,infinity] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,-15.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-3.0, 0.0] = [5.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,-15.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-3.0, -0.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-15.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [-infinity,-15.0] [0.0, 3.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [-infinity,-15.0] [-0.0, 3.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-15.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-15.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-15.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-15.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-15.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-15.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc014000000000000), f64::INFINITY)); // div [-infinity,15.0] [-5.0, -3.0] = [-5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000))); // div [-infinity,15.0] [3.0, 5.0] = [-infinity,5.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc014000000000000), f64::INFINITY)); // div [-infinity,15.0] [-infinity, -3.0] = [-5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000))); // div [-infinity,15.0] [3.0,infinity] = [-infinity,5.0];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,15.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-3.0, 0.0] = [entire];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,15.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-3.0, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-infinity, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-infinity, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [-0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,15.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000))); // div [-15.0,infinity] [-5.0, -3.0] = [-infinity,5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0xc014000000000000), f64::INFINITY)); // div [-15.0,infinity] [3.0, 5.0] = [-5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000))); // div [-15.0,infinity] [-infinity, -3.0] = [-infinity,5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0xc014000000000000), f64::INFINITY)); // div [-15.0,infinity] [3.0,infinity] = [-5.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-15.0,infinity] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-3.0, 0.0] = [entire];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-15.0,infinity] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-3.0, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-infinity, 0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-0.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-infinity, -0.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [-0.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc02e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-15.0,infinity] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))); // div [15.0,infinity] [-5.0, -3.0] = [-infinity,-3.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x4008000000000000), f64::INFINITY)); // div [15.0,infinity] [3.0, 5.0] = [3.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [15.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [15.0,infinity] [3.0,infinity] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [15.0,infinity] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [15.0,infinity] [-3.0, 0.0] = [-infinity,-5.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [15.0,infinity] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000))); // div [15.0,infinity] [-3.0, -0.0] = [-infinity,-5.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,infinity] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [15.0,infinity] [0.0, 3.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [15.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x4014000000000000), f64::INFINITY)); // div [15.0,infinity] [-0.0, 3.0] = [5.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [15.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,infinity] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [15.0,infinity] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [15.0,infinity] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x402e000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [15.0,infinity] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,0.0] [-5.0, -3.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [3.0, 5.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,0.0] [-infinity, -3.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [3.0,infinity] = [-10.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,0.0] [-3.0, 0.0] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,0.0] [-3.0, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,0.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,0.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [-0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,0.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,0.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,0.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,0.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,0.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,-0.0] [-5.0, -3.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [3.0, 5.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-30.0,-0.0] [-infinity, -3.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [3.0,infinity] = [-10.0,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,-0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-0.0] [-3.0, 0.0] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-30.0,-0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-0.0] [-3.0, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-0.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-0.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [-0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-30.0,-0.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-0.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-0.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-30.0,-0.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc03e000000000000), f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-30.0,-0.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-5.0, -3.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [0.0,30.0] [3.0, 5.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [0.0,30.0] [3.0,infinity] = [0.0,10.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,30.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-3.0, 0.0] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,30.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-3.0, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,30.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,30.0] [0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,30.0] [-0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,30.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,30.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,30.0] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,30.0] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,30.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-5.0, -3.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-0.0,30.0] [3.0, 5.0] = [0.0,10.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))); // div [-0.0,30.0] [3.0,infinity] = [0.0,10.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,30.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-3.0, 0.0] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,30.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-3.0, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,30.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,30.0] [0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,30.0] [-0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,30.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,30.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,30.0] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,30.0] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x403e000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,30.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-5.0, -3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [3.0, 5.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-infinity, -3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [3.0,infinity] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-3.0, 0.0] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-3.0, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,0.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [-0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,0.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,0.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,0.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,0.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,0.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-5.0, -3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [3.0, 5.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-infinity, -3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [3.0,infinity] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,-0.0] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-3.0, 0.0] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-infinity,-0.0] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-3.0, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-0.0] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-infinity, 0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [-0.0, 3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-infinity,-0.0] [-infinity, -0.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-0.0] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-0.0] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-infinity,-0.0] [-0.0, infinity] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-infinity,-0.0] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-5.0, -3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [3.0, 5.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [3.0,infinity] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,infinity] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-3.0, 0.0] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [0.0,infinity] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-3.0, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,infinity] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [-0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [0.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,infinity] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [0.0,infinity] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [0.0,infinity] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc014000000000000), f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-5.0, -3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::from_bits(0x4014000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [3.0, 5.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x4008000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [3.0,infinity] = [0.0,infinity];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,infinity] [0.0,0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-3.0, 0.0] = [-infinity,0.0];
-    check_empty(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // div [-0.0,infinity] [-0.0,-0.0] = [empty];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-3.0, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,infinity] [-3.0, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [-0.0, 3.0] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // div [-0.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,infinity] [-infinity, 3.0] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0xc008000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,infinity] [-3.0, infinity] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // div [-0.0,infinity] [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY), iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // div [-0.0,infinity] [entire] = [entire];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0xbff0000000000000)), iv(f64::from_bits(0xc024000000000000), f64::from_bits(0xc008000000000000))], iv(f64::from_bits(0x3fb9999999999999), f64::from_bits(0x3fe5555555555556))); // div [-2.0,-1.0] [-10.0, -3.0] = [0X1.9999999999999P-4,0X1.5555555555556P-1];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0xbff0000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999))); // div [-2.0,-1.0] [0.0, 10.0] = [-infinity,-0X1.9999999999999P-4];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xc000000000000000), f64::from_bits(0xbff0000000000000)), iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999))); // div [-2.0,-1.0] [-0.0, 10.0] = [-infinity,-0X1.9999999999999P-4];
-    check(&mut failures, "div", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x4000000000000000)), iv(f64::from_bits(0x4024000000000000), f64::INFINITY)], iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0x3fc999999999999a))); // div [-1.0,2.0] [10.0,infinity] = [-0X1.999999999999AP-4,0X1.999999999999AP-3];
-    check(&mut failures, "div", &[iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000)), iv(f64::NEG_INFINITY, f64::from_bits(0xc024000000000000))], iv(f64::from_bits(0xbfd3333333333334), f64::from_bits(0x0000000000000000))); // div [1.0,3.0] [-infinity, -10.0] = [-0X1.3333333333334P-2,0.0];
-    check(&mut failures, "div", &[iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)), iv(f64::from_bits(0x3ff0000000000000), f64::from_bits(0x4008000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbfd5555555555555))); // div [-infinity,-1.0] [1.0, 3.0] = [-infinity,-0X1.5555555555555P-2];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-5.0, -3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [3.0, 5.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-infinity, -3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [3.0,infinity] = [entire];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [entire] [0.0,0.0] = [empty];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [entire] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-3.0, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-3.0, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-infinity, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-infinity, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [-0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [entire] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4008000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,-15.0] [-5.0, -3.0] = [3.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0xc008000000000000),
+        ),
+    ); // div [-30.0,-15.0] [3.0, 5.0] = [-10.0,-3.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,-15.0] [-infinity, -3.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-30.0,-15.0] [3.0,infinity] = [-10.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,-15.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [-30.0,-15.0] [-3.0, 0.0] = [5.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,-15.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [-30.0,-15.0] [-3.0, -0.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-15.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [-30.0,-15.0] [0.0, 3.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-15.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [-30.0,-15.0] [-0.0, 3.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-15.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-15.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-15.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-15.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-15.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0xc02e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-15.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,15.0] [-5.0, -3.0] = [-5.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // div [-30.0,15.0] [3.0, 5.0] = [-10.0,5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,15.0] [-infinity, -3.0] = [-5.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // div [-30.0,15.0] [3.0,infinity] = [-10.0,5.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,15.0] [0.0,0.0] = [empty];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,15.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-3.0, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-3.0, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-infinity, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-infinity, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [-0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x402e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,15.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0xc008000000000000),
+        ),
+    ); // div [15.0,30.0] [-5.0, -3.0] = [-10.0,-3.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x4008000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [15.0,30.0] [3.0, 5.0] = [3.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [15.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [15.0,30.0] [3.0,infinity] = [0.0,10.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [15.0,30.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [15.0,30.0] [-3.0, 0.0] = [-infinity,-5.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [15.0,30.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [15.0,30.0] [-3.0, -0.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,30.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [15.0,30.0] [0.0, 3.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [15.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [15.0,30.0] [-0.0, 3.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [15.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,30.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,30.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [15.0,30.0] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [15.0,30.0] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x402e000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,30.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-5.0, -3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [3.0, 5.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-infinity, -3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [3.0,infinity] = [0.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-3.0, 0.0] = [0.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-3.0, -0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-3.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [0.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-infinity, 0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-0.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-infinity, -0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-infinity, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-3.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [0.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [-0.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,0.0] [entire] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-5.0, -3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [3.0, 5.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-infinity, -3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [3.0,infinity] = [0.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,-0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-3.0, 0.0] = [0.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,-0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-3.0, -0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-3.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [0.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-infinity, 0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-0.0, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-infinity, -0.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-infinity, 3.0] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-3.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [0.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [-0.0, infinity] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,-0.0] [entire] = [0.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-5.0, -3.0] = [3.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+    ); // div [-infinity,-15.0] [3.0, 5.0] = [-infinity,-3.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-infinity, -3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-15.0] [3.0,infinity] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,-15.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-3.0, 0.0] = [5.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,-15.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-3.0, -0.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-15.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [-infinity,-15.0] [0.0, 3.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [-infinity,-15.0] [-0.0, 3.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-15.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-15.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-15.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-15.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-15.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc02e000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-15.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+    ); // div [-infinity,15.0] [-5.0, -3.0] = [-5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000)),
+    ); // div [-infinity,15.0] [3.0, 5.0] = [-infinity,5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+    ); // div [-infinity,15.0] [-infinity, -3.0] = [-5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000)),
+    ); // div [-infinity,15.0] [3.0,infinity] = [-infinity,5.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,15.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-3.0, 0.0] = [entire];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,15.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-3.0, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-infinity, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-infinity, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [-0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x402e000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,15.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000)),
+    ); // div [-15.0,infinity] [-5.0, -3.0] = [-infinity,5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+    ); // div [-15.0,infinity] [3.0, 5.0] = [-5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x4014000000000000)),
+    ); // div [-15.0,infinity] [-infinity, -3.0] = [-infinity,5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0xc014000000000000), f64::INFINITY),
+    ); // div [-15.0,infinity] [3.0,infinity] = [-5.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-15.0,infinity] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-3.0, 0.0] = [entire];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-15.0,infinity] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-3.0, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-infinity, 0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-0.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-infinity, -0.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [-0.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0xc02e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-15.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+    ); // div [15.0,infinity] [-5.0, -3.0] = [-infinity,-3.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [3.0, 5.0] = [3.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [15.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [3.0,infinity] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [15.0,infinity] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [15.0,infinity] [-3.0, 0.0] = [-infinity,-5.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [15.0,infinity] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xc014000000000000)),
+    ); // div [15.0,infinity] [-3.0, -0.0] = [-infinity,-5.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,infinity] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [0.0, 3.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [15.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x4014000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [-0.0, 3.0] = [5.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [15.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,infinity] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [15.0,infinity] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x402e000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [15.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,0.0] [-5.0, -3.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-30.0,0.0] [3.0, 5.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,0.0] [-infinity, -3.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-30.0,0.0] [3.0,infinity] = [-10.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,0.0] [-3.0, 0.0] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,0.0] [-3.0, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,0.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,0.0] [0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,0.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,0.0] [-0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,0.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,0.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,0.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,0.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,0.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,0.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,-0.0] [-5.0, -3.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-30.0,-0.0] [3.0, 5.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-30.0,-0.0] [-infinity, -3.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-30.0,-0.0] [3.0,infinity] = [-10.0,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,-0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-0.0] [-3.0, 0.0] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-30.0,-0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-0.0] [-3.0, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-0.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-0.0] [0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-0.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-0.0] [-0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-30.0,-0.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-0.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-0.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-0.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-30.0,-0.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc03e000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-30.0,-0.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,30.0] [-5.0, -3.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [0.0,30.0] [3.0, 5.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [0.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [0.0,30.0] [3.0,infinity] = [0.0,10.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,30.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,30.0] [-3.0, 0.0] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,30.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,30.0] [-3.0, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,30.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,30.0] [0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,30.0] [-0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,30.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,30.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,30.0] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,30.0] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,30.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,30.0] [-5.0, -3.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-0.0,30.0] [3.0, 5.0] = [0.0,10.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [-0.0,30.0] [-infinity, -3.0] = [-10.0,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        ),
+    ); // div [-0.0,30.0] [3.0,infinity] = [0.0,10.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,30.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,30.0] [-3.0, 0.0] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,30.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,30.0] [-3.0, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,30.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,30.0] [0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,30.0] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,30.0] [-0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,30.0] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,30.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,30.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,30.0] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,30.0] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x403e000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,30.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-5.0, -3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [3.0, 5.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-infinity, -3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [3.0,infinity] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-3.0, 0.0] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-3.0, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,0.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [-0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,0.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,0.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,0.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,0.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,0.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-5.0, -3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [3.0, 5.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-infinity, -3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [3.0,infinity] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,-0.0] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-3.0, 0.0] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-infinity,-0.0] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-3.0, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-0.0] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-infinity, 0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [-0.0, 3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-infinity,-0.0] [-infinity, -0.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-0.0] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-0.0] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-infinity,-0.0] [-0.0, infinity] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-infinity,-0.0] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-5.0, -3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [3.0, 5.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [3.0,infinity] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,infinity] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-3.0, 0.0] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [0.0,infinity] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-3.0, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,infinity] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [-0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [0.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,infinity] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [0.0,infinity] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [0.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc014000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-5.0, -3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x4008000000000000),
+                f64::from_bits(0x4014000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [3.0, 5.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-infinity, -3.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x4008000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [3.0,infinity] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,infinity] [0.0,0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-3.0, 0.0] = [-infinity,0.0];
+    check_empty(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+    ); // div [-0.0,infinity] [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x0000000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-3.0, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0xc008000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,infinity] [-3.0, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [-0.0, 3.0] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // div [-0.0,infinity] [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::from_bits(0x4008000000000000)),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,infinity] [-infinity, 3.0] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0xc008000000000000), f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,infinity] [-3.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+        ],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // div [-0.0,infinity] [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+            iv(f64::NEG_INFINITY, f64::INFINITY),
+        ],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // div [-0.0,infinity] [entire] = [entire];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc000000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+            iv(
+                f64::from_bits(0xc024000000000000),
+                f64::from_bits(0xc008000000000000),
+            ),
+        ],
+        iv(
+            f64::from_bits(0x3fb9999999999999),
+            f64::from_bits(0x3fe5555555555556),
+        ),
+    ); // div [-2.0,-1.0] [-10.0, -3.0] = [0X1.9999999999999P-4,0X1.5555555555556P-1];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc000000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4024000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999)),
+    ); // div [-2.0,-1.0] [0.0, 10.0] = [-infinity,-0X1.9999999999999P-4];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xc000000000000000),
+                f64::from_bits(0xbff0000000000000),
+            ),
+            iv(
+                f64::from_bits(0x0000000000000000),
+                f64::from_bits(0x4024000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999)),
+    ); // div [-2.0,-1.0] [-0.0, 10.0] = [-infinity,-0X1.9999999999999P-4];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0xbff0000000000000),
+                f64::from_bits(0x4000000000000000),
+            ),
+            iv(f64::from_bits(0x4024000000000000), f64::INFINITY),
+        ],
+        iv(
+            f64::from_bits(0xbfb999999999999a),
+            f64::from_bits(0x3fc999999999999a),
+        ),
+    ); // div [-1.0,2.0] [10.0,infinity] = [-0X1.999999999999AP-4,0X1.999999999999AP-3];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+            iv(f64::NEG_INFINITY, f64::from_bits(0xc024000000000000)),
+        ],
+        iv(
+            f64::from_bits(0xbfd3333333333334),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // div [1.0,3.0] [-infinity, -10.0] = [-0X1.3333333333334P-2,0.0];
+    check(
+        &mut failures,
+        "div",
+        &[
+            iv(f64::NEG_INFINITY, f64::from_bits(0xbff0000000000000)),
+            iv(
+                f64::from_bits(0x3ff0000000000000),
+                f64::from_bits(0x4008000000000000),
+            ),
+        ],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbfd5555555555555)),
+    ); // div [-infinity,-1.0] [1.0, 3.0] = [-infinity,-0X1.5555555555555P-2];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_recip_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "recip", &[iv(f64::from_bits(0xc049000000000000), f64::from_bits(0xc024000000000000))], iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0xbf947ae147ae147a))); // recip [-50.0, -10.0] = [-0X1.999999999999AP-4,-0X1.47AE147AE147AP-6];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x4024000000000000), f64::from_bits(0x4049000000000000))], iv(f64::from_bits(0x3f947ae147ae147a), f64::from_bits(0x3fb999999999999a))); // recip [10.0, 50.0] = [0X1.47AE147AE147AP-6,0X1.999999999999AP-4];
-    check(&mut failures, "recip", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc024000000000000))], iv(f64::from_bits(0xbfb999999999999a), f64::from_bits(0x0000000000000000))); // recip [-infinity, -10.0] = [-0X1.999999999999AP-4,0.0];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x4024000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fb999999999999a))); // recip [10.0,infinity] = [0.0,0X1.999999999999AP-4];
-    check_empty(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // recip [0.0,0.0] = [empty];
-    check_empty(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x0000000000000000))]); // recip [-0.0,-0.0] = [empty];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999))); // recip [-10.0, 0.0] = [-infinity,-0X1.9999999999999P-4];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999))); // recip [-10.0, -0.0] = [-infinity,-0X1.9999999999999P-4];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0xc024000000000000), f64::from_bits(0x4024000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // recip [-10.0, 10.0] = [entire];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))], iv(f64::from_bits(0x3fb9999999999999), f64::INFINITY)); // recip [0.0, 10.0] = [0X1.9999999999999P-4,infinity];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4024000000000000))], iv(f64::from_bits(0x3fb9999999999999), f64::INFINITY)); // recip [-0.0, 10.0] = [0X1.9999999999999P-4,infinity];
-    check(&mut failures, "recip", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // recip [-infinity, 0.0] = [-infinity,0.0];
-    check(&mut failures, "recip", &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))], iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))); // recip [-infinity, -0.0] = [-infinity,0.0];
-    check(&mut failures, "recip", &[iv(f64::NEG_INFINITY, f64::from_bits(0x4024000000000000))], iv(f64::NEG_INFINITY, f64::INFINITY)); // recip [-infinity, 10.0] = [entire];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0xc024000000000000), f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // recip [-10.0, infinity] = [entire];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // recip [0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "recip", &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // recip [-0.0, infinity] = [0.0,infinity];
-    check(&mut failures, "recip", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::NEG_INFINITY, f64::INFINITY)); // recip [entire] = [entire];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0xc049000000000000),
+            f64::from_bits(0xc024000000000000),
+        )],
+        iv(
+            f64::from_bits(0xbfb999999999999a),
+            f64::from_bits(0xbf947ae147ae147a),
+        ),
+    ); // recip [-50.0, -10.0] = [-0X1.999999999999AP-4,-0X1.47AE147AE147AP-6];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0x4024000000000000),
+            f64::from_bits(0x4049000000000000),
+        )],
+        iv(
+            f64::from_bits(0x3f947ae147ae147a),
+            f64::from_bits(0x3fb999999999999a),
+        ),
+    ); // recip [10.0, 50.0] = [0X1.47AE147AE147AP-6,0X1.999999999999AP-4];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0xc024000000000000))],
+        iv(
+            f64::from_bits(0xbfb999999999999a),
+            f64::from_bits(0x0000000000000000),
+        ),
+    ); // recip [-infinity, -10.0] = [-0X1.999999999999AP-4,0.0];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::from_bits(0x4024000000000000), f64::INFINITY)],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fb999999999999a),
+        ),
+    ); // recip [10.0,infinity] = [0.0,0X1.999999999999AP-4];
+    check_empty(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+    ); // recip [0.0,0.0] = [empty];
+    check_empty(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+    ); // recip [-0.0,-0.0] = [empty];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999)),
+    ); // recip [-10.0, 0.0] = [-infinity,-0X1.9999999999999P-4];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(f64::NEG_INFINITY, f64::from_bits(0xbfb9999999999999)),
+    ); // recip [-10.0, -0.0] = [-infinity,-0X1.9999999999999P-4];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0xc024000000000000),
+            f64::from_bits(0x4024000000000000),
+        )],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // recip [-10.0, 10.0] = [entire];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        )],
+        iv(f64::from_bits(0x3fb9999999999999), f64::INFINITY),
+    ); // recip [0.0, 10.0] = [0X1.9999999999999P-4,infinity];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4024000000000000),
+        )],
+        iv(f64::from_bits(0x3fb9999999999999), f64::INFINITY),
+    ); // recip [-0.0, 10.0] = [0X1.9999999999999P-4,infinity];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // recip [-infinity, 0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000))],
+        iv(f64::NEG_INFINITY, f64::from_bits(0x0000000000000000)),
+    ); // recip [-infinity, -0.0] = [-infinity,0.0];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x4024000000000000))],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // recip [-infinity, 10.0] = [entire];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::from_bits(0xc024000000000000), f64::INFINITY)],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // recip [-10.0, infinity] = [entire];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // recip [0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::from_bits(0x0000000000000000), f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // recip [-0.0, infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "recip",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::NEG_INFINITY, f64::INFINITY),
+    ); // recip [entire] = [entire];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_sqr_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "sqr", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // sqr [entire] = [0.0,infinity];
-    check(&mut failures, "sqr", &[iv(f64::NEG_INFINITY, f64::from_bits(0x8000000000000001))], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // sqr [-infinity,-0x0.0000000000001p-1022] = [0.0,infinity];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqr [-1.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqr [0.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqr [-0.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4008000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4039000000000000))); // sqr [-5.0,3.0] = [0.0,25.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4039000000000000))); // sqr [-5.0,0.0] = [0.0,25.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4039000000000000))); // sqr [-5.0,-0.0] = [0.0,25.0];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x3f847ae147ae147b), f64::from_bits(0x3f847ae147ae147c))); // sqr [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.47AE147AE147BP-7,0X1.47AE147AE147CP-7];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x400fffffffffffe1))); // sqr [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [0.0,0X1.FFFFFFFFFFFE1P+1];
-    check(&mut failures, "sqr", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0xbffffffffffffff0))], iv(f64::from_bits(0x400fffffffffffe0), f64::from_bits(0x400fffffffffffe1))); // sqr [-0X1.FFFFFFFFFFFFP+0,-0X1.FFFFFFFFFFFFP+0] = [0X1.FFFFFFFFFFFEP+1,0X1.FFFFFFFFFFFE1P+1];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // sqr [entire] = [0.0,infinity];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x8000000000000001))],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // sqr [-infinity,-0x0.0000000000001p-1022] = [0.0,infinity];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xbff0000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqr [-1.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqr [0.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqr [-0.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x4008000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4039000000000000),
+        ),
+    ); // sqr [-5.0,3.0] = [0.0,25.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4039000000000000),
+        ),
+    ); // sqr [-5.0,0.0] = [0.0,25.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4039000000000000),
+        ),
+    ); // sqr [-5.0,-0.0] = [0.0,25.0];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0x3fb999999999999a),
+            f64::from_bits(0x3fb999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x3f847ae147ae147b),
+            f64::from_bits(0x3f847ae147ae147c),
+        ),
+    ); // sqr [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.47AE147AE147BP-7,0X1.47AE147AE147CP-7];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xbffffffffffffff0),
+            f64::from_bits(0x3fb999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x400fffffffffffe1),
+        ),
+    ); // sqr [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [0.0,0X1.FFFFFFFFFFFE1P+1];
+    check(
+        &mut failures,
+        "sqr",
+        &[iv(
+            f64::from_bits(0xbffffffffffffff0),
+            f64::from_bits(0xbffffffffffffff0),
+        )],
+        iv(
+            f64::from_bits(0x400fffffffffffe0),
+            f64::from_bits(0x400fffffffffffe1),
+        ),
+    ); // sqr [-0X1.FFFFFFFFFFFFP+0,-0X1.FFFFFFFFFFFFP+0] = [0X1.FFFFFFFFFFFEP+1,0X1.FFFFFFFFFFFE1P+1];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_sqrt_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "sqrt", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // sqrt [entire] = [0.0,infinity];
-    check_empty(&mut failures, "sqrt", &[iv(f64::NEG_INFINITY, f64::from_bits(0x8000000000000001))]); // sqrt [-infinity,-0x0.0000000000001p-1022] = [empty];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0xbff0000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqrt [-1.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqrt [0.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff0000000000000))); // sqrt [-0.0,1.0] = [0.0,1.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0xc014000000000000), f64::from_bits(0x4039000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4014000000000000))); // sqrt [-5.0,25.0] = [0.0,5.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4039000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4014000000000000))); // sqrt [0.0,25.0] = [0.0,5.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4039000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4014000000000000))); // sqrt [-0.0,25.0] = [0.0,5.0];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0xc014000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // sqrt [-5.0,infinity] = [0.0,infinity];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x3fd43d136248490f), f64::from_bits(0x3fd43d1362484910))); // sqrt [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.43D136248490FP-2,0X1.43D136248491P-2];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0xbffffffffffffff0), f64::from_bits(0x3fb999999999999a))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fd43d1362484910))); // sqrt [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [0.0,0X1.43D136248491P-2];
-    check(&mut failures, "sqrt", &[iv(f64::from_bits(0x3fb999999999999a), f64::from_bits(0x3ffffffffffffff0))], iv(f64::from_bits(0x3fd43d136248490f), f64::from_bits(0x3ff6a09e667f3bc7))); // sqrt [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] = [0X1.43D136248490FP-2,0X1.6A09E667F3BC7P+0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // sqrt [entire] = [0.0,infinity];
+    check_empty(
+        &mut failures,
+        "sqrt",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0x8000000000000001))],
+    ); // sqrt [-infinity,-0x0.0000000000001p-1022] = [empty];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0xbff0000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqrt [-1.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqrt [0.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff0000000000000),
+        ),
+    ); // sqrt [-0.0,1.0] = [0.0,1.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0xc014000000000000),
+            f64::from_bits(0x4039000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // sqrt [-5.0,25.0] = [0.0,5.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4039000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // sqrt [0.0,25.0] = [0.0,5.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4039000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4014000000000000),
+        ),
+    ); // sqrt [-0.0,25.0] = [0.0,5.0];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(f64::from_bits(0xc014000000000000), f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // sqrt [-5.0,infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x3fb999999999999a),
+            f64::from_bits(0x3fb999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x3fd43d136248490f),
+            f64::from_bits(0x3fd43d1362484910),
+        ),
+    ); // sqrt [0X1.999999999999AP-4,0X1.999999999999AP-4] = [0X1.43D136248490FP-2,0X1.43D136248491P-2];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0xbffffffffffffff0),
+            f64::from_bits(0x3fb999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fd43d1362484910),
+        ),
+    ); // sqrt [-0X1.FFFFFFFFFFFFP+0,0X1.999999999999AP-4] = [0.0,0X1.43D136248491P-2];
+    check(
+        &mut failures,
+        "sqrt",
+        &[iv(
+            f64::from_bits(0x3fb999999999999a),
+            f64::from_bits(0x3ffffffffffffff0),
+        )],
+        iv(
+            f64::from_bits(0x3fd43d136248490f),
+            f64::from_bits(0x3ff6a09e667f3bc7),
+        ),
+    ); // sqrt [0X1.999999999999AP-4,0X1.FFFFFFFFFFFFP+0] = [0X1.43D136248490FP-2,0X1.6A09E667F3BC7P+0];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
 fn minimal_abs_test() {
     let mut failures = Vec::new();
-    check(&mut failures, "abs", &[iv(f64::NEG_INFINITY, f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // abs [entire] = [0.0,infinity];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0x3ff1999999999999), f64::from_bits(0x4000cccccccccccd))], iv(f64::from_bits(0x3ff1999999999999), f64::from_bits(0x4000cccccccccccd))); // abs [1.1,2.1] = [1.1,2.1];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbff199999999999a), f64::from_bits(0x4000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x4000000000000000))); // abs [-1.1,2.0] = [0.0,2.0];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbff199999999999a), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff199999999999a))); // abs [-1.1,0.0] = [0.0,1.1];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbff199999999999a), f64::from_bits(0x0000000000000000))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ff199999999999a))); // abs [-1.1,-0.0] = [0.0,1.1];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbff199999999999a), f64::from_bits(0xbfd9999999999999))], iv(f64::from_bits(0x3fd9999999999999), f64::from_bits(0x3ff199999999999a))); // abs [-1.1,-0.4] = [0.4,1.1];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbffe666666666667), f64::from_bits(0x3fc999999999999a))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3ffe666666666667))); // abs [-1.9,0.2] = [0.0,1.9];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fc999999999999a))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fc999999999999a))); // abs [0.0,0.2] = [0.0,0.2];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fc999999999999a))], iv(f64::from_bits(0x0000000000000000), f64::from_bits(0x3fc999999999999a))); // abs [-0.0,0.2] = [0.0,0.2];
-    check(&mut failures, "abs", &[iv(f64::from_bits(0xbff8000000000000), f64::INFINITY)], iv(f64::from_bits(0x0000000000000000), f64::INFINITY)); // abs [-1.5,infinity] = [0.0,infinity];
-    check(&mut failures, "abs", &[iv(f64::NEG_INFINITY, f64::from_bits(0xc001999999999999))], iv(f64::from_bits(0x4001999999999999), f64::INFINITY)); // abs [-infinity,-2.2] = [2.2,infinity];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(f64::NEG_INFINITY, f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // abs [entire] = [0.0,infinity];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0x3ff1999999999999),
+            f64::from_bits(0x4000cccccccccccd),
+        )],
+        iv(
+            f64::from_bits(0x3ff1999999999999),
+            f64::from_bits(0x4000cccccccccccd),
+        ),
+    ); // abs [1.1,2.1] = [1.1,2.1];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0xbff199999999999a),
+            f64::from_bits(0x4000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x4000000000000000),
+        ),
+    ); // abs [-1.1,2.0] = [0.0,2.0];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0xbff199999999999a),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff199999999999a),
+        ),
+    ); // abs [-1.1,0.0] = [0.0,1.1];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0xbff199999999999a),
+            f64::from_bits(0x0000000000000000),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ff199999999999a),
+        ),
+    ); // abs [-1.1,-0.0] = [0.0,1.1];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0xbff199999999999a),
+            f64::from_bits(0xbfd9999999999999),
+        )],
+        iv(
+            f64::from_bits(0x3fd9999999999999),
+            f64::from_bits(0x3ff199999999999a),
+        ),
+    ); // abs [-1.1,-0.4] = [0.4,1.1];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0xbffe666666666667),
+            f64::from_bits(0x3fc999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3ffe666666666667),
+        ),
+    ); // abs [-1.9,0.2] = [0.0,1.9];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fc999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fc999999999999a),
+        ),
+    ); // abs [0.0,0.2] = [0.0,0.2];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fc999999999999a),
+        )],
+        iv(
+            f64::from_bits(0x0000000000000000),
+            f64::from_bits(0x3fc999999999999a),
+        ),
+    ); // abs [-0.0,0.2] = [0.0,0.2];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(f64::from_bits(0xbff8000000000000), f64::INFINITY)],
+        iv(f64::from_bits(0x0000000000000000), f64::INFINITY),
+    ); // abs [-1.5,infinity] = [0.0,infinity];
+    check(
+        &mut failures,
+        "abs",
+        &[iv(f64::NEG_INFINITY, f64::from_bits(0xc001999999999999))],
+        iv(f64::from_bits(0x4001999999999999), f64::INFINITY),
+    ); // abs [-infinity,-2.2] = [2.2,infinity];
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

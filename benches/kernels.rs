@@ -1,0 +1,93 @@
+//! Kernel timings: interval add/mul, interval matrix products, 4x4 expm.
+//!
+//! Run with `cargo bench`. Inputs are seeded random matrices with entries of
+//! order one and relative radii of 1e-3, so ||A|| is about 1 to 2.
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use ivexpm::{expm, expm_batch, Interval, IntervalMatrix, Method, Options};
+use nalgebra::DMatrix;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::hint::black_box;
+
+fn random_matrix(rng: &mut StdRng, n: usize, scale: f64) -> IntervalMatrix {
+    let mid = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0) * scale);
+    let rad = mid.map(|x| 1e-3 * x.abs());
+    IntervalMatrix::new(&(&mid - &rad), &(&mid + &rad)).unwrap()
+}
+
+fn intervals(c: &mut Criterion) {
+    let mut rng = StdRng::seed_from_u64(1);
+    let xs: Vec<Interval> = (0..1024)
+        .map(|_| {
+            let a: f64 = rng.random_range(-10.0..10.0);
+            Interval::new(a, a + rng.random_range(0.0..1.0)).unwrap()
+        })
+        .collect();
+    let mut g = c.benchmark_group("interval");
+    g.throughput(Throughput::Elements(1024));
+    g.bench_function("add x1024", |b| {
+        b.iter(|| xs.iter().fold(Interval::ZERO, |acc, &x| acc + black_box(x)))
+    });
+    g.bench_function("mul x1024", |b| {
+        b.iter(|| {
+            xs.windows(2)
+                .map(|w| black_box(w[0]) * black_box(w[1]))
+                .fold(0.0, |s, z| s + z.hi())
+        })
+    });
+    g.finish();
+}
+
+fn products(c: &mut Criterion) {
+    let mut rng = StdRng::seed_from_u64(2);
+    let mut g = c.benchmark_group("matmul");
+    for n in [4, 32] {
+        let a = random_matrix(&mut rng, n, 1.0);
+        let b = random_matrix(&mut rng, n, 1.0);
+        g.bench_function(format!("{n}x{n}"), |bch| {
+            bch.iter(|| black_box(&a).mul(black_box(&b)).unwrap())
+        });
+    }
+    let a = random_matrix(&mut rng, 4, 1.0);
+    g.bench_function("exact square 4x4", |bch| {
+        bch.iter(|| black_box(&a).square().unwrap())
+    });
+    g.finish();
+}
+
+fn exponentials(c: &mut Criterion) {
+    let mut rng = StdRng::seed_from_u64(3);
+    let a = random_matrix(&mut rng, 4, 0.5);
+    let point = IntervalMatrix::point(&a.as_matrix().map(|x| x.mid())).unwrap();
+    let mut g = c.benchmark_group("expm 4x4");
+    for m in [Method::Taylor, Method::Horner, Method::ScalingSquaring] {
+        g.bench_function(m.name(), |b| {
+            b.iter(|| expm(black_box(&a), 1.0, m, Options::default()).unwrap())
+        });
+    }
+    g.bench_function("scaling_squaring point", |b| {
+        b.iter(|| {
+            expm(
+                black_box(&point),
+                1.0,
+                Method::ScalingSquaring,
+                Options::default(),
+            )
+            .unwrap()
+        })
+    });
+    let batch: Vec<IntervalMatrix> = (0..1000).map(|_| random_matrix(&mut rng, 4, 0.5)).collect();
+    g.throughput(Throughput::Elements(1000));
+    g.bench_function("scaling_squaring batch of 1000", |b| {
+        b.iter_batched(
+            || batch.clone(),
+            |mats| expm_batch(&mats, &[1.0], Method::ScalingSquaring, Options::default()).unwrap(),
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, intervals, products, exponentials);
+criterion_main!(benches);

@@ -1,0 +1,45 @@
+"""High-precision reference values for the tests (mpmath, >= 30 correct digits)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mpmath
+from mpmath import mp, mpf
+
+
+def _matmul(a: list[list[mpf]], b: list[list[mpf]]) -> list[list[mpf]]:
+    n, k, p = len(a), len(b), len(b[0])
+    bt = [[b[r][c] for r in range(k)] for c in range(p)]
+    return [[mpmath.fsum(x * y for x, y in zip(a[i], bt[j])) for j in range(p)] for i in range(n)]
+
+
+def expm_mp(m: Sequence[Sequence[float]], t: float, digits: int = 32) -> list[list[mpf]]:
+    """exp(M t) for a point matrix, correct to about ``digits`` significant digits
+    relative to the largest intermediate, which the working precision covers.
+
+    Scaling and squaring with a Taylor series at raised precision: the extra
+    digits absorb the cancellation of up to ``e^||M t||`` in the squarings.
+    """
+    n = len(m)
+    norm = max(sum(abs(float(x)) for x in row) for row in m) * abs(t)
+    extra = int(0.5 * norm) + 12
+    with mp.workdps(digits + extra):
+        a = [[mpf(m[i][j]) * mpf(t) for j in range(n)] for i in range(n)]
+        s = 0
+        while norm / 2**s > 0.5:
+            s += 1
+        scale = mpf(2) ** (-s)
+        x = [[v * scale for v in row] for row in a]
+        eye = [[mpf(1) if i == j else mpf(0) for j in range(n)] for i in range(n)]
+        e = [row[:] for row in eye]
+        term = [row[:] for row in eye]
+        tol = mpf(10) ** (-(digits + extra + 5))
+        for k in range(1, 200):
+            term = [[v / k for v in row] for row in _matmul(term, x)]
+            e = [[e[i][j] + term[i][j] for j in range(n)] for i in range(n)]
+            if max(abs(v) for row in term for v in row) < tol:
+                break
+        for _ in range(s):
+            e = _matmul(e, e)
+        return [[+v for v in row] for row in e]

@@ -1,0 +1,105 @@
+"""The scalar Interval against exact rational arithmetic."""
+
+from __future__ import annotations
+
+import math
+import pickle
+from fractions import Fraction
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ivexpm import Interval
+
+floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+def is_down(lo: float, x: Fraction) -> bool:
+    if lo == -math.inf:
+        return x < Fraction(-1.7976931348623157e308)
+    up = math.nextafter(lo, math.inf)
+    return Fraction(lo) <= x and (up == math.inf or x < Fraction(up))
+
+
+def is_up(hi: float, x: Fraction) -> bool:
+    if hi == math.inf:
+        return x > Fraction(1.7976931348623157e308)
+    down = math.nextafter(hi, -math.inf)
+    return Fraction(hi) >= x and (down == -math.inf or x > Fraction(down))
+
+
+@settings(max_examples=2000)
+@given(floats, floats)
+def test_point_operations_are_exactly_rounded(a: float, b: float) -> None:
+    x, y = Interval(a), Interval(b)
+    for op, exact in (
+        (x + y, Fraction(a) + Fraction(b)),
+        (x - y, Fraction(a) - Fraction(b)),
+        (x * y, Fraction(a) * Fraction(b)),
+    ):
+        assert is_down(op.lo, exact) and is_up(op.hi, exact)
+    if b != 0:
+        q = x / y
+        exact = Fraction(a) / Fraction(b)
+        assert is_down(q.lo, exact) and is_up(q.hi, exact)
+
+
+@settings(max_examples=1000)
+@given(floats, floats, floats)
+def test_mixed_float_operands(a: float, b: float, c: float) -> None:
+    lo, hi = min(a, b), max(a, b)
+    x = Interval(lo, hi)
+    s = x + c
+    assert is_down(s.lo, Fraction(lo) + Fraction(c)) and is_up(s.hi, Fraction(hi) + Fraction(c))
+    r = c - x
+    assert is_down(r.lo, Fraction(c) - Fraction(hi)) and is_up(r.hi, Fraction(c) - Fraction(lo))
+
+
+def test_api_and_examples() -> None:
+    x = Interval(1, 2)
+    assert (x.lo, x.hi, x.mid, x.rad) == (1.0, 2.0, 1.5, 0.5)
+    assert Interval(-2, 1).sqr() == Interval(0, 4)
+    assert Interval(4, 9).sqrt() == Interval(2, 3)
+    assert Interval(-3, 1).abs() == Interval(0, 3)
+    assert abs(Interval(-3, -1)) == Interval(1, 3)
+    assert 1.5 in x and 3 not in x
+    assert Interval(1, 2) / Interval(0, 1) == Interval(1, math.inf)
+    assert Interval(1, 2) / Interval(-1, 1) == Interval(-math.inf, math.inf)
+    assert repr(Interval(0.5, 1)) == "Interval(0.5, 1.0)"
+    assert pickle.loads(pickle.dumps(x)) == x
+    tenth = Interval(1) / 10
+    assert tenth.lo < Fraction(1, 10) < tenth.hi
+
+
+def test_integers_beyond_2_53_are_enclosed() -> None:
+    big = 2**60 + 1
+    s = Interval(0) + big
+    assert Fraction(s.lo) <= big <= Fraction(s.hi)
+
+
+@pytest.mark.parametrize(
+    "args, kind, words",
+    [
+        ((float("nan"),), ValueError, "NaN"),
+        ((1.0, float("nan")), ValueError, "NaN"),
+        ((2.0, 1.0), ValueError, "invalid bounds"),
+        ((math.inf, math.inf), ValueError, "invalid bounds"),
+        (("1",), TypeError, "lo must be a real number"),
+        ((1.0, "2"), TypeError, "hi must be a real number"),
+    ],
+)
+def test_bad_construction(args: tuple[object, ...], kind: type[Exception], words: str) -> None:
+    with pytest.raises(kind, match=words):
+        Interval(*args)  # type: ignore[arg-type]
+
+
+def test_empty_results_raise_value_error() -> None:
+    with pytest.raises(ValueError, match="empty"):
+        Interval(-2, -1).sqrt()
+    with pytest.raises(ValueError, match="empty"):
+        Interval(1, 2) / Interval(0)
+    with pytest.raises(ValueError, match="empty"):
+        Interval(0, 1).intersection(Interval(2, 3))
+    with pytest.raises(TypeError):
+        Interval(1) + "a"  # type: ignore[operator]
