@@ -122,6 +122,23 @@ fn split(q: f64, side: Ordering) -> (f64, f64) {
     }
 }
 
+/// `p` moved one float toward -inf when `down` is set, without a branch.
+/// `p` must be finite and nonzero when `down` is set (true on every fast path).
+#[inline(always)]
+fn step_down_if(p: f64, down: bool) -> f64 {
+    let bits = p.to_bits() as i64;
+    let step = down as i64;
+    // Positive floats step down by decrementing their bits, negative ones by incrementing.
+    let sign = bits >> 63; // 0 or -1
+    f64::from_bits((bits - step + 2 * (step & sign)) as u64)
+}
+
+/// `p` moved one float toward +inf when `up` is set, without a branch.
+#[inline(always)]
+fn step_up_if(p: f64, up: bool) -> f64 {
+    -step_down_if(-p, up)
+}
+
 #[inline]
 fn sign_of(x: f64) -> Ordering {
     x.partial_cmp(&0.0).unwrap_or(Ordering::Equal)
@@ -164,11 +181,7 @@ pub fn add_round(a: f64, b: f64) -> (f64, f64) {
 pub fn add_down(a: f64, b: f64) -> f64 {
     let s = a + b;
     if s.is_finite() {
-        if two_sum_err(a, b, s) < 0.0 {
-            s.next_down()
-        } else {
-            s
-        }
+        step_down_if(s, two_sum_err(a, b, s) < 0.0)
     } else {
         add_round(a, b).0
     }
@@ -179,11 +192,7 @@ pub fn add_down(a: f64, b: f64) -> f64 {
 pub fn add_up(a: f64, b: f64) -> f64 {
     let s = a + b;
     if s.is_finite() {
-        if two_sum_err(a, b, s) > 0.0 {
-            s.next_up()
-        } else {
-            s
-        }
+        step_up_if(s, two_sum_err(a, b, s) > 0.0)
     } else {
         add_round(a, b).1
     }
@@ -224,11 +233,7 @@ pub fn mul_round(a: f64, b: f64) -> (f64, f64) {
 pub fn mul_down(a: f64, b: f64) -> f64 {
     let p = a * b;
     if p.is_finite() && p.abs() >= TINY {
-        if a.mul_add(b, -p) < 0.0 {
-            p.next_down()
-        } else {
-            p
-        }
+        step_down_if(p, a.mul_add(b, -p) < 0.0)
     } else {
         mul_round(a, b).0
     }
@@ -239,11 +244,7 @@ pub fn mul_down(a: f64, b: f64) -> f64 {
 pub fn mul_up(a: f64, b: f64) -> f64 {
     let p = a * b;
     if p.is_finite() && p.abs() >= TINY {
-        if a.mul_add(b, -p) > 0.0 {
-            p.next_up()
-        } else {
-            p
-        }
+        step_up_if(p, a.mul_add(b, -p) > 0.0)
     } else {
         mul_round(a, b).1
     }
