@@ -441,7 +441,7 @@ impl Neg for Interval {
 
 impl Add for Interval {
     type Output = Interval;
-    #[inline]
+    #[inline(always)]
     fn add(self, rhs: Interval) -> Interval {
         Interval {
             lo: round::add_down(self.lo, rhs.lo),
@@ -464,7 +464,7 @@ impl Sub for Interval {
 impl Mul for Interval {
     type Output = Interval;
     /// The product range, with the IEEE 1788 convention `[0, 0] * entire = [0, 0]`.
-    #[inline]
+    #[inline(always)]
     fn mul(self, rhs: Interval) -> Interval {
         use round::{mul_down as d, mul_up as u};
         let (a1, a2) = (self.lo, self.hi);

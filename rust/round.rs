@@ -145,7 +145,7 @@ fn sign_of(x: f64) -> Ordering {
 }
 
 /// The exact error `a + b - s` of `s = RN(a + b)` (Knuth's TwoSum), for finite `s`.
-#[inline]
+#[inline(always)]
 fn two_sum_err(a: f64, b: f64, s: f64) -> f64 {
     let bb = s - a;
     let e = (a - (s - bb)) + (b - bb);
@@ -177,7 +177,7 @@ pub fn add_round(a: f64, b: f64) -> (f64, f64) {
 }
 
 /// `a + b` rounded toward -inf.
-#[inline]
+#[inline(always)]
 pub fn add_down(a: f64, b: f64) -> f64 {
     let s = a + b;
     if s.is_finite() {
@@ -188,7 +188,7 @@ pub fn add_down(a: f64, b: f64) -> f64 {
 }
 
 /// `a + b` rounded toward +inf.
-#[inline]
+#[inline(always)]
 pub fn add_up(a: f64, b: f64) -> f64 {
     let s = a + b;
     if s.is_finite() {
@@ -199,13 +199,13 @@ pub fn add_up(a: f64, b: f64) -> f64 {
 }
 
 /// `a - b` rounded toward -inf.
-#[inline]
+#[inline(always)]
 pub fn sub_down(a: f64, b: f64) -> f64 {
     add_down(a, -b)
 }
 
 /// `a - b` rounded toward +inf.
-#[inline]
+#[inline(always)]
 pub fn sub_up(a: f64, b: f64) -> f64 {
     add_up(a, -b)
 }
@@ -229,7 +229,7 @@ pub fn mul_round(a: f64, b: f64) -> (f64, f64) {
 }
 
 /// `a * b` rounded toward -inf, with `0 * inf = 0`.
-#[inline]
+#[inline(always)]
 pub fn mul_down(a: f64, b: f64) -> f64 {
     let p = a * b;
     if p.is_finite() && p.abs() >= TINY {
@@ -240,7 +240,7 @@ pub fn mul_down(a: f64, b: f64) -> f64 {
 }
 
 /// `a * b` rounded toward +inf, with `0 * inf = 0`.
-#[inline]
+#[inline(always)]
 pub fn mul_up(a: f64, b: f64) -> f64 {
     let p = a * b;
     if p.is_finite() && p.abs() >= TINY {
