@@ -411,7 +411,7 @@ impl Interval {
     }
 
     /// `self / c` for a finite nonzero float `c`.
-    #[inline]
+    #[inline(always)]
     pub fn div_scalar(self, c: f64) -> Interval {
         debug_assert!(c != 0.0 && c.is_finite());
         if c > 0.0 {
@@ -452,7 +452,7 @@ impl Add for Interval {
 
 impl Sub for Interval {
     type Output = Interval;
-    #[inline]
+    #[inline(always)]
     fn sub(self, rhs: Interval) -> Interval {
         Interval {
             lo: round::sub_down(self.lo, rhs.hi),

@@ -14,6 +14,8 @@
 //! Every result is an over-approximation of the exact set. The crate knows
 //! nothing about Python: the bindings live behind the `python` feature.
 
+#[macro_use]
+mod dispatch;
 pub mod error;
 pub mod expm;
 pub mod interval;

@@ -233,49 +233,9 @@ impl IntervalMatrix {
     }
 }
 
-/// Runs a kernel compiled with hardware FMA when the CPU has it.
-///
-/// The error-free product needs `fma`; on baseline x86-64 `f64::mul_add` is a
-/// software routine. Wheels are built for the baseline, so the FMA variant is
-/// chosen at run time (not with `-C target-cpu=native`).
-macro_rules! dispatch_fma {
-    ($generic:ident, $fma:ident, ($($arg:ident: $ty:ty),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "fma")]
-        fn $fma($($arg: $ty),*) {
-            $generic($($arg),*)
-        }
-
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports FMA, as checked on the line above.
-            return unsafe { $fma($($arg),*) };
-        }
-        $generic($($arg),*)
-    }};
-}
-
+fma_dispatched! {
 /// `out = a * b` for column-major `a` (n x k) and `b` (k x p).
-pub(crate) fn mul_into(
-    a: &[Interval],
-    b: &[Interval],
-    out: &mut [Interval],
-    n: usize,
-    k: usize,
-    p: usize,
-) {
-    dispatch_fma!(mul_into_generic, mul_into_fma, (a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize))
-}
-
-#[inline(always)]
-fn mul_into_generic(
-    a: &[Interval],
-    b: &[Interval],
-    out: &mut [Interval],
-    n: usize,
-    k: usize,
-    p: usize,
-) {
+pub(crate) fn mul_into(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize) {
     for j in 0..p {
         let bj = &b[j * k..(j + 1) * k];
         for i in 0..n {
@@ -290,14 +250,11 @@ fn mul_into_generic(
         }
     }
 }
-
-/// `out = x^2` by the exact square, for column-major square `x` (n x n).
-pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
-    dispatch_fma!(square_into_generic, square_into_fma, (x: &[Interval], out: &mut [Interval], n: usize))
 }
 
-#[inline(always)]
-fn square_into_generic(x: &[Interval], out: &mut [Interval], n: usize) {
+fma_dispatched! {
+/// `out = x^2` by the exact square, for column-major square `x` (n x n).
+pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
     for j in 0..n {
         for i in 0..n {
             let first = if i == j {
@@ -318,6 +275,7 @@ fn square_into_generic(x: &[Interval], out: &mut [Interval], n: usize) {
             out[i + j * n] = Interval::from_bounds(lo, hi);
         }
     }
+}
 }
 
 /// Upper bound of the infinity norm of a column-major n x p interval matrix.

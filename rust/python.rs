@@ -253,8 +253,7 @@ fn py_float(x: f64) -> String {
     } else if x == f64::NEG_INFINITY {
         "-inf".into()
     } else {
-        let s = format!("{x:?}");
-        s
+        format!("{x:?}")
     }
 }
 

@@ -113,7 +113,7 @@ fn round_scaled(y: f64, err: Ordering, e: i32) -> (f64, f64) {
 }
 
 /// The two directed roundings of a real that lies on side `side` of the float `q`.
-#[inline]
+#[inline(always)]
 fn split(q: f64, side: Ordering) -> (f64, f64) {
     match side {
         Ordering::Less => (q.next_down(), q),
@@ -139,7 +139,7 @@ fn step_up_if(p: f64, up: bool) -> f64 {
     -step_down_if(-p, up)
 }
 
-#[inline]
+#[inline(always)]
 fn sign_of(x: f64) -> Ordering {
     x.partial_cmp(&0.0).unwrap_or(Ordering::Equal)
 }
@@ -251,6 +251,7 @@ pub fn mul_up(a: f64, b: f64) -> f64 {
 }
 
 /// Both directed roundings of `a / b` for `b != 0`.
+#[inline(always)]
 pub fn div_round(a: f64, b: f64) -> (f64, f64) {
     debug_assert!(b != 0.0);
     let q = a / b;
@@ -260,6 +261,12 @@ pub fn div_round(a: f64, b: f64) -> (f64, f64) {
         let side = if b > 0.0 { sign_of(r) } else { sign_of(-r) };
         return split(q, side);
     }
+    div_round_slow(a, b, q)
+}
+
+/// [`div_round`] near underflow and overflow, and for zero or infinite operands.
+#[cold]
+fn div_round_slow(a: f64, b: f64, q: f64) -> (f64, f64) {
     if a == 0.0 || a.is_infinite() || b.is_infinite() {
         return (q, q); // 0/b, inf/b and a/inf are exact
     }
@@ -272,13 +279,13 @@ pub fn div_round(a: f64, b: f64) -> (f64, f64) {
 }
 
 /// `a / b` rounded toward -inf, for `b != 0`.
-#[inline]
+#[inline(always)]
 pub fn div_down(a: f64, b: f64) -> f64 {
     div_round(a, b).0
 }
 
 /// `a / b` rounded toward +inf, for `b != 0`.
-#[inline]
+#[inline(always)]
 pub fn div_up(a: f64, b: f64) -> f64 {
     div_round(a, b).1
 }

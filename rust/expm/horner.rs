@@ -6,6 +6,7 @@ use super::taylor::identity;
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 
+fma_dispatched! {
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
 pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval> {
     let mut h = identity(n);
@@ -23,4 +24,5 @@ pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
         std::mem::swap(&mut h, &mut prod);
     }
     h
+}
 }

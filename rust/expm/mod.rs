@@ -15,6 +15,7 @@ mod scaling_squaring;
 mod taylor;
 
 pub use remainder::remainder_bound;
+use remainder::remainder_estimate;
 
 use crate::error::Error;
 use crate::interval::Interval;
@@ -284,8 +285,6 @@ fn order_for(scaled_norm: f64) -> Option<usize> {
     }
     None
 }
-
-use remainder::remainder_estimate;
 
 /// Chooses (order, squarings) from `norm = ||A t||`, honouring overrides.
 /// `Ok(None)` means no finite bound exists (an infinite norm, or a scheme

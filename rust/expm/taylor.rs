@@ -6,6 +6,7 @@
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 
+fma_dispatched! {
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
 pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval> {
     let mut sum = identity(n);
@@ -24,6 +25,7 @@ pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
         }
     }
     sum
+}
 }
 
 pub(crate) fn identity(n: usize) -> Vec<Interval> {
