@@ -20,6 +20,7 @@ pub mod error;
 pub mod expm;
 pub mod interval;
 pub mod matrix;
+mod policy;
 pub mod round;
 
 #[cfg(feature = "python")]

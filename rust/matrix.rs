@@ -7,6 +7,7 @@
 
 use crate::error::Error;
 use crate::interval::Interval;
+use crate::policy::{Outward, Policy, Tightest};
 use crate::round;
 use nalgebra::{DMatrix, DVector};
 
@@ -234,48 +235,80 @@ impl IntervalMatrix {
 }
 
 fma_dispatched! {
-/// `out = a * b` for column-major `a` (n x k) and `b` (k x p).
+/// `out = a * b` for column-major `a` (n x k) and `b` (k x p), every bound rounded exactly.
 pub(crate) fn mul_into(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize) {
-    for j in 0..p {
-        let bj = &b[j * k..(j + 1) * k];
-        for i in 0..n {
-            let mut lo = 0.0;
-            let mut hi = 0.0;
-            for (l, &blj) in bj.iter().enumerate() {
-                let t = a[i + l * n] * blj;
-                lo = round::add_down(lo, t.lo());
-                hi = round::add_up(hi, t.hi());
-            }
-            out[i + j * n] = Interval::from_bounds(lo, hi);
-        }
-    }
+    mul_kernel::<Tightest>(a, b, out, n, k, p)
 }
 }
 
 fma_dispatched! {
-/// `out = x^2` by the exact square, for column-major square `x` (n x n).
+/// `out = x^2` by the exact square, for column-major square `x` (n x n), every bound rounded exactly.
 pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
-    for j in 0..n {
+    square_kernel::<Tightest>(x, out, n)
+}
+}
+
+/// [`mul_into`] with [`Outward`] rounding, for the exponential.
+pub(crate) fn mul_into_outward(
+    a: &[Interval],
+    b: &[Interval],
+    out: &mut [Interval],
+    n: usize,
+    k: usize,
+    p: usize,
+) {
+    mul_kernel::<Outward>(a, b, out, n, k, p)
+}
+
+/// [`square_into`] with [`Outward`] rounding, for the exponential.
+pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
+    square_kernel::<Outward>(x, out, n)
+}
+
+/// Entry `(i, j)` is `sum_l a_il b_lj`, accumulated from the first term so
+/// that no rounding is spent on adding it to zero.
+#[inline(always)]
+fn mul_kernel<P: Policy>(
+    a: &[Interval],
+    b: &[Interval],
+    out: &mut [Interval],
+    n: usize,
+    k: usize,
+    p: usize,
+) {
+    for j in 0..p {
+        let bj = &b[j * k..(j + 1) * k];
         for i in 0..n {
-            let first = if i == j {
-                x[i + i * n].sqr()
-            } else {
-                x[i + j * n] * (x[i + i * n] + x[j + j * n])
-            };
-            let mut lo = first.lo();
-            let mut hi = first.hi();
-            for l in 0..n {
-                if l == i || l == j {
-                    continue;
-                }
-                let t = x[i + l * n] * x[l + j * n];
-                lo = round::add_down(lo, t.lo());
-                hi = round::add_up(hi, t.hi());
+            let mut acc = Interval::ZERO;
+            for (l, &blj) in bj.iter().enumerate() {
+                let t = P::mul(a[i + l * n], blj);
+                acc = if l == 0 { t } else { P::add(acc, t) };
             }
-            out[i + j * n] = Interval::from_bounds(lo, hi);
+            out[i + j * n] = acc;
         }
     }
 }
+
+/// Each entry of `x^2` as a single-use expression (Goldsztejn & Neumaier):
+/// `x_ij (x_ii + x_jj) + sum_{l != i, j} x_il x_lj` off the diagonal and
+/// `x_ii^2 + sum_{l != i} x_il x_li` on it.
+#[inline(always)]
+fn square_kernel<P: Policy>(x: &[Interval], out: &mut [Interval], n: usize) {
+    for j in 0..n {
+        for i in 0..n {
+            let mut acc = if i == j {
+                P::sqr(x[i + i * n])
+            } else {
+                P::mul(x[i + j * n], P::add(x[i + i * n], x[j + j * n]))
+            };
+            for l in 0..n {
+                if l != i && l != j {
+                    acc = P::add(acc, P::mul(x[i + l * n], x[l + j * n]));
+                }
+            }
+            out[i + j * n] = acc;
+        }
+    }
 }
 
 /// Upper bound of the infinity norm of a column-major n x p interval matrix.

@@ -4,7 +4,7 @@
 
 use super::taylor::identity;
 use crate::interval::Interval;
-use crate::matrix::mul_into;
+use crate::matrix::mul_into_outward;
 
 fma_dispatched! {
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
@@ -17,7 +17,7 @@ pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
         for (d, s) in xk.iter_mut().zip(x) {
             *d = s.div_scalar(kf);
         }
-        mul_into(&xk, &h, &mut prod, n, n, n);
+        mul_into_outward(&xk, &h, &mut prod, n, n, n);
         for i in 0..n {
             prod[i + i * n] = prod[i + i * n] + Interval::ONE;
         }

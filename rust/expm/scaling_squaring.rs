@@ -4,13 +4,13 @@
 //! a squaring.
 
 use crate::interval::Interval;
-use crate::matrix::square_into;
+use crate::matrix::square_into_outward;
 
 /// Squares the column-major n x n enclosure `e` in place, `s` times.
 pub(crate) fn square_repeatedly(e: &mut Vec<Interval>, n: usize, s: u32) {
     let mut buf = vec![Interval::ZERO; n * n];
     for _ in 0..s {
-        square_into(e, &mut buf, n);
+        square_into_outward(e, &mut buf, n);
         std::mem::swap(e, &mut buf);
     }
 }

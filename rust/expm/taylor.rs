@@ -4,7 +4,7 @@
 //! the paper's baseline.
 
 use crate::interval::Interval;
-use crate::matrix::mul_into;
+use crate::matrix::mul_into_outward;
 
 fma_dispatched! {
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
@@ -14,7 +14,7 @@ pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
     let mut next = vec![Interval::ZERO; n * n];
     for k in 1..=order {
         if k > 1 {
-            mul_into(&power, x, &mut next, n, n, n);
+            mul_into_outward(&power, x, &mut next, n, n, n);
             let kf = k as f64;
             for (p, q) in power.iter_mut().zip(&next) {
                 *p = q.div_scalar(kf);
