@@ -248,21 +248,27 @@ pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
 }
 }
 
-/// [`mul_into`] with [`Outward`] rounding, for the exponential.
-pub(crate) fn mul_into_outward(
-    a: &[Interval],
-    b: &[Interval],
-    out: &mut [Interval],
-    n: usize,
-    k: usize,
-    p: usize,
-) {
-    mul_kernel::<Outward>(a, b, out, n, k, p)
+/// [`mul_into`] of square n x n matrices with [`Outward`] rounding, for the exponential.
+pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
+    // A literal size lets the inlined kernel drop its bounds checks and unroll.
+    match n {
+        2 => mul_kernel::<Outward>(a, b, out, 2, 2, 2),
+        3 => mul_kernel::<Outward>(a, b, out, 3, 3, 3),
+        4 => mul_kernel::<Outward>(a, b, out, 4, 4, 4),
+        6 => mul_kernel::<Outward>(a, b, out, 6, 6, 6),
+        _ => mul_kernel::<Outward>(a, b, out, n, n, n),
+    }
 }
 
 /// [`square_into`] with [`Outward`] rounding, for the exponential.
 pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
-    square_kernel::<Outward>(x, out, n)
+    match n {
+        2 => square_kernel::<Outward>(x, out, 2),
+        3 => square_kernel::<Outward>(x, out, 3),
+        4 => square_kernel::<Outward>(x, out, 4),
+        6 => square_kernel::<Outward>(x, out, 6),
+        _ => square_kernel::<Outward>(x, out, n),
+    }
 }
 
 /// Entry `(i, j)` is `sum_l a_il b_lj`, accumulated from the first term so
@@ -294,6 +300,7 @@ fn mul_kernel<P: Policy>(
 /// `x_ii^2 + sum_{l != i} x_il x_li` on it.
 #[inline(always)]
 fn square_kernel<P: Policy>(x: &[Interval], out: &mut [Interval], n: usize) {
+    let (x, out) = (&x[..n * n], &mut out[..n * n]);
     for j in 0..n {
         for i in 0..n {
             let mut acc = if i == j {

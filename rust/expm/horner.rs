@@ -17,7 +17,7 @@ pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
         for (d, s) in xk.iter_mut().zip(x) {
             *d = s.div_scalar(kf);
         }
-        mul_into_outward(&xk, &h, &mut prod, n, n, n);
+        mul_into_outward(&xk, &h, &mut prod, n);
         for i in 0..n {
             prod[i + i * n] = prod[i + i * n] + Interval::ONE;
         }

@@ -93,6 +93,9 @@ pub const MAX_SQUARINGS: u32 = 1100;
 /// For a point matrix, scale until `||A t / 2^s|| <= 1`: fewer squarings
 /// amplify rounding errors less (each doubles them) and order ~16 is cheap.
 const SCALED_NORM: f64 = 1.0;
+/// The relative overestimation of the width that the automatic squarings aim
+/// for on wide matrices (2^-12, about 0.024 %).
+const EXCESS: f64 = 1.0 / 4096.0;
 /// The remainder target, relative to the unit diagonal of exp(X).
 const TOLERANCE: f64 = 1.0 / (1u64 << 62) as f64;
 
@@ -238,22 +241,25 @@ fn pow2_neg(s: u32) -> f64 {
 
 /// Automatic squarings from `norm = ||A t||` and `rad_norm = ||rad(A t)||`.
 ///
-/// Each squaring doubles the relative rounding error, about `2^s u`, while
-/// the overestimation of the series on a wide `X = A t / 2^s` shrinks like
-/// `||A t|| ||rad(A t)|| 2^-s` (measured on the paper's §4 example: it
-/// halves with each extra squaring). Balancing the two gives
-/// `4^s ~ ||A t|| ||rad(A t)|| / (512 u)` (the constant also fitted on that
-/// example, to balance the excess of the wide entries against the widening
-/// of the point entries); a point matrix needs only
-/// `||X|| <= 1`.
+/// On a wide `X = A t / 2^s` the series overestimates the width by a
+/// relative `~ ||A t|| 2^-s`: it halves with each squaring (measured on the
+/// paper's §4 example and on random 4x4 matrices with radii 1e-3). Each
+/// squaring also doubles the relative rounding error, about `2^s u`, which
+/// balances that excess at `4^s ~ ||A t|| ||rad(A t)|| / (512 u)` (fitted on
+/// the §4 example). We square until the excess is below [`EXCESS`] or the
+/// rounding balance is reached, whichever comes first; a point matrix needs
+/// only `||X|| <= 1`. `squarings=` overrides this for the last digits.
 fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
     let s_point = squarings_for(norm, SCALED_NORM);
     let wide = norm * rad_norm / (256.0 * f64::EPSILON);
     if wide.is_nan() || wide <= 1.0 {
         return s_point;
     }
-    let s_wide = (0.5 * wide.log2()).ceil() as u32;
-    s_wide.clamp(s_point, (s_point + 40).min(MAX_SQUARINGS))
+    let s_balance = (0.5 * wide.log2()).ceil() as u32;
+    let s_excess = squarings_for(norm, EXCESS);
+    s_balance
+        .min(s_excess)
+        .clamp(s_point, (s_point + 40).min(MAX_SQUARINGS))
 }
 
 /// A floating-point estimate of `max_i sum_j rad(x_ij)`, only for choosing parameters.

@@ -14,7 +14,7 @@ pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
     let mut next = vec![Interval::ZERO; n * n];
     for k in 1..=order {
         if k > 1 {
-            mul_into_outward(&power, x, &mut next, n, n, n);
+            mul_into_outward(&power, x, &mut next, n);
             let kf = k as f64;
             for (p, q) in power.iter_mut().zip(&next) {
                 *p = q.div_scalar(kf);
