@@ -68,24 +68,32 @@ impl Interval {
 
     /// Like [`Interval::new`], with `what` naming the value in the error.
     pub fn checked(lo: f64, hi: f64, what: &str) -> Result<Interval, Error> {
+        Self::checked_with(lo, hi, || what.to_string())
+    }
+
+    /// Like [`Interval::checked`], building the name only for an error, so
+    /// that validating many entries formats nothing when they are valid.
+    #[inline]
+    pub fn checked_with(
+        lo: f64,
+        hi: f64,
+        what: impl FnOnce() -> String,
+    ) -> Result<Interval, Error> {
+        if lo <= hi && lo < f64::INFINITY && hi > f64::NEG_INFINITY {
+            return Ok(Interval { lo, hi }); // false for NaN bounds
+        }
+        let what = what();
         if lo.is_nan() {
-            return Err(Error::NaN {
+            Err(Error::NaN {
                 what: format!("{what}.lo"),
-            });
-        }
-        if hi.is_nan() {
-            return Err(Error::NaN {
+            })
+        } else if hi.is_nan() {
+            Err(Error::NaN {
                 what: format!("{what}.hi"),
-            });
+            })
+        } else {
+            Err(Error::InvalidBounds { what, lo, hi })
         }
-        if lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
-            return Err(Error::InvalidBounds {
-                what: what.to_string(),
-                lo,
-                hi,
-            });
-        }
-        Ok(Interval { lo, hi })
     }
 
     /// The point interval `[x, x]`; fails for NaN and infinite `x`.

@@ -42,11 +42,9 @@ impl IntervalMatrix {
         let mut entries = Vec::with_capacity(lo.len());
         for j in 0..lo.ncols() {
             for i in 0..lo.nrows() {
-                entries.push(Interval::checked(
-                    lo[(i, j)],
-                    hi[(i, j)],
-                    &format!("A[{i}, {j}]"),
-                )?);
+                entries.push(Interval::checked_with(lo[(i, j)], hi[(i, j)], || {
+                    format!("A[{i}, {j}]")
+                })?);
             }
         }
         Ok(IntervalMatrix {

@@ -277,7 +277,7 @@ fn intervals(lo: &[f64], hi: &[f64], what: &str) -> Result<Vec<Interval>, Error>
     lo.iter()
         .zip(hi)
         .enumerate()
-        .map(|(k, (&l, &h))| Interval::checked(l, h, &format!("{what}[{k}]")))
+        .map(|(k, (&l, &h))| Interval::checked_with(l, h, || format!("{what}[{k}]")))
         .collect()
 }
 
@@ -374,16 +374,11 @@ fn matmul<'py>(
     Ok(split(py, &out))
 }
 
-type ExpmOut<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<u64>>,
-    Bound<'py, PyArray1<u32>>,
-    Bound<'py, PyArray1<bool>>,
-);
+type ExpmOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<u64>>);
 
 /// Encloses exp(A_j t_k) for row-major (batch, n, n) bounds and times (k,).
-/// Returns flat (k, batch, n, n) bounds and per-result order, squarings, bounded.
+/// Returns the flat bounds, lower then upper, each (k, batch, n, n), and per
+/// result (order, squarings, bounded) flattened; two arrays keep the call cheap.
 #[pyfunction]
 #[pyo3(signature = (lo, hi, batch, n, times, method, order=None, squarings=None))]
 #[allow(clippy::too_many_arguments)]
@@ -421,30 +416,24 @@ fn expm<'py>(
     let opts = Options { order, squarings };
     let results = py.detach(|| guarded(|| expm_batch(&mats, &times, method, opts)))?;
     let total = results.len();
-    let mut out_lo = Vec::with_capacity(total * n * n);
-    let mut out_hi = Vec::with_capacity(total * n * n);
-    let mut orders = Vec::with_capacity(total);
-    let mut sq = Vec::with_capacity(total);
-    let mut bounded = Vec::with_capacity(total);
-    for r in &results {
-        let m = r.matrix.as_matrix();
+    let mut bounds = vec![0.0; 2 * total * n * n];
+    let (out_lo, out_hi) = bounds.split_at_mut(total * n * n);
+    let mut info = Vec::with_capacity(3 * total);
+    for (r, res) in results.iter().enumerate() {
+        let m = res.matrix.as_matrix();
         for i in 0..n {
             for j in 0..n {
-                out_lo.push(m[(i, j)].lo());
-                out_hi.push(m[(i, j)].hi());
+                out_lo[(r * n + i) * n + j] = m[(i, j)].lo();
+                out_hi[(r * n + i) * n + j] = m[(i, j)].hi();
             }
         }
-        orders.push(r.order as u64);
-        sq.push(r.squarings);
-        bounded.push(r.bounded);
+        info.extend([
+            res.order as u64,
+            u64::from(res.squarings),
+            u64::from(res.bounded),
+        ]);
     }
-    Ok((
-        out_lo.into_pyarray(py),
-        out_hi.into_pyarray(py),
-        orders.into_pyarray(py),
-        sq.into_pyarray(py),
-        bounded.into_pyarray(py),
-    ))
+    Ok((bounds.into_pyarray(py), info.into_pyarray(py)))
 }
 
 #[pymodule]

@@ -85,10 +85,6 @@ def expm(
     method: str,
     order: int | None = None,
     squarings: int | None = None,
-) -> tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.uint64],
-    NDArray[np.uint32],
-    NDArray[np.bool_],
-]: ...
+) -> tuple[NDArray[np.float64], NDArray[np.uint64]]:
+    """Flat bounds (lower then upper, each (k, batch, n, n)) and flat
+    (order, squarings, bounded) per result."""

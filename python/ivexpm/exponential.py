@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import operator
 from dataclasses import dataclass
 from typing import Any, Literal, overload
@@ -135,19 +136,26 @@ def expm(
     if n == 0:
         raise ValueError("A must not be empty")
 
-    times = as_float_array(t, "t")
-    scalar_t = times.ndim == 0
-    if times.ndim > 1:
-        raise ValueError(f"t must be a float or a 1-D array, got shape {times.shape}")
-    times = np.atleast_1d(times)
-    bad = np.flatnonzero(~np.isfinite(times))
-    if bad.size:
-        where = "t" if scalar_t else f"t[{bad[0]}]"
-        raise ValueError(f"{where} = {times[bad[0]]} is not finite")
+    if isinstance(t, (int, float)) and not isinstance(t, bool):
+        # The common scalar case, without numpy's general machinery.
+        if not math.isfinite(t):
+            raise ValueError(f"t = {t} is not finite")
+        scalar_t = True
+        times = np.array([float(t)])
+    else:
+        times = as_float_array(t, "t")
+        scalar_t = times.ndim == 0
+        if times.ndim > 1:
+            raise ValueError(f"t must be a float or a 1-D array, got shape {times.shape}")
+        times = times.reshape(-1)
+        bad = np.flatnonzero(~np.isfinite(times))
+        if bad.size:
+            where = "t" if scalar_t else f"t[{bad[0]}]"
+            raise ValueError(f"{where} = {times[bad[0]]} is not finite")
 
     batch = M.shape[:-2]
-    count = int(np.prod(batch, dtype=np.int64))
-    lo, hi, orders, sq, bounded = _core.expm(
+    count = math.prod(batch)
+    bounds, packed = _core.expm(
         np.ascontiguousarray(M.lo).ravel(),
         np.ascontiguousarray(M.hi).ravel(),
         count,
@@ -158,8 +166,14 @@ def expm(
         k_sq,
     )
     lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
-    result = IntervalMatrix._trusted(lo.reshape(*lead, n, n), hi.reshape(*lead, n, n))
+    lo, hi = bounds.reshape(2, *lead, n, n)
+    result = IntervalMatrix._trusted(lo, hi)
     if not return_info:
         return result
-    info = ExpmInfo(orders.reshape(lead), sq.reshape(lead), bounded.reshape(lead))
+    packed = packed.reshape(*lead, 3)
+    info = ExpmInfo(
+        packed[..., 0].copy(),
+        packed[..., 1].astype(np.uint32),
+        packed[..., 2].astype(np.bool_),
+    )
     return result, info
