@@ -19,6 +19,7 @@ mod dispatch;
 pub mod error;
 pub mod expm;
 pub mod interval;
+mod lanes;
 pub mod matrix;
 mod policy;
 pub mod round;

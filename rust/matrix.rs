@@ -7,6 +7,7 @@
 
 use crate::error::Error;
 use crate::interval::Interval;
+use crate::lanes;
 use crate::policy::{Outward, Policy, Tightest};
 use crate::round;
 use nalgebra::{DMatrix, DVector};
@@ -232,41 +233,72 @@ impl IntervalMatrix {
     }
 }
 
-fma_dispatched! {
+cpu_dispatched! { "fma",
 /// `out = a * b` for column-major `a` (n x k) and `b` (k x p), every bound rounded exactly.
 pub(crate) fn mul_into(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize, k: usize, p: usize) {
     mul_kernel::<Tightest>(a, b, out, n, k, p)
 }
 }
 
-fma_dispatched! {
+cpu_dispatched! { "fma",
 /// `out = x^2` by the exact square, for column-major square `x` (n x n), every bound rounded exactly.
 pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
     square_kernel::<Tightest>(x, out, n)
 }
 }
 
-/// [`mul_into`] of square n x n matrices with [`Outward`] rounding, for the exponential.
-pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
-    // A literal size lets the inlined kernel drop its bounds checks and unroll.
-    match n {
-        2 => mul_kernel::<Outward>(a, b, out, 2, 2, 2),
-        3 => mul_kernel::<Outward>(a, b, out, 3, 3, 3),
-        4 => mul_kernel::<Outward>(a, b, out, 4, 4, 4),
-        6 => mul_kernel::<Outward>(a, b, out, 6, 6, 6),
-        _ => mul_kernel::<Outward>(a, b, out, n, n, n),
-    }
+/// Lane kernels for the sizes that matter most, compiled with AVX2 when the CPU has it.
+macro_rules! lane_kernels {
+    ($($n:literal => $mul:ident, $sq:ident;)*) => {
+        $(
+            cpu_dispatched! { "avx2",
+                fn $mul(a: &[Interval], b: &[Interval], out: &mut [Interval]) {
+                    lanes::mul_into::<$n>(a, b, out)
+                }
+            }
+            cpu_dispatched! { "avx2",
+                fn $sq(x: &[Interval], out: &mut [Interval]) {
+                    lanes::square_into::<$n>(x, out)
+                }
+            }
+        )*
+
+        /// [`mul_into`] of square n x n matrices with [`Outward`] rounding, for the exponential.
+        pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
+            if all_bounded(&a[..n * n]) && all_bounded(&b[..n * n]) {
+                match n {
+                    $($n => return $mul(a, b, out),)*
+                    _ => {}
+                }
+            }
+            mul_kernel::<Outward>(a, b, out, n, n, n)
+        }
+
+        /// [`square_into`] with [`Outward`] rounding, for the exponential.
+        pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
+            if all_bounded(&x[..n * n]) {
+                match n {
+                    $($n => return $sq(x, out),)*
+                    _ => {}
+                }
+            }
+            square_kernel::<Outward>(x, out, n)
+        }
+    };
 }
 
-/// [`square_into`] with [`Outward`] rounding, for the exponential.
-pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
-    match n {
-        2 => square_kernel::<Outward>(x, out, 2),
-        3 => square_kernel::<Outward>(x, out, 3),
-        4 => square_kernel::<Outward>(x, out, 4),
-        6 => square_kernel::<Outward>(x, out, 6),
-        _ => square_kernel::<Outward>(x, out, n),
-    }
+lane_kernels! {
+    2 => mul2, square2;
+    3 => mul3, square3;
+    4 => mul4, square4;
+    5 => mul5, square5;
+    6 => mul6, square6;
+    8 => mul8, square8;
+}
+
+/// Whether every bound is finite (the lane kernels' precondition).
+fn all_bounded(x: &[Interval]) -> bool {
+    x.iter().all(|v| v.is_bounded())
 }
 
 /// Entry `(i, j)` is `sum_l a_il b_lj`, accumulated from the first term so
@@ -345,6 +377,50 @@ mod tests {
         assert_eq!(sq.get(0, 1), Interval::new(-1.0, 1.0).unwrap());
         assert_eq!(sq.get(0, 0), Interval::new(0.0, 1.0).unwrap());
         assert_eq!(prod.get(0, 0), Interval::new(-1.0, 1.0).unwrap());
+    }
+
+    /// The lane kernels use the exact kernels' formula and order with wider
+    /// rounding, so they contain the exact kernels' results and stay close.
+    #[test]
+    fn lane_kernels_contain_the_exactly_rounded_kernels() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=9 {
+            for _ in 0..50 {
+                let x: Vec<Interval> = (0..n * n)
+                    .map(|_| {
+                        let (m, r) = (rnd() * 4.0, rnd().abs() * 0.5);
+                        Interval::new(m - r, m + r).unwrap()
+                    })
+                    .collect();
+                let y: Vec<Interval> = (0..n * n).map(|k| x[(k * 7) % (n * n)]).collect();
+                let (mut tight, mut lane) =
+                    (vec![Interval::ZERO; n * n], vec![Interval::ZERO; n * n]);
+                square_into(&x, &mut tight, n);
+                square_into_outward(&x, &mut lane, n);
+                for (t, l) in tight.iter().zip(&lane) {
+                    assert!(t.subset(*l), "square n={n}: {t:?} not in {l:?}");
+                    assert!(
+                        l.wid() <= t.wid() + 1e-13 * (1.0 + l.mag()),
+                        "square n={n}: {l:?} vs {t:?}"
+                    );
+                }
+                mul_into(&x, &y, &mut tight, n, n, n);
+                mul_into_outward(&x, &y, &mut lane, n);
+                for (t, l) in tight.iter().zip(&lane) {
+                    assert!(t.subset(*l), "mul n={n}: {t:?} not in {l:?}");
+                    assert!(
+                        l.wid() <= t.wid() + 1e-13 * (1.0 + l.mag()),
+                        "mul n={n}: {l:?} vs {t:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -42,7 +42,7 @@ pub(crate) struct Outward;
 /// The next float above `x`, for any `x` but NaN, without a branch
 /// (`f64::next_up` branches on the sign, which is unpredictable here).
 #[inline(always)]
-fn up(x: f64) -> f64 {
+pub(crate) fn up(x: f64) -> f64 {
     // Clamping +inf to MAX makes its successor +inf again; adding 0 turns -0
     // into +0, whose successor is the smallest subnormal.
     let x = min(x, f64::MAX) + 0.0;
@@ -53,14 +53,14 @@ fn up(x: f64) -> f64 {
 
 /// The next float below `x`, for any `x` but NaN, without a branch.
 #[inline(always)]
-fn down(x: f64) -> f64 {
+pub(crate) fn down(x: f64) -> f64 {
     -up(-x)
 }
 
 /// `min` for operands known not to be NaN; compiles to `minsd`, unlike
 /// `f64::min`, whose NaN rule costs a compare and a branch.
 #[inline(always)]
-fn min(a: f64, b: f64) -> f64 {
+pub(crate) fn min(a: f64, b: f64) -> f64 {
     if a < b {
         a
     } else {
@@ -70,7 +70,7 @@ fn min(a: f64, b: f64) -> f64 {
 
 /// `max` for operands known not to be NaN.
 #[inline(always)]
-fn max(a: f64, b: f64) -> f64 {
+pub(crate) fn max(a: f64, b: f64) -> f64 {
     if a > b {
         a
     } else {

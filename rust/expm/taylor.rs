@@ -6,7 +6,7 @@
 use crate::interval::Interval;
 use crate::matrix::mul_into_outward;
 
-fma_dispatched! {
+cpu_dispatched! { "fma",
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
 pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval> {
     let mut sum = identity(n);
