@@ -296,9 +296,14 @@ lane_kernels! {
     8 => mul8, square8;
 }
 
-/// Whether every bound is finite (the lane kernels' precondition).
+/// Whether every bound is finite (the lane kernels' precondition), without
+/// a branch per entry: `b - b` is 0 for a finite `b` and NaN for an infinite one.
+#[inline]
 fn all_bounded(x: &[Interval]) -> bool {
-    x.iter().all(|v| v.is_bounded())
+    x.iter()
+        .map(|v| (v.lo() - v.lo()) + (v.hi() - v.hi()))
+        .sum::<f64>()
+        == 0.0
 }
 
 /// Entry `(i, j)` is `sum_l a_il b_lj`, accumulated from the first term so

@@ -51,6 +51,17 @@ fn ldexp_rn(x: f64, e: i32) -> f64 {
     }
 }
 
+/// `2^k` for any integer `k`: exact from `2^-1074` to `2^1023`, 0 below, `+inf` above.
+///
+/// ```
+/// assert_eq!(ivexpm::round::exp2i(-3), 0.125);
+/// assert_eq!(ivexpm::round::exp2i(-1074), f64::from_bits(1));
+/// ```
+#[inline]
+pub fn exp2i(k: i32) -> f64 {
+    ldexp_rn(1.0, k)
+}
+
 /// `x * 2^e` for a scaling that is known to be exact (no overflow, no lost bits).
 fn ldexp_exact(x: f64, e: i32) -> f64 {
     let mut x = x;

@@ -243,3 +243,20 @@ fn unbounded_input_gives_entire_not_nan() {
         .iter()
         .all(|x| !x.lo().is_nan() && !x.hi().is_nan()));
 }
+
+#[test]
+fn overflow_inside_the_squarings_of_a_lane_sized_matrix() {
+    // 2x2 and 4x4 use the lane kernels until a bound overflows to +inf; the
+    // scalar kernels then take over, and no NaN may appear.
+    for n in [2, 4] {
+        let lo = DMatrix::from_fn(n, n, |i, j| if i == j { 700.0 } else { -1.0 });
+        let hi = DMatrix::from_fn(n, n, |i, j| if i == j { 710.0 } else { 1.0 });
+        let a = IntervalMatrix::new(&lo, &hi).unwrap();
+        let e = expm(&a, 2.0, Method::ScalingSquaring, Options::default()).unwrap();
+        assert!(!e.bounded, "n={n}");
+        for x in e.matrix.as_slice() {
+            assert!(!x.lo().is_nan() && !x.hi().is_nan(), "n={n}: {x:?}");
+        }
+        assert_eq!(e.matrix.get(0, 0).hi(), f64::INFINITY);
+    }
+}

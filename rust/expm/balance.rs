@@ -11,6 +11,7 @@
 //! positions next to velocities.
 
 use crate::interval::Interval;
+use crate::round::exp2i;
 
 /// Exponents `e_i` of `D = diag(2^e_i)` that balance the magnitudes of `x`
 /// (column-major n x n).
@@ -27,9 +28,9 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
             let (mut r, mut c) = (0.0f64, 0.0f64);
             for j in 0..n {
                 if j != i {
-                    let s = (e[j] - e[i]) as f64;
-                    c += mag[j + i * n] * (-s).exp2();
-                    r += mag[i + j * n] * s.exp2();
+                    let s = e[j] - e[i];
+                    c += mag[j + i * n] * exp2i(-s);
+                    r += mag[i + j * n] * exp2i(s);
                 }
             }
             if r == 0.0 || c == 0.0 {
@@ -37,7 +38,7 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
             }
             // Scaling d_i by 2^k multiplies the column by 2^k and divides the row.
             let k = ((r / c).log2() / 2.0).round() as i32;
-            if k != 0 && (r * (-k as f64).exp2() + c * (k as f64).exp2()) < 0.95 * (r + c) {
+            if k != 0 && (r * exp2i(-k) + c * exp2i(k)) < 0.95 * (r + c) {
                 e[i] += k;
                 changed = true;
             }
@@ -56,7 +57,7 @@ pub(crate) fn similarity(x: &[Interval], n: usize, e: &[i32]) -> Vec<Interval> {
         for i in 0..n {
             let k = e[j] - e[i];
             if k != 0 {
-                out[i + j * n] = out[i + j * n].scale((k as f64).exp2());
+                out[i + j * n] = out[i + j * n].scale(exp2i(k));
             }
         }
     }
@@ -69,7 +70,7 @@ pub(crate) fn unbalance(y: &mut [Interval], n: usize, e: &[i32]) {
         for i in 0..n {
             let k = e[i] - e[j];
             if k != 0 {
-                y[i + j * n] = y[i + j * n].scale((k as f64).exp2());
+                y[i + j * n] = y[i + j * n].scale(exp2i(k));
             }
         }
     }

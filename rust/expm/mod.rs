@@ -20,6 +20,7 @@ use remainder::remainder_estimate;
 use crate::error::Error;
 use crate::interval::Interval;
 use crate::matrix::{norm_inf, IntervalMatrix};
+use crate::round::exp2i;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::str::FromStr;
@@ -116,27 +117,31 @@ const TOLERANCE: f64 = 1.0 / (1u64 << 62) as f64;
 pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result<Expm, Error> {
     check_square(a)?;
     check_time(t)?;
-    let n = a.shape().0;
-    let at = a.scale(t);
+    enclose(a.as_slice(), a.shape().0, t, method, opts)
+}
+
+cpu_dispatched! { "fma",
+/// The enclosure itself, for a checked square `a` (column-major n x n) and finite `t`.
+fn enclose(a: &[Interval], n: usize, t: f64, method: Method, opts: Options) -> Result<Expm, Error> {
+    let at: Vec<Interval> = a.iter().map(|v| v.scale(t)).collect();
     let balance = if method == Method::ScalingSquaring {
-        balance::balancing_exponents(at.as_slice(), n)
+        balance::balancing_exponents(&at, n)
     } else {
         vec![0; n]
     };
-    let at = balance::similarity(at.as_slice(), n, &balance);
+    let at = balance::similarity(&at, n, &balance);
     let norm = norm_inf(&at, n, n);
     let (order, squarings) = match choose(norm, norm_rad(&at, n), method, opts)? {
         Some(p) => p,
         None => return Ok(unbounded(n, opts)),
     };
-    let scale = pow2_neg(squarings);
     let x: Vec<Interval> = if squarings == 0 {
         at
     } else {
+        let scale = exp2i(-(squarings as i32));
         at.iter().map(|v| v.scale(scale)).collect()
     };
-    let scaled_norm = norm_inf(&x, n, n);
-    let rho = match remainder_bound(scaled_norm, order) {
+    let rho = match remainder_bound(norm_inf(&x, n, n), order) {
         Some(r) => r,
         None => return Ok(unbounded(n, opts)),
     };
@@ -158,6 +163,7 @@ pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result
         squarings,
         bounded,
     })
+}
 }
 
 /// Encloses `exp(A_j t_k)` for every time and matrix, in parallel.
@@ -226,17 +232,6 @@ fn unbounded(n: usize, opts: Options) -> Expm {
         squarings: opts.squarings.unwrap_or(0),
         bounded: false,
     }
-}
-
-/// 2^-s, exactly (s <= 1074 gives a nonzero power; more gives 0).
-fn pow2_neg(s: u32) -> f64 {
-    let mut x = 1.0;
-    let mut s = s;
-    while s > 1000 {
-        x *= 2f64.powi(-1000);
-        s -= 1000;
-    }
-    x * 2f64.powi(-(s as i32))
 }
 
 /// Automatic squarings from `norm = ||A t||` and `rad_norm = ||rad(A t)||`.
@@ -327,14 +322,15 @@ fn choose(
         (Method::ScalingSquaring, None, Some(k)) => {
             // Scale until the given order meets the tolerance.
             let mut s = squarings_for(norm, SCALED_NORM.min((k + 1) as f64));
-            while s < MAX_SQUARINGS && remainder_estimate(norm * pow2_neg(s), k) > TOLERANCE {
+            while s < MAX_SQUARINGS && remainder_estimate(norm * exp2i(-(s as i32)), k) > TOLERANCE
+            {
                 s += 1;
             }
             s
         }
         _ => 0,
     };
-    let scaled = norm * pow2_neg(squarings);
+    let scaled = norm * exp2i(-(squarings as i32));
     match opts.order {
         Some(k) => {
             // Compare with a little slack for the rounding of the scaled norm.
