@@ -11,7 +11,8 @@ use crate::expm::{expm_batch, Method, Options};
 use crate::interval::Interval;
 use crate::matrix::{mul_into, IntervalMatrix};
 use nalgebra::DMatrix;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
@@ -374,13 +375,18 @@ fn matmul<'py>(
     Ok(split(py, &out))
 }
 
-type ExpmOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<u64>>);
+type ExpmOut<'py> = (
+    Bound<'py, PyArrayDyn<f64>>,
+    Bound<'py, PyArrayDyn<f64>>,
+    Bound<'py, PyArray1<u64>>,
+);
 
 /// Encloses exp(A_j t_k) for row-major (batch, n, n) bounds and times (k,).
-/// Returns the flat bounds, lower then upper, each (k, batch, n, n), and per
-/// result (order, squarings, bounded) flattened; two arrays keep the call cheap.
+/// Returns the lower and upper bounds, shaped `shape` (the product of whose
+/// leading dimensions is k * batch), and per result (order, squarings,
+/// bounded) flattened; shaping here keeps small calls cheap.
 #[pyfunction]
-#[pyo3(signature = (lo, hi, batch, n, times, method, order=None, squarings=None))]
+#[pyo3(signature = (lo, hi, batch, n, times, method, shape, order=None, squarings=None))]
 #[allow(clippy::too_many_arguments)]
 fn expm<'py>(
     py: Python<'py>,
@@ -390,6 +396,7 @@ fn expm<'py>(
     n: usize,
     times: PyReadonlyArray1<'py, f64>,
     method: &str,
+    shape: Vec<usize>,
     order: Option<usize>,
     squarings: Option<u32>,
 ) -> PyResult<ExpmOut<'py>> {
@@ -416,15 +423,20 @@ fn expm<'py>(
     let opts = Options { order, squarings };
     let results = py.detach(|| guarded(|| expm_batch(&mats, &times, method, opts)))?;
     let total = results.len();
-    let mut bounds = vec![0.0; 2 * total * n * n];
-    let (out_lo, out_hi) = bounds.split_at_mut(total * n * n);
+    if shape.iter().product::<usize>() != total * n * n {
+        return Err(PyValueError::new_err(
+            "expm: shape does not match the results",
+        ));
+    }
+    let mut out_lo = Vec::with_capacity(total * n * n);
+    let mut out_hi = Vec::with_capacity(total * n * n);
     let mut info = Vec::with_capacity(3 * total);
-    for (r, res) in results.iter().enumerate() {
+    for res in &results {
         let m = res.matrix.as_matrix();
         for i in 0..n {
             for j in 0..n {
-                out_lo[(r * n + i) * n + j] = m[(i, j)].lo();
-                out_hi[(r * n + i) * n + j] = m[(i, j)].hi();
+                out_lo.push(m[(i, j)].lo());
+                out_hi.push(m[(i, j)].hi());
             }
         }
         info.extend([
@@ -433,7 +445,15 @@ fn expm<'py>(
             u64::from(res.bounded),
         ]);
     }
-    Ok((bounds.into_pyarray(py), info.into_pyarray(py)))
+    let shaped = |v: Vec<f64>| {
+        ArrayD::from_shape_vec(IxDyn(&shape), v)
+            .map_err(|e| PyValueError::new_err(format!("expm: {e}")))
+    };
+    Ok((
+        shaped(out_lo)?.into_pyarray(py),
+        shaped(out_hi)?.into_pyarray(py),
+        info.into_pyarray(py),
+    ))
 }
 
 #[pymodule]

@@ -83,8 +83,9 @@ def expm(
     n: int,
     times: NDArray[np.float64],
     method: str,
+    shape: list[int],
     order: int | None = None,
     squarings: int | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.uint64]]:
-    """Flat bounds (lower then upper, each (k, batch, n, n)) and flat
-    (order, squarings, bounded) per result."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+    """Lower and upper bounds shaped ``shape``, and flat (order, squarings,
+    bounded) per result."""

@@ -155,18 +155,18 @@ def expm(
 
     batch = M.shape[:-2]
     count = math.prod(batch)
-    bounds, packed = _core.expm(
+    lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
+    lo, hi, packed = _core.expm(
         np.ascontiguousarray(M.lo).ravel(),
         np.ascontiguousarray(M.hi).ravel(),
         count,
         n,
         times,
         method,
+        [*lead, n, n],
         k_order,
         k_sq,
     )
-    lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
-    lo, hi = bounds.reshape(2, *lead, n, n)
     result = IntervalMatrix._trusted(lo, hi)
     if not return_info:
         return result

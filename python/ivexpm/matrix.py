@@ -68,8 +68,8 @@ class IntervalMatrix:
         obj = cls.__new__(cls)
         obj._lo = lo
         obj._hi = hi
-        lo.flags.writeable = False
-        hi.flags.writeable = False
+        lo.setflags(write=False)
+        hi.setflags(write=False)
         return obj
 
     @classmethod
