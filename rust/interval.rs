@@ -403,7 +403,7 @@ impl Interval {
     /// let x = Interval::new(1.0, 2.0).unwrap();
     /// assert_eq!(x.scale(-2.0), Interval::new(-4.0, -2.0).unwrap());
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn scale(self, c: f64) -> Interval {
         if c >= 0.0 {
             Interval {

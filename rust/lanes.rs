@@ -71,6 +71,8 @@ fn store<const N: usize>(out: &mut [Interval], j: usize, acc: &(Lanes<N>, Lanes<
 /// `out = a * b` for column-major N x N matrices with finite bounds.
 #[inline(always)]
 pub(crate) fn mul_into<const N: usize>(a: &[Interval], b: &[Interval], out: &mut [Interval]) {
+    // Fixed lengths let the compiler drop every bounds check below.
+    let (a, b, out) = (&a[..N * N], &b[..N * N], &mut out[..N * N]);
     let (alo, ahi) = columns::<N>(a);
     for j in 0..N {
         let bj = |l: usize| b[l + j * N];
@@ -93,6 +95,7 @@ pub(crate) fn mul_into<const N: usize>(a: &[Interval], b: &[Interval], out: &mut
 /// already inside that combined term.
 #[inline(always)]
 pub(crate) fn square_into<const N: usize>(x: &[Interval], out: &mut [Interval]) {
+    let (x, out) = (&x[..N * N], &mut out[..N * N]);
     let (lo, hi) = columns::<N>(x);
     let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
     let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);

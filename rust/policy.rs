@@ -119,6 +119,15 @@ impl Policy for Outward {
     }
 }
 
+impl Outward {
+    /// `a / k` for a positive float `k`, rounded outward.
+    #[inline(always)]
+    pub(crate) fn div_positive(a: Interval, k: f64) -> Interval {
+        debug_assert!(k > 0.0);
+        Interval::from_bounds(down(a.lo() / k), up(a.hi() / k))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

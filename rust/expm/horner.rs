@@ -5,6 +5,7 @@
 use super::taylor::identity;
 use crate::interval::Interval;
 use crate::matrix::mul_into_outward;
+use crate::policy::Outward;
 
 cpu_dispatched! { "fma",
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
@@ -15,7 +16,7 @@ pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
     for k in (1..=order).rev() {
         let kf = k as f64;
         for (d, s) in xk.iter_mut().zip(x) {
-            *d = s.div_scalar(kf);
+            *d = Outward::div_positive(*s, kf);
         }
         mul_into_outward(&xk, &h, &mut prod, n);
         for i in 0..n {

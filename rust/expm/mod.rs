@@ -260,7 +260,11 @@ fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
 /// A floating-point estimate of `max_i sum_j rad(x_ij)`, only for choosing parameters.
 fn norm_rad(x: &[Interval], n: usize) -> f64 {
     (0..n)
-        .map(|i| (0..n).map(|j| x[i + j * n].rad()).sum::<f64>())
+        .map(|i| {
+            (0..n)
+                .map(|j| 0.5 * (x[i + j * n].hi() - x[i + j * n].lo()))
+                .sum::<f64>()
+        })
         .fold(0.0, f64::max)
 }
 

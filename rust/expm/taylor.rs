@@ -5,6 +5,7 @@
 
 use crate::interval::Interval;
 use crate::matrix::mul_into_outward;
+use crate::policy::Outward;
 
 cpu_dispatched! { "fma",
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
@@ -17,7 +18,7 @@ pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
             mul_into_outward(&power, x, &mut next, n);
             let kf = k as f64;
             for (p, q) in power.iter_mut().zip(&next) {
-                *p = q.div_scalar(kf);
+                *p = Outward::div_positive(*q, kf);
             }
         }
         for (s, p) in sum.iter_mut().zip(&power) {
