@@ -7,10 +7,9 @@
 //! `RuntimeError` instead of reaching Python as `PanicException`.
 
 use crate::error::Error;
-use crate::expm::{expm_batch, Method, Options};
+use crate::expm::{expm_batch_into, Method, Options};
 use crate::interval::Interval;
-use crate::matrix::{mul_into, IntervalMatrix};
-use nalgebra::DMatrix;
+use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -409,42 +408,42 @@ fn expm<'py>(
             "expm: array sizes do not match the shapes",
         ));
     }
-    let mut mats = Vec::with_capacity(batch);
+    // Row-major input, validated and stored column-major in one pass.
+    let nn = n * n;
+    let mut entries = Vec::with_capacity(lo.len());
     for b in 0..batch {
-        let entries = intervals(
-            &lo[b * n * n..(b + 1) * n * n],
-            &hi[b * n * n..(b + 1) * n * n],
-            "A",
-        )?;
-        // Row-major input: the transpose of the column-major buffer.
-        let m = DMatrix::from_vec(n, n, entries).transpose();
-        mats.push(IntervalMatrix::from_intervals(m));
+        for j in 0..n {
+            for i in 0..n {
+                let k = b * nn + i * n + j;
+                entries.push(Interval::checked_with(lo[k], hi[k], || format!("A[{k}]"))?);
+            }
+        }
     }
     let opts = Options { order, squarings };
-    let results = py.detach(|| guarded(|| expm_batch(&mats, &times, method, opts)))?;
-    let total = results.len();
-    if shape.iter().product::<usize>() != total * n * n {
+    let total = batch * times.len();
+    let mut out = vec![Interval::ZERO; total * nn];
+    let params =
+        py.detach(|| guarded(|| expm_batch_into(&entries, n, &times, method, opts, &mut out)))?;
+    if shape.iter().product::<usize>() != total * nn {
         return Err(PyValueError::new_err(
             "expm: shape does not match the results",
         ));
     }
-    let mut out_lo = Vec::with_capacity(total * n * n);
-    let mut out_hi = Vec::with_capacity(total * n * n);
-    let mut info = Vec::with_capacity(3 * total);
-    for res in &results {
-        let m = res.matrix.as_matrix();
+    // Column-major blocks back to row-major bounds.
+    let mut out_lo = Vec::with_capacity(total * nn);
+    let mut out_hi = Vec::with_capacity(total * nn);
+    for block in out.chunks(nn) {
         for i in 0..n {
             for j in 0..n {
-                out_lo.push(m[(i, j)].lo());
-                out_hi.push(m[(i, j)].hi());
+                out_lo.push(block[i + j * n].lo());
+                out_hi.push(block[i + j * n].hi());
             }
         }
-        info.extend([
-            res.order as u64,
-            u64::from(res.squarings),
-            u64::from(res.bounded),
-        ]);
     }
+    let info: Vec<u64> = params
+        .iter()
+        .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])
+        .collect();
     let shaped = |v: Vec<f64>| {
         ArrayD::from_shape_vec(IxDyn(&shape), v)
             .map_err(|e| PyValueError::new_err(format!("expm: {e}")))

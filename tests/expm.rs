@@ -260,3 +260,60 @@ fn overflow_inside_the_squarings_of_a_lane_sized_matrix() {
         assert_eq!(e.matrix.get(0, 0).hi(), f64::INFINITY);
     }
 }
+
+#[test]
+fn batch_into_matches_batch_and_refuses_bad_shapes() {
+    let mats = vec![
+        paper_matrix(),
+        IntervalMatrix::identity(2),
+        paper_matrix().scale(-0.3),
+    ];
+    let times = [0.25, 1.0, -2.0];
+    let flat: Vec<Interval> = mats.iter().flat_map(|m| m.as_slice().to_vec()).collect();
+    let mut out = vec![Interval::ZERO; times.len() * flat.len()];
+    let params = ivexpm::expm_batch_into(
+        &flat,
+        2,
+        &times,
+        Method::ScalingSquaring,
+        Options::default(),
+        &mut out,
+    )
+    .unwrap();
+    let reference = expm_batch(&mats, &times, Method::ScalingSquaring, Options::default()).unwrap();
+    for (k, r) in reference.iter().enumerate() {
+        assert_eq!(&out[4 * k..4 * k + 4], r.matrix.as_slice());
+        assert_eq!(
+            (params[k].order, params[k].squarings, params[k].bounded),
+            (r.order, r.squarings, r.bounded)
+        );
+    }
+    let mut short = vec![Interval::ZERO; 3];
+    assert!(ivexpm::expm_batch_into(
+        &flat,
+        2,
+        &times,
+        Method::Horner,
+        Options::default(),
+        &mut short
+    )
+    .is_err());
+    assert!(ivexpm::expm_batch_into(
+        &flat[..3],
+        2,
+        &times,
+        Method::Horner,
+        Options::default(),
+        &mut out
+    )
+    .is_err());
+    assert!(ivexpm::expm_batch_into(
+        &flat,
+        2,
+        &[f64::NAN],
+        Method::Horner,
+        Options::default(),
+        &mut out[..12]
+    )
+    .is_err());
+}

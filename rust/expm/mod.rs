@@ -179,14 +179,7 @@ pub fn expm_batch(
     for a in mats {
         check_square(a)?;
     }
-    for (k, &t) in times.iter().enumerate() {
-        if !t.is_finite() {
-            return Err(Error::InvalidParameter {
-                name: "t",
-                message: format!("t[{k}] = {t} is not finite"),
-            });
-        }
-    }
+    check_times(times)?;
     let jobs = mats.len() * times.len();
     let run = |idx: usize| {
         expm(
@@ -197,10 +190,84 @@ pub fn expm_batch(
         )
     };
     let work_per_job = mats.first().map_or(0, |a| a.shape().0.pow(3));
-    if jobs * work_per_job < 4096 {
+    if jobs * work_per_job < PARALLEL_WORK {
         (0..jobs).map(run).collect()
     } else {
         (0..jobs).into_par_iter().with_min_len(8).map(run).collect()
+    }
+}
+
+/// What [`expm_batch_into`] reports for each result.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ExpmParams {
+    /// The series order K that was used.
+    pub order: usize,
+    /// The number of squarings s that was used.
+    pub squarings: u32,
+    /// False when no finite bound could be established for some entry.
+    pub bounded: bool,
+}
+
+/// Encloses `exp(A_j t_k)` for `count` column-major n x n matrices stored one
+/// after another in `a`, writing result `(k, j)` to the n x n block
+/// `k * count + j` of `out`: the layout of [`expm_batch`] without a matrix
+/// allocated per input or result. Large batches run in parallel.
+pub fn expm_batch_into(
+    a: &[Interval],
+    n: usize,
+    times: &[f64],
+    method: Method,
+    opts: Options,
+    out: &mut [Interval],
+) -> Result<Vec<ExpmParams>, Error> {
+    let nn = n * n;
+    if n == 0 || !a.len().is_multiple_of(nn) || out.len() != times.len() * a.len() {
+        return Err(Error::Shape {
+            what: format!(
+                "expm_batch_into: {} entries do not form n x n matrices with n = {n}, or the output holds {} entries",
+                a.len(),
+                out.len()
+            ),
+        });
+    }
+    check_times(times)?;
+    let count = a.len() / nn;
+    let run = |(idx, block): (usize, &mut [Interval])| {
+        let e = enclose(
+            &a[(idx % count) * nn..][..nn],
+            n,
+            times[idx / count],
+            method,
+            opts,
+        )?;
+        block.copy_from_slice(e.matrix.as_slice());
+        Ok(ExpmParams {
+            order: e.order,
+            squarings: e.squarings,
+            bounded: e.bounded,
+        })
+    };
+    if times.len() * count * n.pow(3) < PARALLEL_WORK {
+        out.chunks_mut(nn).enumerate().map(run).collect()
+    } else {
+        out.par_chunks_mut(nn)
+            .enumerate()
+            .with_min_len(8)
+            .map(run)
+            .collect()
+    }
+}
+
+/// Below this many multiply-adds (jobs times n^3) a batch runs on the calling thread.
+const PARALLEL_WORK: usize = 4096;
+
+fn check_times(times: &[f64]) -> Result<(), Error> {
+    match times.iter().position(|t| !t.is_finite()) {
+        Some(k) => Err(Error::InvalidParameter {
+            name: "t",
+            message: format!("t[{k}] = {} is not finite", times[k]),
+        }),
+        None => Ok(()),
     }
 }
 
