@@ -86,6 +86,21 @@ fn exponentials(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    let flat: Vec<Interval> = batch.iter().flat_map(|m| m.as_slice().to_vec()).collect();
+    let mut out = vec![Interval::ZERO; flat.len()];
+    g.bench_function("scaling_squaring batch of 1000, flat buffers", |b| {
+        b.iter(|| {
+            ivexpm::expm_batch_into(
+                &flat,
+                4,
+                &[1.0],
+                Method::ScalingSquaring,
+                Options::default(),
+                &mut out,
+            )
+            .unwrap()
+        })
+    });
     g.finish();
 }
 
