@@ -1,0 +1,400 @@
+"""The MacPherson quarter-car suspension of the paper (§5), with interval parameters.
+
+The derivation, the geometry convention and the assumptions are in
+``docs/model.md``. In short: the body (mass ``ms``) moves vertically by
+``z_s``; the control arm, pinned to the body at O, turns by ``theta`` from its
+equilibrium angle ``-theta0``; the wheel (``mu``, a particle at C, ``lC`` from
+O) rests on a tyre spring ``kt``; the strut joins A on the body (``lA`` from O,
+at ``alpha`` above the horizontal) to B on the arm (``lB`` from O) and holds
+the coil spring ``ks``, the damper ``cp`` and the actuator force ``f_a``.
+Gravity is balanced by the spring preload at equilibrium and is left out, as
+in the paper.
+
+>>> m = MacPherson.paper_uncertain()
+>>> ss = m.state_space()
+>>> ss.A.shape, ss.states
+((4, 4), ('z_s', 'z_s_dot', 'theta', 'theta_dot'))
+>>> sorted(m.uncertain)
+['cp', 'kt', 'ks', 'ms', 'mu']
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ivexpm import _exact
+from ivexpm._core import Interval
+from ivexpm._monotone import enclose
+from ivexpm.matrix import IntervalMatrix
+
+ParameterValue = Union[float, int, tuple[float, float], Interval]
+
+PHYSICAL = ("ms", "mu", "ks", "kt", "cp", "c_sky")
+GEOMETRY = ("lA", "lB", "lC", "alpha", "theta0")
+STATES = ("z_s", "z_s_dot", "theta", "theta_dot")
+
+# Table 1 of the paper; the geometry is not in the paper (see docs/model.md).
+DEFAULTS: dict[str, float] = {
+    "ms": 500.0,
+    "mu": 25.0,
+    "ks": 20_000.0,
+    "kt": 200_000.0,
+    "cp": 2_000.0,
+    "c_sky": 0.0,
+    "lA": 0.66,
+    "lB": 0.35,
+    "lC": 0.35,
+    "alpha": math.radians(75.0),
+    "theta0": math.radians(10.0),
+}
+
+# §6.1.2: relative half-widths of the uncertain box.
+PAPER_UNCERTAINTY = {"ks": 0.002, "kt": 0.004, "ms": 0.003, "mu": 0.001, "cp": 0.005}
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """The linearization x' = A x + B1 f_a + B2 z_r + B3 f_d over the parameter box.
+
+    ``A`` is 4x4 and ``B1``, ``B2``, ``B3`` are 4x1 interval matrices; every
+    matrix of a point model in the box lies inside them. ``A`` includes the
+    skyhook feedback f_a = -c_sky z_s'.
+    """
+
+    A: IntervalMatrix
+    B1: IntervalMatrix
+    B2: IntervalMatrix
+    B3: IntervalMatrix
+    states: tuple[str, ...] = STATES
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """The geometric constants, as tight intervals (or their midpoints as floats)."""
+
+    L: Any  # lC
+    c: Any  # cos(theta0)
+    S: Any  # sin(theta0)^2
+    P: Any  # dl/dtheta at equilibrium (negative: the strut shortens as the wheel rises)
+    G: Any  # P^2
+
+    def midpoints(self) -> _Geometry:
+        return _Geometry(*(x.mid for x in (self.L, self.c, self.S, self.P, self.G)))
+
+
+def _entries(p: Mapping[str, Any], g: _Geometry) -> dict[str, Any]:
+    """The nonzero entries of A, B1, B2, B3 as formulas in + - * / only.
+
+    They run unchanged on floats, numpy arrays, Intervals and Duals. Each is
+    written with its parameters occurring as few times as the algebra allows;
+    the rest of the dependency is removed by monotonicity (see _monotone).
+    """
+    ms, mu, ks, kt, cp, csky = (p[n] for n in PHYSICAL)
+    L, c, S, P, G = g.L, g.c, g.S, g.P, g.G
+    L2 = L * L
+    q = ms + mu * S  # D1 / lC in the paper's notation
+    # ms / (mu q) and (ms + mu) / (mu q), rewritten so that every occurrence of
+    # ms and of mu moves the value the same way: interval evaluation of such
+    # a form is exact, where the plain quotient loses the dependency.
+    r = 1.0 / (mu + mu * mu * S / ms)
+    w = 1.0 / mu + (1.0 - S) / q
+    return {
+        "a21": -(kt * S) / q,
+        "a22": (c * P * csky) / (L * q),
+        "a23": c * (ks * G - kt * L2 * S) / (L * q),
+        "a24": (c * G * cp) / (L * q),
+        "a41": -(kt * c / L) * r,
+        "a42": -(P / L2) * csky * w,
+        "a43": -((c * c) * kt * r + (G / L2) * ks * w),
+        "a44": -(G / L2) * cp * w,
+        "b1_2": -(c * P) / (L * q),
+        "b1_4": (P / L2) * w,
+        "b2_2": (kt * S) / q,
+        "b2_4": (kt * c / L) * r,
+        "b3_2": -1.0 / q,
+        "b3_4": c / (L * q),
+    }
+
+
+_A_LAYOUT = {(1, 0): "a21", (1, 1): "a22", (1, 2): "a23", (1, 3): "a24"}
+_A_LAYOUT.update({(3, 0): "a41", (3, 1): "a42", (3, 2): "a43", (3, 3): "a44"})
+
+
+class MacPherson:
+    """A MacPherson quarter-car suspension whose parameters may be intervals.
+
+    Every parameter is keyword-only and readable as an attribute of the same
+    name. Physical parameters (``ms``, ``mu``, ``ks``, ``kt``, ``cp``,
+    ``c_sky``, SI units) are floats, ``(lo, hi)`` tuples or
+    :class:`~ivexpm.Interval`; the geometry (``lA``, ``lB``, ``lC`` in metres,
+    ``alpha``, ``theta0`` in radians) is given as floats.
+
+    >>> m = MacPherson(ks=(19_960, 20_040))
+    >>> m.ks, m.ms
+    (Interval(19960, 20040), 500.0)
+    >>> m.uncertain
+    {'ks': (19960.0, 20040.0)}
+    >>> MacPherson(mass=1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown parameter 'mass'; expected one of ms, mu, ks, kt, cp, c_sky, lA, lB, lC, alpha, theta0
+    """
+
+    ms: float | Interval
+    mu: float | Interval
+    ks: float | Interval
+    kt: float | Interval
+    cp: float | Interval
+    c_sky: float | Interval
+    lA: float
+    lB: float
+    lC: float
+    alpha: float
+    theta0: float
+
+    def __init__(self, **params: ParameterValue) -> None:
+        for name in params:
+            if name not in DEFAULTS:
+                known = ", ".join(DEFAULTS)
+                raise ValueError(f"unknown parameter {name!r}; expected one of {known}")
+        values = {**DEFAULTS, **params}
+        for name in PHYSICAL:
+            object.__setattr__(self, name, _physical(name, values[name]))
+        for name in GEOMETRY:
+            object.__setattr__(self, name, _geometric(name, values[name]))
+        if not 0.0 < self.alpha < math.pi:
+            raise ValueError(f"alpha must lie in (0, pi) rad, got {self.alpha}")
+        if not -math.pi / 2 < self.theta0 < math.pi / 2:
+            raise ValueError(f"theta0 must lie in (-pi/2, pi/2) rad, got {self.theta0}")
+        object.__setattr__(self, "_geometry", self._enclose_geometry())
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("MacPherson is immutable; use .replace(...)")
+
+    # -- constructors -----------------------------------------------------
+    @classmethod
+    def paper(cls) -> MacPherson:
+        """The nominal passive model of Table 1."""
+        return cls()
+
+    @classmethod
+    def paper_uncertain(cls) -> MacPherson:
+        """The §6.1.2 box: ks ±0.2 %, kt ±0.4 %, ms ±0.3 %, mu ±0.1 %, cp ±0.5 %.
+
+        The paper prints ms = [495.5, 501.5], which is not ±0.3 % of 500 kg;
+        this uses [498.5, 501.5].
+        """
+        return cls(**_relative_box(PAPER_UNCERTAINTY))
+
+    @classmethod
+    def paper_active(cls, uncertain: bool = False) -> MacPherson:
+        """The §7 skyhook model: c_sky = 800 N s/m, or [784, 816] (±2 %)."""
+        return cls(c_sky=(784.0, 816.0) if uncertain else 800.0)
+
+    def replace(self, **changes: ParameterValue) -> MacPherson:
+        """A copy with some parameters changed."""
+        return MacPherson(**{**self.parameters, **changes})
+
+    # -- parameters ---------------------------------------------------------
+    @property
+    def parameters(self) -> dict[str, float | Interval]:
+        """Every parameter, by name."""
+        return {n: getattr(self, n) for n in (*PHYSICAL, *GEOMETRY)}
+
+    @property
+    def uncertain(self) -> dict[str, tuple[float, float]]:
+        """The parameters given as intervals of nonzero width, as (lo, hi)."""
+        out = {}
+        for n in PHYSICAL:
+            v = getattr(self, n)
+            if isinstance(v, Interval) and v.wid > 0:
+                out[n] = (v.lo, v.hi)
+        return out
+
+    @property
+    def nominal(self) -> MacPherson:
+        """The point model at the midpoint of every interval parameter."""
+        return self.replace(**{n: 0.5 * (lo + hi) for n, (lo, hi) in self.uncertain.items()})
+
+    def vertices(self) -> Iterator[dict[str, float]]:
+        """The corners of the uncertain box, as parameter dicts."""
+        box = self.uncertain
+        for corner in itertools.product(*box.values()):
+            yield dict(zip(box, corner))
+
+    # -- linearization ------------------------------------------------------
+    def state_space(self) -> StateSpace:
+        """Encloses the linearization at equilibrium over the parameter box.
+
+        >>> ss = MacPherson.paper().state_space()
+        >>> bool((ss.A.wid <= 1e-12 * abs(ss.A.mid)).all())   # point up to rounding
+        True
+        """
+        box = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        g = self._geometry
+        cells: dict[str, Interval] = {}
+        keys = _entries({n: 1.0 for n in PHYSICAL}, g.midpoints()).keys()
+        for key in keys:
+            cells[key] = enclose(lambda p, key=key: _entries(p, g)[key], box)  # type: ignore[misc]
+        lo = np.zeros((4, 4))
+        hi = np.zeros((4, 4))
+        lo[0, 1] = hi[0, 1] = lo[2, 3] = hi[2, 3] = 1.0
+        for (i, j), key in _A_LAYOUT.items():
+            lo[i, j], hi[i, j] = cells[key].lo, cells[key].hi
+
+        def column(prefix: str) -> IntervalMatrix:
+            clo = np.zeros((4, 1))
+            chi = np.zeros((4, 1))
+            for row in (1, 3):
+                x = cells[f"{prefix}_{row + 1}"]
+                clo[row, 0], chi[row, 0] = x.lo, x.hi
+            return IntervalMatrix(clo, chi)
+
+        return StateSpace(IntervalMatrix(lo, hi), column("b1"), column("b2"), column("b3"))
+
+    def point_matrices(
+        self, values: Mapping[str, Any] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Floating-point A and B2 (road) at given parameter values, for sampling.
+
+        ``values`` maps uncertain parameter names to floats or equal-length
+        1-D arrays; the rest take the model's (midpoint) values. Returns
+        arrays of shape (..., 4, 4) and (..., 4, 1). Not rigorous: this is the
+        Monte Carlo reference, not an enclosure.
+        """
+        base: dict[str, Any] = {n: _as_interval(getattr(self, n)).mid for n in PHYSICAL}
+        base.update(values or {})
+        arrays = {n: np.asarray(v, dtype=np.float64) for n, v in base.items()}
+        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+        e = _entries(arrays, self._geometry.midpoints())
+        A = np.zeros((*shape, 4, 4))
+        A[..., 0, 1] = A[..., 2, 3] = 1.0
+        for (i, j), key in _A_LAYOUT.items():
+            A[..., i, j] = e[key]
+        B2 = np.zeros((*shape, 4, 1))
+        B2[..., 1, 0], B2[..., 3, 0] = e["b2_2"], e["b2_4"]
+        return A, B2
+
+    # -- the nonlinear model --------------------------------------------------
+    def rhs(
+        self,
+        x: Any,
+        f_a: float = 0.0,
+        z_r: float = 0.0,
+        f_d: float = 0.0,
+        values: Mapping[str, float] | None = None,
+    ) -> NDArray[np.float64]:
+        """The nonlinear state derivative x' = f(x, f_a, z_r, f_d), in floats.
+
+        Lagrange's equations of T, V and D (docs/model.md), solved for the
+        accelerations. Parameters take ``values`` or the model's midpoints.
+        """
+        p = {n: _as_interval(getattr(self, n)).mid for n in PHYSICAL}
+        p.update(values or {})
+        z, zd, th, thd = (float(v) for v in x)
+        L = self.lC
+        phi = th - self.theta0  # the arm's angle to the horizontal
+        a = self.lA**2 + self.lB**2
+        b = 2.0 * self.lA * self.lB
+        beta = self.alpha + self.theta0 - th  # the angle AOB
+        length = math.sqrt(a - b * math.cos(beta))
+        length0 = math.sqrt(a - b * math.cos(self.alpha + self.theta0))
+        dl = -b * math.sin(beta) / (2.0 * length)  # dl / dtheta
+        tyre = z + L * (math.sin(phi) + math.sin(self.theta0)) - z_r  # z_C - z_r
+        ms, mu = p["ms"], p["mu"]
+        mass = np.array([[ms + mu, mu * L * math.cos(phi)], [mu * L * math.cos(phi), mu * L * L]])
+        f_a_total = f_a - p["c_sky"] * zd
+        force = np.array(
+            [
+                mu * L * math.sin(phi) * thd**2 - p["kt"] * tyre - f_d,
+                -p["ks"] * (length - length0) * dl
+                - p["kt"] * tyre * L * math.cos(phi)
+                - p["cp"] * dl * dl * thd
+                + f_a_total * dl,
+            ]
+        )
+        zdd, thdd = np.linalg.solve(mass, force)
+        return np.array([zd, zdd, thd, thdd])
+
+    # -- internals ----------------------------------------------------------
+    def _enclose_geometry(self) -> _Geometry:
+        lA, lB = Interval(self.lA), Interval(self.lB)
+        a = lA.sqr() + lB.sqr()
+        b = 2.0 * lA * lB
+        sin_b = _exact.sin(self.alpha, self.theta0)
+        cos_b = _exact.cos(self.alpha, self.theta0)
+        strut2 = a - b * cos_b
+        if strut2.lo <= 0.0:
+            raise ValueError("lA, lB and alpha + theta0 give a strut of zero length")
+        P = -(b * sin_b) / (2.0 * strut2.sqrt())
+        return _Geometry(
+            L=Interval(self.lC),
+            c=_exact.cos(self.theta0),
+            S=_exact.sin(self.theta0).sqr(),
+            P=P,
+            G=P.sqr(),
+        )
+
+    def __repr__(self) -> str:
+        changed = [
+            f"{n}={getattr(self, n)!r}"
+            for n in (*PHYSICAL, *GEOMETRY)
+            if getattr(self, n) != DEFAULTS[n]
+        ]
+        return f"MacPherson({', '.join(changed)})"
+
+
+def _relative_box(rel: Mapping[str, float]) -> dict[str, ParameterValue]:
+    return {n: (DEFAULTS[n] * (1 - r), DEFAULTS[n] * (1 + r)) for n, r in rel.items()}
+
+
+def _as_interval(v: float | Interval) -> Interval:
+    return v if isinstance(v, Interval) else Interval(v)
+
+
+def _physical(name: str, value: object) -> float | Interval:
+    if isinstance(value, Interval):
+        lo, hi = value.lo, value.hi
+    elif isinstance(value, tuple):
+        if len(value) != 2:
+            raise ValueError(f"{name} must be a float or a (lo, hi) pair, got {value!r}")
+        lo, hi = (_real(name, v) for v in value)
+    else:
+        lo = hi = _real(name, value)
+    if math.isnan(lo) or math.isnan(hi):
+        raise ValueError(f"{name} must not be NaN")
+    if lo > hi:
+        raise ValueError(f"{name}: lower bound {lo} exceeds upper bound {hi}")
+    if math.isinf(lo) or math.isinf(hi):
+        raise ValueError(f"{name} must be finite, got [{lo}, {hi}]")
+    if name in ("ms", "mu", "ks", "kt") and lo <= 0.0:
+        raise ValueError(f"{name} must be positive, got lower bound {lo}")
+    if name in ("cp", "c_sky") and lo < 0.0:
+        raise ValueError(f"{name} must be non-negative, got lower bound {lo}")
+    if isinstance(value, (Interval, tuple)):
+        return Interval(lo, hi)
+    return lo
+
+
+def _geometric(name: str, value: object) -> float:
+    if isinstance(value, (Interval, tuple)):
+        raise TypeError(f"{name} is geometry and must be a float, got {type(value).__name__}")
+    v = _real(name, value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v}")
+    if name in ("lA", "lB", "lC") and v <= 0.0:
+        raise ValueError(f"{name} must be positive, got {v}")
+    return v
+
+
+def _real(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    return float(value)
