@@ -1,0 +1,95 @@
+"""The result of an interval simulation: guaranteed bounds on each state over time."""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Bounds ``lo[k, i] <= x_i(t_k) <= hi[k, i]`` valid for every parameter in the box.
+
+    Attributes
+    ----------
+    times : ndarray, shape (k,)
+    lo, hi : ndarray, shape (k, n)
+        Guaranteed bounds; ``-inf``/``inf`` where a scheme could not bound a state.
+    nominal : ndarray, shape (k, n)
+        The trajectory of the nominal (midpoint) system, for reference.
+    states : tuple of str
+        The state names, in column order.
+    method : str
+        The exponential scheme used.
+    """
+
+    times: NDArray[np.float64]
+    lo: NDArray[np.float64]
+    hi: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    states: tuple[str, ...]
+    method: str
+
+    @property
+    def width(self) -> NDArray[np.float64]:
+        """``hi - lo``, shape (k, n)."""
+        return self.hi - self.lo
+
+    @property
+    def bounded(self) -> bool:
+        """True when every bound is finite."""
+        return bool(np.isfinite(self.lo).all() and np.isfinite(self.hi).all())
+
+    def state(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The (lo, hi) columns of one state, by name."""
+        if name not in self.states:
+            raise ValueError(f"unknown state {name!r}; expected one of {', '.join(self.states)}")
+        i = self.states.index(name)
+        return self.lo[:, i], self.hi[:, i]
+
+    def outside(self, trajectories: ArrayLike) -> NDArray[np.bool_]:
+        """Where trajectories of shape (..., k, n) leave the envelope, elementwise."""
+        x = np.asarray(trajectories, dtype=np.float64)
+        if x.shape[-2:] != self.lo.shape:
+            raise ValueError(
+                f"trajectories must have shape (..., {self.lo.shape[0]}, {self.lo.shape[1]}),"
+                f" got {x.shape}"
+            )
+        return ~((self.lo <= x) & (x <= self.hi))
+
+    def contains(self, trajectories: ArrayLike) -> bool:
+        """True when every point of every trajectory (..., k, n) lies inside.
+
+        >>> import numpy as np
+        >>> env = Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.ones((2, 1)),
+        ...                np.full((2, 1), 0.5), ("x",), "scaling_squaring")
+        >>> env.contains([[0.2], [0.9]]), env.contains([[0.2], [1.1]])
+        (True, False)
+        """
+        return not bool(self.outside(trajectories).any())
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Writes one row per time: t, then lo, hi and nominal for each state."""
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            header = ["t"]
+            for s in self.states:
+                header += [f"{s}_lo", f"{s}_hi", f"{s}_nominal"]
+            w.writerow(header)
+            for k, t in enumerate(self.times):
+                row: list[Any] = [repr(float(t))]
+                for i in range(len(self.states)):
+                    row += [repr(float(v)) for v in (self.lo[k, i], self.hi[k, i])]
+                    row.append(repr(float(self.nominal[k, i])))
+                w.writerow(row)
+
+    def __repr__(self) -> str:
+        return (
+            f"Envelope({len(self.times)} times in [{self.times[0]:g}, {self.times[-1]:g}],"
+            f" states={self.states}, method={self.method!r}, bounded={self.bounded})"
+        )

@@ -1,0 +1,134 @@
+"""The Monte Carlo reference: point systems sampled from the box, solved with scipy.
+
+This is what a designer would otherwise run. It proves nothing, but its hull
+is an inner approximation of the true range, so it shows how tight an
+envelope is, and every sample must lie inside a guaranteed envelope.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ivexpm.inputs import Input, augment
+from ivexpm.models import MacPherson
+from ivexpm.simulate import System, check_times, system_matrices
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Trajectories of point systems from the box.
+
+    ``parameters`` maps each uncertain parameter (for a MacPherson model) to
+    its sampled values, shape (S,); ``trajectories`` has shape (S, k, n).
+    """
+
+    times: NDArray[np.float64]
+    trajectories: NDArray[np.float64]
+    parameters: dict[str, NDArray[np.float64]]
+    states: tuple[str, ...]
+
+    def hull(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The componentwise (min, max) over the samples, each of shape (k, n)."""
+        return self.trajectories.min(axis=0), self.trajectories.max(axis=0)
+
+
+def sample(
+    system: System,
+    times: ArrayLike | None = None,
+    *,
+    x0: ArrayLike | None = None,
+    road: Input | None = None,
+    n_random: int = 200,
+    vertices: bool = True,
+    seed: int = 0,
+) -> Samples:
+    """Trajectories of the box's vertices and ``n_random`` uniform random points.
+
+    For an (A, B) pair every entry is sampled independently, and "vertices"
+    are ``n_random`` random corners (there are too many to take them all).
+    Needs scipy.
+
+    >>> from ivexpm.models import MacPherson
+    >>> from ivexpm.inputs import SNAP
+    >>> s = sample(MacPherson.paper_uncertain(), [0.0, 1.0], x0=SNAP, n_random=10)
+    >>> s.trajectories.shape     # 2^5 vertices + 10 random points, 2 times, 4 states
+    (42, 2, 4)
+    """
+    from scipy.linalg import expm as scipy_expm
+
+    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
+        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    t = check_times(times)
+    rng = np.random.default_rng(seed)
+    A_box, B_box, _, _, states = system_matrices(system)
+    n = A_box.shape[0]
+    x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=np.float64)
+    if x.shape != (n,):
+        raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
+
+    params: dict[str, NDArray[np.float64]] = {}
+    if isinstance(system, MacPherson):
+        box = system.uncertain
+        lows = np.array([lo for lo, _ in box.values()])
+        highs = np.array([hi for _, hi in box.values()])
+        inner = lows + (highs - lows) * rng.random((n_random, len(box)))
+        corners = np.array(_corners(box, vertices)).reshape(-1, len(box))
+        table = np.concatenate([corners, inner])
+        params = {name: table[:, j] for j, name in enumerate(box)}
+        A, B = system.point_matrices(params if box else None)
+        if not box:
+            A, B = A[None], B[None]
+    else:
+        A, B = _entry_samples(A_box.lo, A_box.hi, B_box.lo, B_box.hi, n_random, vertices, rng)
+
+    M, _, xa = augment(A, A, B, B, x, road)
+    return Samples(t, _trajectories(scipy_expm, M, xa, t)[..., :n], params, states)
+
+
+def _corners(box: dict[str, tuple[float, float]], vertices: bool) -> list[tuple[float, ...]]:
+    if not vertices or not box:
+        return [tuple(0.5 * (lo + hi) for lo, hi in box.values())]
+    import itertools
+
+    return list(itertools.product(*box.values()))
+
+
+def _entry_samples(
+    a_lo: NDArray[np.float64],
+    a_hi: NDArray[np.float64],
+    b_lo: NDArray[np.float64],
+    b_hi: NDArray[np.float64],
+    count: int,
+    corners: bool,
+    rng: np.random.Generator,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def draw(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
+        inner = lo + (hi - lo) * rng.random((count, *lo.shape))
+        parts = [0.5 * (lo + hi)[None], inner]
+        if corners:
+            parts.append(np.where(rng.random((count, *lo.shape)) < 0.5, lo, hi))
+        return np.concatenate(parts)
+
+    return draw(a_lo, a_hi), draw(b_lo, b_hi)
+
+
+def _trajectories(
+    scipy_expm: object, M: NDArray[np.float64], x0: NDArray[np.float64], t: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """x(t_k) = exp(M t_k) x0 for each sampled M (S, m, m); shape (S, k, m)."""
+    f = scipy_expm  # scipy.linalg.expm, batched over leading axes
+    steps = np.diff(t)
+    uniform = t.size > 1 and t[0] == 0.0 and np.allclose(steps, steps[0], rtol=1e-12, atol=0)
+    if uniform:
+        # One exponential per sample, then steps: x_{k+1} = exp(M h) x_k.
+        E = f(M * steps[0])  # type: ignore[operator]
+        out = np.empty((M.shape[0], t.size, M.shape[-1]))
+        out[:, 0] = x0
+        for k in range(1, t.size):
+            out[:, k] = np.einsum("sij,sj->si", E, out[:, k - 1])
+        return out
+    E = f(M[:, None] * t[None, :, None, None])  # type: ignore[operator]
+    return np.einsum("skij,j->ski", E, x0)

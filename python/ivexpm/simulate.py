@@ -1,0 +1,168 @@
+"""Interval simulation: every response the parameter box allows, in one run.
+
+For x' = A x + B u with the input augmented into the state (``ivexpm.inputs``),
+the state at each time is x(t_k) = exp(Ã t_k) x̃0 exactly. Each exp(Ã t_k) is
+enclosed by ``ivexpm.expm`` and multiplied by x̃0 in interval arithmetic, so
+the envelope holds for every A in the interval matrix, at every time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ivexpm._validate import as_float_array
+from ivexpm.envelope import Envelope
+from ivexpm.exponential import METHODS, expm
+from ivexpm.inputs import Input, augment
+from ivexpm.matrix import IntervalMatrix
+from ivexpm.models import MacPherson
+
+System = Union[MacPherson, tuple[Any, Any]]
+
+# The schemes by preference; `method=None` takes the first.
+BEST_METHOD = "scaling_squaring"
+DEFAULT_TIMES = np.linspace(0.0, 10.0, 1001)
+# Times per call to the core when a progress bar is shown.
+_CHUNK = 50
+
+
+def check_times(times: ArrayLike | None) -> NDArray[np.float64]:
+    """Validated times: 1-D, finite, non-negative and strictly increasing."""
+    if times is None:
+        return DEFAULT_TIMES.copy()
+    t = as_float_array(times, "times")
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")
+    if not np.isfinite(t).all():
+        k = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise ValueError(f"times[{k}] is not finite: {t[k]}")
+    if (t < 0).any():
+        k = int(np.flatnonzero(t < 0)[0])
+        raise ValueError(f"times[{k}] is negative: {t[k]}")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        k = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise ValueError(f"times must be strictly increasing: times[{k}] = {t[k]} follows {t[k - 1]}")
+    return t
+
+
+def system_matrices(
+    system: System,
+) -> tuple[IntervalMatrix, IntervalMatrix, IntervalMatrix, IntervalMatrix, tuple[str, ...]]:
+    """(A, B, nominal A, nominal B, state names) of a model or an (A, B) pair."""
+    if isinstance(system, MacPherson):
+        ss = system.state_space()
+        nom = system.nominal.state_space()
+        return ss.A, ss.B2, nom.A, nom.B2, ss.states
+    if isinstance(system, tuple) and len(system) == 2:
+        A = _as_matrix(system[0], "A")
+        B = _as_matrix(system[1], "B")
+        if A.ndim != 2 or A.shape[0] != A.shape[1]:
+            raise ValueError(f"A must be a square matrix, got shape {A.shape}")
+        if B.ndim == 1:
+            B = IntervalMatrix(B.lo[:, None], B.hi[:, None])
+        if B.shape != (A.shape[0], 1):
+            raise ValueError(f"B must have shape ({A.shape[0]}, 1), got {B.shape}")
+        n = A.shape[0]
+        states = tuple(f"x{i}" for i in range(n))
+        return A, B, IntervalMatrix(A.mid), IntervalMatrix(B.mid), states
+    raise TypeError(
+        f"system must be a MacPherson model or an (A, B) pair, got {type(system).__name__}"
+    )
+
+
+def simulate(
+    system: System,
+    times: ArrayLike | None = None,
+    *,
+    x0: ArrayLike | None = None,
+    road: Input | None = None,
+    method: str | None = None,
+    progress: bool = False,
+) -> Envelope:
+    """Encloses the response of ``system`` at ``times`` for every parameter in its box.
+
+    Parameters
+    ----------
+    system : MacPherson or (A, B)
+        A model, or interval matrices A (n, n) and B (n, 1) of x' = A x + B u.
+        For a MacPherson model the input is the road z_r (B2).
+    times : 1-D array_like, optional
+        Non-negative, strictly increasing. Default: 0 to 10 s, 1001 points.
+    x0 : array_like, shape (n,), optional
+        The initial state; zero by default. ``ivexpm.inputs.SNAP`` is the
+        paper's 10 cm transient.
+    road : Step or Sine, optional
+        The input u(t), handled exactly by state augmentation.
+    method : str, optional
+        An exponential scheme of :data:`ivexpm.METHODS`; ``None`` picks the
+        best available.
+    progress : bool
+        Show a progress bar (needs ``tqdm``).
+
+    Examples
+    --------
+    >>> from ivexpm.models import MacPherson
+    >>> from ivexpm.inputs import SNAP
+    >>> env = simulate(MacPherson.paper_uncertain(), [0.0, 0.5, 1.0], x0=SNAP)
+    >>> env.lo.shape, env.states[0]
+    ((3, 4), 'z_s')
+    >>> bool(env.lo[2, 0] < env.nominal[2, 0] < env.hi[2, 0])
+    True
+    """
+    if method is None:
+        method = BEST_METHOD
+    if not isinstance(method, str):
+        raise TypeError(f"method must be a string or None, got {type(method).__name__}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    t = check_times(times)
+    A, B, A_nom, B_nom, states = system_matrices(system)
+    n = A.shape[0]
+    x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
+    if x.shape != (n,):
+        raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
+    if not np.isfinite(x).all():
+        raise ValueError(f"x0[{int(np.flatnonzero(~np.isfinite(x))[0])}] is not finite")
+
+    lo_aug, hi_aug, x_aug = augment(A.lo, A.hi, B.lo, B.hi, x, road)
+    nlo, nhi, _ = augment(A_nom.lo, A_nom.hi, B_nom.lo, B_nom.hi, x, road)
+    A_aug = IntervalMatrix(lo_aug, hi_aug)
+    A_nom_aug = IntervalMatrix(nlo, nhi)
+
+    def response(M: IntervalMatrix, ts: NDArray[np.float64], how: str) -> IntervalMatrix:
+        return expm(M, ts, method=how) @ x_aug
+
+    lo = np.empty((t.size, n))
+    hi = np.empty((t.size, n))
+    for sl in _chunks(t.size, progress, f"simulate ({method})"):
+        X = response(A_aug, t[sl], method)
+        lo[sl], hi[sl] = X.lo[:, :n], X.hi[:, :n]
+    nominal = response(A_nom_aug, t, BEST_METHOD).mid[:, :n]
+    return Envelope(t, lo, hi, nominal, states, method)
+
+
+def _chunks(size: int, progress: bool, label: str) -> list[slice]:
+    if not progress:
+        return [slice(0, size)]
+    slices = [slice(i, min(i + _CHUNK, size)) for i in range(0, size, _CHUNK)]
+    bar = _progress_bar(len(slices), label)
+    return bar(slices)
+
+
+def _progress_bar(total: int, label: str) -> Callable[[list[slice]], Any]:
+    try:
+        from tqdm import tqdm
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("progress=True needs tqdm: pip install 'ivexpm[plot]'") from exc
+    return lambda items: tqdm(items, desc=label, total=total, leave=False)
+
+
+def _as_matrix(x: Any, name: str) -> IntervalMatrix:
+    if isinstance(x, IntervalMatrix):
+        return x
+    return IntervalMatrix(as_float_array(x, name))
