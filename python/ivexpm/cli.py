@@ -8,6 +8,8 @@ import sys
 from collections.abc import Sequence
 from typing import TextIO
 
+import numpy as np
+
 from ivexpm import Interval, IntervalMatrix, expm
 from ivexpm.exponential import METHODS
 
@@ -71,9 +73,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("paper-example", help="the paper's §4 2x2 example with all three schemes")
+    rep = sub.add_parser(
+        "reproduce", help="the paper's suspension experiments (Figs. 6-12): figures, CSV, table"
+    )
+    rep.add_argument("--out", default="figures", help="output directory (default: figures)")
+    rep.add_argument(
+        "--samples", type=int, default=200, help="random Monte Carlo points besides the vertices"
+    )
+    rep.add_argument("--points", type=int, default=1001, help="time points in [0, 10] s")
+    rep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     if args.command == "paper-example":
         paper_example()
+    elif args.command == "reproduce":
+        from ivexpm import reproduce
+
+        if args.samples < 0:
+            parser.error("--samples must be non-negative")
+        if args.points < 2:
+            parser.error("--points must be at least 2")
+        times = np.linspace(0.0, 10.0, args.points)
+        results = reproduce.run(times, n_random=args.samples, progress=not args.no_progress)
+        reproduce.write(results, args.out, stream=sys.stdout)
     return 0
 
 

@@ -7,6 +7,7 @@ envelope is, and every sample must lie inside a guaranteed envelope.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,14 +73,16 @@ def sample(
     params: dict[str, NDArray[np.float64]] = {}
     if isinstance(system, MacPherson):
         box = system.uncertain
-        lows = np.array([lo for lo, _ in box.values()])
-        highs = np.array([hi for _, hi in box.values()])
-        inner = lows + (highs - lows) * rng.random((n_random, len(box)))
-        corners = np.array(_corners(box, vertices)).reshape(-1, len(box))
-        table = np.concatenate([corners, inner])
-        params = {name: table[:, j] for j, name in enumerate(box)}
-        A, B = system.point_matrices(params if box else None)
-        if not box:
+        if box:
+            lows = np.array([lo for lo, _ in box.values()])
+            highs = np.array([hi for _, hi in box.values()])
+            inner = lows + (highs - lows) * rng.random((n_random, len(box)))
+            corners = np.array(_corners(box, vertices)).reshape(-1, len(box))
+            table = np.concatenate([corners, inner])
+            params = {name: table[:, j] for j, name in enumerate(box)}
+            A, B = system.point_matrices(params)
+        else:  # a point model has one trajectory
+            A, B = system.point_matrices()
             A, B = A[None], B[None]
     else:
         A, B = _entry_samples(A_box.lo, A_box.hi, B_box.lo, B_box.hi, n_random, vertices, rng)
@@ -89,10 +92,9 @@ def sample(
 
 
 def _corners(box: dict[str, tuple[float, float]], vertices: bool) -> list[tuple[float, ...]]:
-    if not vertices or not box:
+    """The box's vertices, or only its centre."""
+    if not vertices:
         return [tuple(0.5 * (lo + hi) for lo, hi in box.values())]
-    import itertools
-
     return list(itertools.product(*box.values()))
 
 

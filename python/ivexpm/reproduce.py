@@ -1,0 +1,261 @@
+"""The paper's experiments (§6–7, Figs. 6–12), rerun with guaranteed envelopes.
+
+``ivexpm reproduce --out DIR`` calls :func:`reproduce`: it simulates every case
+with every exponential scheme, compares each envelope with the Monte Carlo
+hull, and writes the figures, one CSV per envelope, and the divergence table.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ivexpm.envelope import Envelope
+from ivexpm.exponential import METHODS
+from ivexpm.inputs import SNAP, Input, Sine
+from ivexpm.models import MacPherson
+from ivexpm.sampling import Samples, sample
+from ivexpm.simulate import DEFAULT_TIMES, simulate
+
+# A scheme has diverged once its envelope is this many times the sampled hull.
+DIVERGENCE_FACTOR = 10.0
+# Hull widths below this fraction of a state's scale are rounding noise.
+NOISE = 1e-9
+HARMONIC = Sine(0.02, 10.0)  # §6.2
+
+
+@dataclass(frozen=True)
+class Case:
+    """One experiment: a model, an initial state and a road input."""
+
+    name: str
+    title: str
+    model: Callable[[], MacPherson]
+    x0: tuple[float, ...] | None
+    road: Input | None
+
+
+UNCERTAIN_CASES = (
+    Case("passive_transient", "passive, snap, uncertain", MacPherson.paper_uncertain, SNAP, None),
+    Case(
+        "passive_harmonic",
+        "passive, 0.02 sin(10 t), uncertain",
+        MacPherson.paper_uncertain,
+        None,
+        HARMONIC,
+    ),
+    Case(
+        "active_transient",
+        "skyhook c_sky in [784, 816], snap",
+        lambda: MacPherson.paper_active(uncertain=True),
+        SNAP,
+        None,
+    ),
+    Case(
+        "active_harmonic",
+        "skyhook c_sky in [784, 816], 0.02 sin(10 t)",
+        lambda: MacPherson.paper_active(uncertain=True),
+        None,
+        HARMONIC,
+    ),
+)
+
+
+def divergence_time(
+    envelope: Envelope, samples: Samples, factor: float = DIVERGENCE_FACTOR
+) -> float | None:
+    """The first time at which any state's envelope exceeds ``factor`` x the hull width.
+
+    Times where the hull's width is below ``NOISE`` of the state's scale are
+    skipped. ``None`` means never, on this grid.
+    """
+    lo, hi = samples.hull()
+    hull = hi - lo
+    scale = np.abs(samples.trajectories).max(axis=(0, 1))
+    keep = hull > NOISE * scale
+    wide = keep & (envelope.width > factor * np.where(keep, hull, np.inf))
+    rows = np.flatnonzero(wide.any(axis=1))
+    return float(envelope.times[rows[0]]) if rows.size else None
+
+
+def settling_time(times: NDArray[np.float64], x: NDArray[np.float64], band: float) -> float:
+    """The last time at which |x| exceeds ``band`` (0 if it never does)."""
+    out = np.flatnonzero(np.abs(x) > band)
+    return float(times[min(out[-1] + 1, times.size - 1)]) if out.size else 0.0
+
+
+@dataclass
+class Results:
+    """What :func:`reproduce` computed: envelopes, samples and divergence times."""
+
+    envelopes: dict[tuple[str, str], Envelope]
+    samples: dict[str, Samples]
+    divergence: dict[tuple[str, str], float | None]
+    settling: dict[str, float]
+
+
+def run(
+    times: NDArray[np.float64] | None = None,
+    *,
+    n_random: int = 200,
+    progress: bool = False,
+) -> Results:
+    """Simulates every uncertain case with every scheme, plus the fixed-value cases."""
+    t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
+    fixed = (
+        Case("passive_transient_fixed", "passive, snap, fixed", MacPherson.paper, SNAP, None),
+        Case("passive_harmonic_fixed", "passive, harmonic, fixed", MacPherson.paper, None, HARMONIC),
+        Case(
+            "active_transient_fixed",
+            "skyhook 800, snap, fixed",
+            MacPherson.paper_active,
+            SNAP,
+            None,
+        ),
+    )
+    tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in METHODS]
+    envelopes: dict[tuple[str, str], Envelope] = {}
+    samples: dict[str, Samples] = {}
+    for case, method in _bar(tasks, progress, "reproduce"):
+        model = case.model()
+        envelopes[case.name, method] = simulate(model, t, x0=case.x0, road=case.road, method=method)
+        if case.name not in samples:
+            samples[case.name] = sample(model, t, x0=case.x0, road=case.road, n_random=n_random)
+    divergence = {
+        (c.name, m): divergence_time(envelopes[c.name, m], samples[c.name])
+        for c in UNCERTAIN_CASES
+        for m in METHODS
+    }
+    band = 0.02 * SNAP[0]  # within 2 % of the initial displacement
+    settling = {
+        name: settling_time(t, envelopes[name, "scaling_squaring"].nominal[:, 0], band)
+        for name in ("passive_transient_fixed", "active_transient_fixed")
+    }
+    return Results(envelopes, samples, divergence, settling)
+
+
+def divergence_table(results: Results) -> str:
+    """The divergence times as a Markdown table."""
+    lines = [
+        f"| case | {' | '.join(METHODS)} |",
+        "|---|" + "---|" * len(METHODS),
+    ]
+    for c in UNCERTAIN_CASES:
+        cells = []
+        for m in METHODS:
+            d = results.divergence[c.name, m]
+            cells.append("never" if d is None else f"{d:g} s")
+        lines.append(f"| {c.name} | {' | '.join(cells)} |")
+    return "\n".join(lines)
+
+
+def write(results: Results, out: str | os.PathLike[str], stream: TextIO | None = None) -> list[Path]:
+    """Writes the figures (PNG), the envelopes (CSV) and the divergence table."""
+    from ivexpm import plot
+
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def save(fig: Any, name: str) -> None:
+        path = root / name
+        fig.savefig(path, dpi=110)
+        written.append(path)
+
+    for (case, method), env in results.envelopes.items():
+        path = root / f"{case}_{method}.csv"
+        env.to_csv(path)
+        written.append(path)
+
+    env, smp = results.envelopes, results.samples
+    for method in METHODS:
+        save(
+            plot.plot_envelope(
+                env["passive_transient_fixed", method],
+                title=f"Fig. 6: passive transient, fixed parameters ({method})",
+            ),
+            f"fig06_passive_transient_fixed_{method}.png",
+        )
+        fig_no = "8" if method == "scaling_squaring" else "7"
+        save(
+            plot.plot_envelope(
+                env["passive_transient", method],
+                smp["passive_transient"],
+                title=f"Fig. {fig_no}: passive transient, uncertain parameters ({method})",
+            ),
+            f"fig0{fig_no}_passive_transient_uncertain_{method}.png",
+        )
+    save(
+        plot.plot_envelope(
+            env["passive_harmonic_fixed", "scaling_squaring"],
+            title="Fig. 9: passive harmonic response, fixed parameters",
+        ),
+        "fig09_passive_harmonic_fixed.png",
+    )
+    save(
+        plot.plot_envelope(
+            env["passive_harmonic", "scaling_squaring"],
+            smp["passive_harmonic"],
+            title="Fig. 9: passive harmonic response, uncertain parameters",
+        ),
+        "fig09_passive_harmonic_uncertain.png",
+    )
+    save(
+        plot.plot_overlay(
+            {
+                "passive": env["passive_transient_fixed", "scaling_squaring"],
+                "skyhook 800 N s/m": env["active_transient_fixed", "scaling_squaring"],
+            },
+            title="Fig. 10: active (skyhook) against passive, snap",
+        ),
+        "fig10_active_vs_passive.png",
+    )
+    for fig_no, case in (("11", "active_transient"), ("12", "active_harmonic")):
+        save(
+            plot.plot_envelope(
+                env[case, "scaling_squaring"],
+                smp[case],
+                title=f"Fig. {fig_no}: {case.replace('_', ' ')}, c_sky in [784, 816]",
+            ),
+            f"fig{fig_no}_{case}.png",
+        )
+    for c in UNCERTAIN_CASES:
+        save(
+            plot.plot_width_ratio(
+                {m: env[c.name, m] for m in METHODS},
+                smp[c.name],
+                title=c.title,
+            ),
+            f"width_ratio_{c.name}.png",
+        )
+
+    table = divergence_table(results)
+    (root / "divergence.md").write_text(table + "\n")
+    written.append(root / "divergence.md")
+    if stream is not None:
+        print(f"First time each envelope exceeds {DIVERGENCE_FACTOR:g}x the sampled hull:", file=stream)
+        print(table, file=stream)
+        s = results.settling
+        print(
+            f"\nBody settling time (|z_s| < 2 mm, nominal): passive {s['passive_transient_fixed']:g} s,"
+            f" skyhook {s['active_transient_fixed']:g} s",
+            file=stream,
+        )
+        print(f"\nWrote {len(written)} files to {root}", file=stream)
+    return written
+
+
+def _bar(items: list[Any], progress: bool, label: str) -> Any:
+    if not progress:
+        return items
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the bar is a convenience; run without it
+        return items
+    return tqdm(items, desc=label)
