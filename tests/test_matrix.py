@@ -88,3 +88,12 @@ def test_product_overflow_gives_infinity_not_nan() -> None:
     big = IntervalMatrix([[1e308, 1e308]])
     c = big @ IntervalMatrix([[1e308], [1e308]])
     assert c.hi[0, 0] == np.inf and not np.isnan(c.lo).any()
+
+
+def test_widths_are_upper_bounds_and_exact_when_representable() -> None:
+    lo = np.array([0.0, 0.1, -1e308, 1.0, -np.inf])
+    hi = np.array([0.0, 0.3, 1e308, 1.0 + 2**-52, 0.0])
+    w = IntervalMatrix(lo, hi).wid
+    assert w[0] == 0.0 and w[3] == 2**-52 and w[2] == np.inf and w[4] == np.inf
+    assert Fraction(w[1]) >= Fraction(0.3) - Fraction(0.1)
+    assert w[1] <= np.nextafter(0.3 - 0.1, np.inf)

@@ -9,11 +9,32 @@ rounding; this package is a thin numpy-friendly layer over it.
 >>> E = ivexpm.expm(A)
 >>> E[1, 1].contains(7.38905609893065)
 True
+
+Simulating the paper's suspension over its whole parameter box:
+
+>>> env = ivexpm.simulate(ivexpm.MacPherson.paper_uncertain(), x0=ivexpm.inputs.SNAP)
+>>> env.lo.shape
+(1001, 4)
 """
 
+from ivexpm import inputs, models
 from ivexpm._core import Interval
+from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, ExpmInfo, expm
 from ivexpm.matrix import IntervalMatrix
+from ivexpm.models import MacPherson
+from ivexpm.simulation import simulate
 
-__all__ = ["METHODS", "ExpmInfo", "Interval", "IntervalMatrix", "expm"]
+__all__ = [
+    "METHODS",
+    "Envelope",
+    "ExpmInfo",
+    "Interval",
+    "IntervalMatrix",
+    "MacPherson",
+    "expm",
+    "inputs",
+    "models",
+    "simulate",
+]
 __version__ = "0.1.0"

@@ -46,7 +46,7 @@ def _series(x: Fraction, first_power: int) -> Interval:
         k += 2
         # Once the terms shrink they keep shrinking (|x| <= 8 < k), so the
         # alternating tail lies between 0 and the next term.
-        if abs(nxt) < abs(term) and abs(nxt) <= _TAIL and k > abs(x):
+        if abs(nxt) <= abs(term) and abs(nxt) <= _TAIL and k > abs(x):
             lo, hi = sorted((total, total + nxt))
             return Interval(_round_down(lo), _round_up(hi))
         term = nxt

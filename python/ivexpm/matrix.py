@@ -124,10 +124,15 @@ class IntervalMatrix:
 
     @property
     def wid(self) -> NDArray[np.float64]:
-        """Widths ``hi - lo`` (rounded up by at most one unit in the last place)."""
+        """Widths ``hi - lo``, rounded up (exact when the difference is a float)."""
+        a, b = self._hi, -self._lo
         with np.errstate(invalid="ignore", over="ignore"):
-            w = self._hi - self._lo
-        return np.where(np.isfinite(w), np.nextafter(w, np.inf), np.inf)
+            w = a + b
+            # TwoSum: err is the exact rounding error of the subtraction.
+            bv = w - a
+            err = (a - (w - bv)) + (b - bv)
+        up = np.where(err > 0, np.nextafter(w, np.inf), w)
+        return np.where(np.isfinite(w), up, np.inf)
 
     @property
     def is_bounded(self) -> bool:

@@ -141,10 +141,10 @@ class MacPherson:
     (Interval(19960, 20040), 500.0)
     >>> m.uncertain
     {'ks': (19960.0, 20040.0)}
-    >>> MacPherson(mass=1.0)
+    >>> MacPherson(mass=1.0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: unknown parameter 'mass'; expected one of ms, mu, ks, kt, cp, c_sky, lA, lB, lC, alpha, theta0
+    ValueError: unknown parameter 'mass'; expected one of ms, mu, ks, kt, cp, c_sky, lA, ...
     """
 
     ms: float | Interval
@@ -158,6 +158,7 @@ class MacPherson:
     lC: float
     alpha: float
     theta0: float
+    _geometry: _Geometry
 
     def __init__(self, **params: ParameterValue) -> None:
         for name in params:

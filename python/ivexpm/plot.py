@@ -6,7 +6,7 @@ figure of your own.
 
 >>> from ivexpm.models import MacPherson
 >>> from ivexpm.inputs import SNAP
->>> from ivexpm.simulate import simulate
+>>> from ivexpm.simulation import simulate
 >>> fig = plot_envelope(simulate(MacPherson.paper_uncertain(), [0, 0.5, 1], x0=SNAP))
 >>> len(fig.axes)
 4
@@ -96,7 +96,9 @@ def plot_envelope(
             for traj in samples.trajectories[:max_samples, :, i]:
                 ax.plot(samples.times, traj, color="0.45", linewidth=0.4, alpha=0.6)
             ax.plot([], [], color="0.45", linewidth=0.6, label="samples")
-        ax.plot(envelope.times, envelope.nominal[:, i], color="black", linewidth=0.9, label="nominal")
+        ax.plot(
+            envelope.times, envelope.nominal[:, i], color="black", linewidth=0.9, label="nominal"
+        )
         ax.set_ylim(ylo, yhi)
         ax.set_xlabel("t [s]")
         ax.set_ylabel(LABELS.get(name, name))
@@ -123,7 +125,7 @@ def plot_overlay(
     fig, axs = _figure(len(names), axes)
     for (label, env), color in zip(envelopes.items(), colors):
         plot_envelope(env, states=names, axes=axs, color=color, label=label)
-        for ax, name in zip(axs, names):
+        for ax in axs[: len(names)]:
             ax.lines[-1].set_color(color)
             ax.lines[-1].set_label(f"{label}, nominal")
     for ax, name in zip(axs, names):

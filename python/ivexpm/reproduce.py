@@ -21,7 +21,7 @@ from ivexpm.exponential import METHODS
 from ivexpm.inputs import SNAP, Input, Sine
 from ivexpm.models import MacPherson
 from ivexpm.sampling import Samples, sample
-from ivexpm.simulate import DEFAULT_TIMES, simulate
+from ivexpm.simulation import DEFAULT_TIMES, simulate
 
 # A scheme has diverged once its envelope is this many times the sampled hull.
 DIVERGENCE_FACTOR = 10.0
@@ -110,7 +110,9 @@ def run(
     t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
     fixed = (
         Case("passive_transient_fixed", "passive, snap, fixed", MacPherson.paper, SNAP, None),
-        Case("passive_harmonic_fixed", "passive, harmonic, fixed", MacPherson.paper, None, HARMONIC),
+        Case(
+            "passive_harmonic_fixed", "passive, harmonic, fixed", MacPherson.paper, None, HARMONIC
+        ),
         Case(
             "active_transient_fixed",
             "skyhook 800, snap, fixed",
@@ -127,7 +129,7 @@ def run(
         envelopes[case.name, method] = simulate(model, t, x0=case.x0, road=case.road, method=method)
         if case.name not in samples:
             samples[case.name] = sample(model, t, x0=case.x0, road=case.road, n_random=n_random)
-    divergence = {
+    divergence: dict[tuple[str, str], float | None] = {
         (c.name, m): divergence_time(envelopes[c.name, m], samples[c.name])
         for c in UNCERTAIN_CASES
         for m in METHODS
@@ -155,7 +157,9 @@ def divergence_table(results: Results) -> str:
     return "\n".join(lines)
 
 
-def write(results: Results, out: str | os.PathLike[str], stream: TextIO | None = None) -> list[Path]:
+def write(
+    results: Results, out: str | os.PathLike[str], stream: TextIO | None = None
+) -> list[Path]:
     """Writes the figures (PNG), the envelopes (CSV) and the divergence table."""
     from ivexpm import plot
 
@@ -168,9 +172,9 @@ def write(results: Results, out: str | os.PathLike[str], stream: TextIO | None =
         fig.savefig(path, dpi=110)
         written.append(path)
 
-    for (case, method), env in results.envelopes.items():
+    for (case, method), envelope in results.envelopes.items():
         path = root / f"{case}_{method}.csv"
-        env.to_csv(path)
+        envelope.to_csv(path)
         written.append(path)
 
     env, smp = results.envelopes, results.samples
@@ -239,11 +243,13 @@ def write(results: Results, out: str | os.PathLike[str], stream: TextIO | None =
     (root / "divergence.md").write_text(table + "\n")
     written.append(root / "divergence.md")
     if stream is not None:
-        print(f"First time each envelope exceeds {DIVERGENCE_FACTOR:g}x the sampled hull:", file=stream)
+        factor = f"{DIVERGENCE_FACTOR:g}x"
+        print(f"First time each envelope exceeds {factor} the sampled hull:", file=stream)
         print(table, file=stream)
         s = results.settling
         print(
-            f"\nBody settling time (|z_s| < 2 mm, nominal): passive {s['passive_transient_fixed']:g} s,"
+            "\nBody settling time (|z_s| < 2 mm, nominal):"
+            f" passive {s['passive_transient_fixed']:g} s,"
             f" skyhook {s['active_transient_fixed']:g} s",
             file=stream,
         )

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ivexpm.inputs import Input, augment
 from ivexpm.models import MacPherson
-from ivexpm.simulate import System, check_times, system_matrices
+from ivexpm.simulation import System, check_times, system_matrices
 
 
 @dataclass(frozen=True)
@@ -133,4 +133,4 @@ def _trajectories(
             out[:, k] = np.einsum("sij,sj->si", E, out[:, k - 1])
         return out
     E = f(M[:, None] * t[None, :, None, None])  # type: ignore[operator]
-    return np.einsum("skij,j->ski", E, x0)
+    return np.asarray(np.einsum("skij,j->ski", E, x0), dtype=np.float64)

@@ -8,15 +8,15 @@ the envelope holds for every A in the interval matrix, at every time.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Union
+from collections.abc import Callable, Iterable
+from typing import Any, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm._validate import as_float_array
 from ivexpm.envelope import Envelope
-from ivexpm.exponential import METHODS, expm
+from ivexpm.exponential import METHODS, Method, expm
 from ivexpm.inputs import Input, augment
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
@@ -46,7 +46,9 @@ def check_times(times: ArrayLike | None) -> NDArray[np.float64]:
     steps = np.diff(t)
     if (steps <= 0).any():
         k = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise ValueError(f"times must be strictly increasing: times[{k}] = {t[k]} follows {t[k - 1]}")
+        raise ValueError(
+            f"times must be strictly increasing: times[{k}] = {t[k]} follows {t[k - 1]}"
+        )
     return t
 
 
@@ -135,7 +137,7 @@ def simulate(
     A_nom_aug = IntervalMatrix(nlo, nhi)
 
     def response(M: IntervalMatrix, ts: NDArray[np.float64], how: str) -> IntervalMatrix:
-        return expm(M, ts, method=how) @ x_aug
+        return expm(M, ts, method=cast(Method, how)) @ x_aug
 
     lo = np.empty((t.size, n))
     hi = np.empty((t.size, n))
@@ -146,12 +148,12 @@ def simulate(
     return Envelope(t, lo, hi, nominal, states, method)
 
 
-def _chunks(size: int, progress: bool, label: str) -> list[slice]:
+def _chunks(size: int, progress: bool, label: str) -> Iterable[slice]:
     if not progress:
         return [slice(0, size)]
     slices = [slice(i, min(i + _CHUNK, size)) for i in range(0, size, _CHUNK)]
     bar = _progress_bar(len(slices), label)
-    return bar(slices)
+    return cast(Iterable[slice], bar(slices))
 
 
 def _progress_bar(total: int, label: str) -> Callable[[list[slice]], Any]:
