@@ -23,3 +23,49 @@ def test_console_script_runs() -> None:
         [sys.executable, "-m", "ivexpm.cli", "paper-example"], capture_output=True, text=True
     )
     assert r.returncode == 0 and "scaling_squaring" in r.stdout
+
+
+FIGURES = [
+    "fig06_passive_transient_fixed_taylor.png",
+    "fig06_passive_transient_fixed_horner.png",
+    "fig06_passive_transient_fixed_scaling_squaring.png",
+    "fig07_passive_transient_uncertain_taylor.png",
+    "fig07_passive_transient_uncertain_horner.png",
+    "fig08_passive_transient_uncertain_scaling_squaring.png",
+    "fig09_passive_harmonic_fixed.png",
+    "fig09_passive_harmonic_uncertain.png",
+    "fig10_active_vs_passive.png",
+    "fig11_active_transient.png",
+    "fig12_active_harmonic.png",
+    "width_ratio_passive_transient.png",
+]
+
+
+def test_reproduce_writes_figures_csv_and_table(tmp_path: object) -> None:
+    out = f"{tmp_path}/figs"
+    r = subprocess.run(
+        [sys.executable, "-m", "ivexpm.cli", "reproduce", "--out", out]
+        + ["--points", "41", "--samples", "5"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "| passive_transient |" in r.stdout and "settling" in r.stdout
+    assert "reproduce" in r.stderr  # the progress bar
+    for name in FIGURES:
+        with open(f"{out}/{name}", "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n", name
+    with open(f"{out}/passive_transient_scaling_squaring.csv") as f:
+        lines = f.read().splitlines()
+    assert len(lines) == 42 and lines[0].startswith("t,z_s_lo,z_s_hi,z_s_nominal")
+    with open(f"{out}/divergence.md") as f:
+        assert "scaling_squaring" in f.read()
+
+
+def test_reproduce_rejects_bad_options(capsys: object) -> None:
+    import pytest
+
+    for args in (["--samples", "-1"], ["--points", "1"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["reproduce", *args])
+        assert exc.value.code == 2

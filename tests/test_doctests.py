@@ -7,11 +7,33 @@ import doctest
 import pytest
 
 import ivexpm
+import ivexpm._exact
+import ivexpm._monotone
+import ivexpm.envelope
 import ivexpm.exponential
+import ivexpm.inputs
 import ivexpm.matrix
+import ivexpm.models
+import ivexpm.plot
+import ivexpm.sampling
+import ivexpm.simulation
+
+MODULES = [
+    ivexpm,
+    ivexpm.matrix,
+    ivexpm.exponential,
+    ivexpm._exact,
+    ivexpm._monotone,
+    ivexpm.envelope,
+    ivexpm.inputs,
+    ivexpm.models,
+    ivexpm.plot,
+    ivexpm.sampling,
+    ivexpm.simulation,
+]
 
 
-@pytest.mark.parametrize("module", [ivexpm, ivexpm.matrix, ivexpm.exponential])
+@pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__)
 def test_docstring_examples(module: object) -> None:
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)  # type: ignore[arg-type]
     assert result.attempted > 0 and result.failed == 0

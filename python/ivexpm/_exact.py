@@ -66,7 +66,7 @@ def cos(*parts: float) -> Interval:
     """Encloses cos(sum(parts)), the sum taken exactly.
 
     >>> c = cos(0.5, 0.25)
-    >>> c.lo <= 0.731688868873821 <= c.hi
+    >>> c.lo <= 0.7316888688738209 <= c.hi
     True
     """
     return _series(sum((Fraction(p) for p in parts), Fraction(0)), 0)

@@ -86,7 +86,7 @@ def enclose(formula: Formula, box: Mapping[str, Interval]) -> Interval:
     >>> f = lambda p: p["m"] / (p["m"] + p["k"])   # m occurs twice
     >>> naive = f(box); tight = enclose(f, box)
     >>> (round(naive.lo, 4), round(naive.hi, 4)), (round(tight.lo, 4), round(tight.hi, 4))
-    ((0.1667, 0.6667), (0.2, 0.4))
+    ((0.1667, 0.5), (0.2, 0.4))
     """
     names = [n for n, v in box.items() if v.wid > 0]
     if not names:

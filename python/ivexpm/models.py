@@ -15,7 +15,7 @@ in the paper.
 >>> ss.A.shape, ss.states
 ((4, 4), ('z_s', 'z_s_dot', 'theta', 'theta_dot'))
 >>> sorted(m.uncertain)
-['cp', 'kt', 'ks', 'ms', 'mu']
+['cp', 'ks', 'kt', 'ms', 'mu']
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ class MacPherson:
 
     >>> m = MacPherson(ks=(19_960, 20_040))
     >>> m.ks, m.ms
-    (Interval(19960, 20040), 500.0)
+    (Interval(19960.0, 20040.0), 500.0)
     >>> m.uncertain
     {'ks': (19960.0, 20040.0)}
     >>> MacPherson(mass=1.0)  # doctest: +ELLIPSIS

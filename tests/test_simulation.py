@@ -1,0 +1,253 @@
+"""Interval simulation: containment (Monte Carlo and 50-digit oracles), inputs, errors."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from model_oracle import matrices_mp
+from mpmath import mp, mpf
+from oracle import expm_mp
+
+import ivexpm
+from ivexpm import METHODS, IntervalMatrix, MacPherson, simulate
+from ivexpm.inputs import SNAP, Sine, Step
+from ivexpm.models import PHYSICAL
+from ivexpm.reproduce import UNCERTAIN_CASES, divergence_time, run, settling_time
+from ivexpm.sampling import sample
+
+# --- every Monte Carlo sample lies inside every envelope ------------------------------
+
+
+@pytest.fixture(scope="module")
+def paper_runs() -> ivexpm.reproduce.Results:
+    """All the paper's cases with all three schemes, 1001 times, vertices + 200 points."""
+    return run(n_random=200)
+
+
+def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) -> None:
+    assert len(paper_runs.envelopes) == 7 * len(METHODS)
+    for (case, method), env in paper_runs.envelopes.items():
+        smp = paper_runs.samples[case]
+        assert smp.trajectories.shape[1:] == (1001, 4)
+        assert smp.trajectories.shape[0] in (1, 2**5 + 200, 2 + 200)
+        outside = env.outside(smp.trajectories)
+        assert not outside.any(), (case, method, int(outside.sum()))
+        assert not np.isnan(env.lo).any() and not np.isnan(env.hi).any()
+
+
+# The first time each scheme's envelope exceeds 10x the sampled hull, on the
+# default grid (0.01 s steps). Taylor and Horner without scaling need orders
+# beyond ||A t|| ~ 2e4 t and are unbounded within a few steps; scaling and
+# squaring stays finite over the whole 10 s but its width grows exponentially.
+DIVERGENCE = {
+    ("passive_transient", "taylor"): 0.02,
+    ("passive_transient", "horner"): 0.02,
+    ("passive_transient", "scaling_squaring"): 0.05,
+    ("passive_harmonic", "taylor"): 0.02,
+    ("passive_harmonic", "horner"): 0.02,
+    ("passive_harmonic", "scaling_squaring"): 0.04,
+    ("active_transient", "taylor"): 0.03,
+    ("active_transient", "horner"): 0.03,
+    ("active_transient", "scaling_squaring"): 0.05,
+    ("active_harmonic", "taylor"): 0.02,
+    ("active_harmonic", "horner"): 0.02,
+    ("active_harmonic", "scaling_squaring"): 0.08,
+}
+
+
+def test_divergence_times_are_the_recorded_ones(paper_runs: ivexpm.reproduce.Results) -> None:
+    assert paper_runs.divergence == pytest.approx(DIVERGENCE)
+    for case in UNCERTAIN_CASES:
+        # The paper's ranking: scaling and squaring holds longest, and stays finite.
+        d = {m: paper_runs.divergence[case.name, m] for m in METHODS}
+        assert d["scaling_squaring"] > max(d["taylor"], d["horner"])  # type: ignore[operator]
+        assert paper_runs.envelopes[case.name, "scaling_squaring"].bounded
+        assert not paper_runs.envelopes[case.name, "taylor"].bounded
+
+
+def test_skyhook_settles_the_body_faster(paper_runs: ivexpm.reproduce.Results) -> None:
+    s = paper_runs.settling
+    assert s["active_transient_fixed"] < 0.85 * s["passive_transient_fixed"]
+
+
+def test_divergence_time_definition() -> None:
+    m = MacPherson.paper_uncertain()
+    t = np.linspace(0, 1, 11)
+    smp = sample(m, t, x0=SNAP, n_random=5)
+    env = simulate(m, t, x0=SNAP)
+    assert divergence_time(env, smp, factor=1e30) is None
+    assert divergence_time(env, smp, factor=1.0) == pytest.approx(0.1)
+
+
+def test_settling_time() -> None:
+    t = np.linspace(0, 4, 5)
+    assert settling_time(t, np.array([1.0, 0.5, 0.01, 0.2, 0.0]), 0.1) == 4.0
+    assert settling_time(t, np.array([1.0, 0.05, 0.01, 0.0, 0.0]), 0.1) == 1.0
+    assert settling_time(t, np.zeros(5), 0.1) == 0.0
+
+
+# --- point models against a 50-digit oracle --------------------------------------------
+
+H = 2.0**-10  # the oracle's step, exact in binary; the test times are multiples of it
+TIMES = [0.5, 2.0, 10.0]
+
+
+def _oracle(model: MacPherson, x0: list[float], road: Sine | Step | None) -> list[list[mpf]]:
+    """x(t) at TIMES by stepping exp(M H), with M the augmented matrix at 50 digits."""
+    values = {n: getattr(model, n) for n in PHYSICAL}
+    with mp.workdps(50):
+        A, B2 = matrices_mp(model, values)
+        n = 4
+        M = [row + [] for row in A]
+        x = [mpf(v) for v in x0]
+        if road is not None:
+            W, w0 = road.dynamics()
+            m = W.shape[0]
+            M = [row + [mpf(0)] * m for row in M]
+            for i in range(n):
+                M[i][n] = B2[i]
+            M += [[mpf(0)] * n + [mpf(float(v)) for v in W[r]] for r in range(m)]
+            x += [mpf(float(v)) for v in w0]
+        E = expm_mp(M, H, digits=45)
+        out = []
+        k = 0
+        for t in TIMES:
+            while k * H < t:
+                x = [mp.fsum(E[i][j] * x[j] for j in range(len(x))) for i in range(len(x))]
+                k += 1
+            out.append(x[:n])
+        return out
+
+
+@pytest.mark.parametrize(
+    ("model", "x0", "road"),
+    [
+        (MacPherson.paper(), list(SNAP), None),
+        (MacPherson.paper(), [0.0] * 4, Sine(0.02, 10.0)),
+        (MacPherson.paper(), [0.0, 0.1, 0.0, 0.0], Step(0.05)),
+        (MacPherson.paper_active(), list(SNAP), None),
+    ],
+)
+def test_point_model_envelope_contains_the_oracle(
+    model: MacPherson, x0: list[float], road: Sine | Step | None
+) -> None:
+    env = simulate(model, TIMES, x0=x0, road=road)
+    exact = _oracle(model, x0, road)
+    for k in range(len(TIMES)):
+        for i in range(4):
+            assert mpf(env.lo[k, i]) <= exact[k][i] <= mpf(env.hi[k, i]), (k, i)
+    scale = np.abs(env.nominal).max(axis=0)
+    assert np.all(env.width <= 1e-9 * scale)
+
+
+# --- inputs are handled exactly ----------------------------------------------------------
+
+
+def test_step_and_sine_match_closed_forms_on_a_scalar_system() -> None:
+    # x' = -2 x + 3 u, x(0) = 0.5
+    A, B = IntervalMatrix([[-2.0]]), IntervalMatrix([[3.0]])
+    t = np.array([0.0, 0.25, 1.0, 3.0])
+    with mp.workdps(40):
+
+        def step(s: float) -> mpf:
+            s = mpf(s)
+            return mpf(0.5) * mp.exp(-2 * s) + mpf(3) * mpf(0.7) * (1 - mp.exp(-2 * s)) / 2
+
+        def sine(s: float) -> mpf:
+            # x = x0 e^{-2s} + 3 a int_0^s e^{-2(s-r)} sin(w r) dr
+            s, a, w = mpf(s), mpf(0.4), mpf(5)
+            integral = (2 * mp.sin(w * s) - w * mp.cos(w * s) + w * mp.exp(-2 * s)) / (4 + w**2)
+            return mpf(0.5) * mp.exp(-2 * s) + 3 * a * integral
+
+        for road, f in ((Step(0.7), step), (Sine(0.4, 5.0), sine)):
+            env = simulate((A, B), t, x0=[0.5], road=road)
+            for k, s in enumerate(t):
+                assert mpf(env.lo[k, 0]) <= f(s) <= mpf(env.hi[k, 0])
+                assert env.width[k, 0] <= 1e-13  # tightness, loosely
+
+
+def test_interval_pair_system_contains_samples() -> None:
+    A = IntervalMatrix([[-1.1, 0.9], [-2.1, -0.6]], [[-0.9, 1.1], [-1.9, -0.4]])
+    B = IntervalMatrix([[0.0], [0.9]], [[0.0], [1.1]])
+    t = np.linspace(0, 3, 31)
+    env = simulate((A, B), t, x0=[1.0, 0.0], road=Sine(0.5, 2.0))
+    smp = sample((A, B), t, x0=[1.0, 0.0], road=Sine(0.5, 2.0), n_random=100)
+    assert env.contains(smp.trajectories)
+    assert env.states == ("x0", "x1")
+
+
+# --- the Envelope --------------------------------------------------------------------------
+
+
+def test_envelope_fields_and_csv(tmp_path: object) -> None:
+    m = MacPherson.paper_uncertain()
+    env = simulate(m, [0.0, 0.5, 1.0], x0=SNAP)
+    assert env.times.shape == (3,) and env.lo.shape == env.hi.shape == env.nominal.shape
+    assert env.states == ("z_s", "z_s_dot", "theta", "theta_dot")
+    assert np.all(env.lo <= env.nominal) and np.all(env.nominal <= env.hi)
+    np.testing.assert_array_equal(env.lo[0], SNAP)
+    lo, hi = env.state("theta")
+    np.testing.assert_array_equal(lo, env.lo[:, 2])
+    path = f"{tmp_path}/env.csv"
+    env.to_csv(path)
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    assert rows[0][:4] == ["t", "z_s_lo", "z_s_hi", "z_s_nominal"]
+    back = np.array([[float(v) for v in r] for r in rows[1:]])
+    np.testing.assert_array_equal(back[:, 1::3], env.lo)  # bounds survive exactly
+    np.testing.assert_array_equal(back[:, 2::3], env.hi)
+    with pytest.raises(ValueError, match="unknown state 'phi'"):
+        env.state("phi")
+    with pytest.raises(ValueError, match="trajectories must have shape"):
+        env.contains(np.zeros((2, 4)))
+
+
+def test_default_grid_and_progress_bar() -> None:
+    env = simulate(MacPherson.paper(), x0=SNAP, progress=True)
+    assert env.times.shape == (1001,) and env.times[-1] == 10.0
+    assert env.method == "scaling_squaring" and env.bounded
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"times": [0.0, 1.0, 0.5]}, "strictly increasing: times\\[2\\]"),
+        ({"times": [0.0, 1.0, 1.0]}, "strictly increasing"),
+        ({"times": [-1.0, 0.0]}, "times\\[0\\] is negative"),
+        ({"times": [0.0, math.nan]}, "times\\[1\\] is not finite"),
+        ({"times": [[0.0, 1.0]]}, "1-D"),
+        ({"times": []}, "non-empty"),
+        ({"x0": [0.1, 0.0]}, "x0 must have shape \\(4,\\)"),
+        ({"x0": [0.1, 0.0, math.nan, 0.0]}, "x0\\[2\\] is not finite"),
+        ({"method": "pade"}, "unknown method 'pade'"),
+    ],
+)
+def test_bad_simulation_arguments(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        simulate(MacPherson.paper(), **kwargs)
+
+
+def test_bad_systems() -> None:
+    with pytest.raises(TypeError, match="system must be"):
+        simulate("suspension")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="B must have shape"):
+        simulate((np.eye(2), np.ones((3, 1))))
+    with pytest.raises(ValueError, match="A must be a square"):
+        simulate((np.ones((2, 3)), np.ones((2, 1))))
+    with pytest.raises(TypeError, match="method must be"):
+        simulate(MacPherson.paper(), method=3)  # type: ignore[arg-type]
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(ValueError, match="height must be finite"):
+        Step(math.inf)
+    with pytest.raises(ValueError, match="omega must be finite"):
+        Sine(0.02, math.nan)
+    with pytest.raises(TypeError, match="amplitude must be a real number"):
+        Sine("big", 1.0)  # type: ignore[arg-type]
