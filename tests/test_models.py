@@ -8,11 +8,11 @@ from fractions import Fraction
 import numpy as np
 import pytest
 from mpmath import mp, mpf
-from model_oracle import matrices_mp
 
 from ivexpm import Interval, MacPherson, _exact
 from ivexpm._monotone import enclose
 from ivexpm.models import DEFAULTS, PHYSICAL
+from model_oracle import matrices_mp
 
 # --- rigorous constants -------------------------------------------------------
 

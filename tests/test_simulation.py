@@ -7,9 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from model_oracle import matrices_mp
 from mpmath import mp, mpf
-from oracle import expm_mp
 
 import ivexpm
 from ivexpm import METHODS, IntervalMatrix, MacPherson, simulate
@@ -17,6 +15,8 @@ from ivexpm.inputs import SNAP, Sine, Step
 from ivexpm.models import PHYSICAL
 from ivexpm.reproduce import UNCERTAIN_CASES, divergence_time, run, settling_time
 from ivexpm.sampling import sample
+from model_oracle import matrices_mp
+from oracle import expm_mp
 
 # --- every Monte Carlo sample lies inside every envelope ------------------------------
 
