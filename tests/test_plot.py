@@ -20,7 +20,7 @@ def test_envelope_plot_has_band_nominal_and_samples() -> None:
     ax = [a for a in fig.axes if a.get_visible()]
     assert len(ax) == 2
     assert len(ax[0].collections) == 1  # the band
-    assert len(ax[0].lines) == 5 + 2  # samples, the legend's sample line, nominal
+    assert len(ax[0].lines) == 5 + 2 + 1  # samples, the sampled hull, nominal
     assert ax[0].get_ylabel() == "$z_s$ [m]"
 
 

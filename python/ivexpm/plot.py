@@ -66,7 +66,7 @@ def plot_envelope(
     color: str = "tab:blue",
     label: str | None = None,
 ) -> Any:
-    """Draws each state's envelope band, its nominal curve and sampled trajectories.
+    """Draws each state's envelope band, its nominal curve, sampled trajectories and their hull.
 
     Bands wider than the curves (a diverged scheme) fill the axes; the
     y-limits follow the nominal curve and the samples, not the band.
@@ -93,9 +93,25 @@ def plot_envelope(
             label=label or f"envelope ({envelope.method})",
         )
         if samples is not None:
-            for traj in samples.trajectories[:max_samples, :, i]:
-                ax.plot(samples.times, traj, color="0.45", linewidth=0.4, alpha=0.6)
-            ax.plot([], [], color="0.45", linewidth=0.6, label="samples")
+            for k, traj in enumerate(samples.trajectories[:max_samples, :, i]):
+                ax.plot(
+                    samples.times,
+                    traj,
+                    color="0.45",
+                    linewidth=0.4,
+                    alpha=0.6,
+                    label="samples" if k == 0 else None,
+                )
+            hull_lo, hull_hi = samples.hull()
+            for k, bound in enumerate((hull_lo[:, i], hull_hi[:, i])):
+                ax.plot(
+                    samples.times,
+                    bound,
+                    color="tab:red",
+                    linewidth=0.7,
+                    linestyle="--",
+                    label="sampled hull" if k == 0 else None,
+                )
         ax.plot(
             envelope.times, envelope.nominal[:, i], color="black", linewidth=0.9, label="nominal"
         )
