@@ -13,7 +13,14 @@ import ivexpm
 from ivexpm import METHODS, IntervalMatrix, MacPherson, simulate
 from ivexpm.inputs import SNAP, Sine, Step
 from ivexpm.models import PHYSICAL
-from ivexpm.reproduce import UNCERTAIN_CASES, divergence_time, run, settling_time
+from ivexpm.reproduce import (
+    ALL_METHODS,
+    NOISE,
+    UNCERTAIN_CASES,
+    divergence_time,
+    run,
+    settling_time,
+)
 from ivexpm.sampling import sample
 from model_oracle import matrices_mp
 from oracle import expm_mp
@@ -28,7 +35,7 @@ def paper_runs() -> ivexpm.reproduce.Results:
 
 
 def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) -> None:
-    assert len(paper_runs.envelopes) == 7 * len(METHODS)
+    assert len(paper_runs.envelopes) == 7 * len(ALL_METHODS)
     for (case, method), env in paper_runs.envelopes.items():
         smp = paper_runs.samples[case]
         assert smp.trajectories.shape[1:] == (1001, 4)
@@ -55,6 +62,10 @@ DIVERGENCE = {
     ("active_harmonic", "taylor"): 0.02,
     ("active_harmonic", "horner"): 0.02,
     ("active_harmonic", "scaling_squaring"): 0.08,
+    ("passive_transient", "tight"): None,
+    ("passive_harmonic", "tight"): None,
+    ("active_transient", "tight"): None,
+    ("active_harmonic", "tight"): None,
 }
 
 
@@ -66,6 +77,24 @@ def test_divergence_times_are_the_recorded_ones(paper_runs: ivexpm.reproduce.Res
         assert d["scaling_squaring"] > max(d["taylor"], d["horner"])  # type: ignore[operator]
         assert paper_runs.envelopes[case.name, "scaling_squaring"].bounded
         assert not paper_runs.envelopes[case.name, "taylor"].bounded
+
+
+def test_tight_envelopes_stay_near_the_sampled_hull(
+    paper_runs: ivexpm.reproduce.Results,
+) -> None:
+    # Loose bounds only; benches/tightness.py prints the measured ratios.
+    for case, loose in (
+        ("passive_transient", 20.0),
+        ("passive_harmonic", 40.0),
+        ("active_transient", 1.1),
+        ("active_harmonic", 5.0),
+    ):
+        env = paper_runs.envelopes[case, "tight"]
+        lo, hi = paper_runs.samples[case].hull()
+        hull = hi - lo
+        scale = np.abs(paper_runs.samples[case].trajectories).max(axis=(0, 1))
+        keep = hull > NOISE * scale
+        assert np.all(env.width[keep] <= loose * hull[keep]), case
 
 
 def test_skyhook_settles_the_body_faster(paper_runs: ivexpm.reproduce.Results) -> None:

@@ -10,6 +10,7 @@ value, and the bracket is rounded outward to floats.
 
 from __future__ import annotations
 
+import functools
 import math
 from fractions import Fraction
 
@@ -31,6 +32,7 @@ def _round_up(x: Fraction) -> float:
     return math.nextafter(f, math.inf) if Fraction(f) < x else f
 
 
+@functools.lru_cache(maxsize=256)
 def _series(x: Fraction, first_power: int) -> Interval:
     """Encloses sum_k (-1)^k x^(2k+p) / (2k+p)! for p = first_power (1: sin, 0: cos)."""
     if abs(x) > _MAX_ARGUMENT:

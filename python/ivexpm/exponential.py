@@ -14,8 +14,12 @@ from ivexpm import _core
 from ivexpm._validate import as_float_array
 from ivexpm.matrix import IntervalMatrix
 
-Method = Literal["taylor", "horner", "scaling_squaring"]
+Method = Literal["taylor", "horner", "scaling_squaring", "tight"]
+# The paper's three schemes (§4), computed by the Rust core.
 METHODS: tuple[Method, ...] = ("taylor", "horner", "scaling_squaring")
+# The dependency-aware enclosure of ivexpm.tight, which reaches the exact hull
+# where monotonicity can be certified.
+TIGHT: Method = "tight"
 
 
 @dataclass(frozen=True)
@@ -89,10 +93,14 @@ def expm(
     t : float or 1-D array_like, default 1.0
         The time. With an array of k times the result stacks them in front:
         shape ``(k, ..., n, n)``. Negative times are allowed.
-    method : {"scaling_squaring", "horner", "taylor"}
+    method : {"scaling_squaring", "horner", "taylor", "tight"}
         The paper's schemes (§4): the truncated Taylor series with interval
         powers, its Horner form (eq. 3), or Horner on ``A t / 2^s`` followed by
-        ``s`` exact squarings (eq. 4, the default and by far the tightest).
+        ``s`` exact squarings (eq. 4, the default). ``"tight"`` treats each
+        entry of nonzero width as a parameter and uses :mod:`ivexpm.tight`:
+        modal coordinates, sensitivities, monotonicity and bisection, so it
+        reaches the exact hull where the signs of the derivatives can be
+        certified. It is slower, and takes no ``order``/``squarings``.
     order, squarings : int, optional
         Override the series order K and the number of squarings s, which are
         otherwise chosen from ``||A t||``. An override that leaves no rigorous
@@ -122,8 +130,9 @@ def expm(
     """
     if not isinstance(method, str):
         raise TypeError(f"method must be a string, got {type(method).__name__}")
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if method not in METHODS and method != TIGHT:
+        known = ", ".join((*METHODS, TIGHT))
+        raise ValueError(f"unknown method {method!r}; expected one of {known}")
     k_order = _check_count(order, "order")
     k_sq = _check_count(squarings, "squarings")
     if k_sq is not None and k_sq > _core.MAX_SQUARINGS:
@@ -156,6 +165,12 @@ def expm(
     batch = M.shape[:-2]
     count = math.prod(batch)
     lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
+    if method == TIGHT:
+        if k_order is not None or k_sq is not None:
+            raise ValueError('order and squarings do not apply to method="tight"')
+        if return_info:
+            raise ValueError('return_info is not available for method="tight"')
+        return _expm_tight(M, times, lead)
     lo, hi, packed = _core.expm(
         np.ascontiguousarray(M.lo).ravel(),
         np.ascontiguousarray(M.hi).ravel(),
@@ -177,3 +192,20 @@ def expm(
         packed[..., 2].astype(np.bool_),
     )
     return result, info
+
+
+def _expm_tight(
+    M: IntervalMatrix, times: NDArray[np.float64], lead: tuple[int, ...]
+) -> IntervalMatrix:
+    from ivexpm import tight
+
+    n = M.shape[-1]
+    flat_lo = M.lo.reshape(-1, n, n)
+    flat_hi = M.hi.reshape(-1, n, n)
+    lo = np.empty((times.size, flat_lo.shape[0], n, n))
+    hi = np.empty_like(lo)
+    for b in range(flat_lo.shape[0]):
+        ylo, yhi = tight.expm_tight(IntervalMatrix._trusted(flat_lo[b], flat_hi[b]), times)
+        lo[:, b], hi[:, b] = ylo, yhi
+    shape = (*lead, n, n)
+    return IntervalMatrix._trusted(lo.reshape(shape), hi.reshape(shape))

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ivexpm.envelope import Envelope
-from ivexpm.exponential import METHODS
+from ivexpm.exponential import METHODS, TIGHT
 from ivexpm.inputs import SNAP, Input, Sine
 from ivexpm.models import MacPherson
 from ivexpm.sampling import Samples, sample
@@ -28,6 +28,8 @@ DIVERGENCE_FACTOR = 10.0
 # Hull widths below this fraction of a state's scale are rounding noise.
 NOISE = 1e-9
 HARMONIC = Sine(0.02, 10.0)  # §6.2
+# The paper's three schemes, then the dependency-aware default.
+ALL_METHODS = (*METHODS, TIGHT)
 
 
 @dataclass(frozen=True)
@@ -121,7 +123,7 @@ def run(
             None,
         ),
     )
-    tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in METHODS]
+    tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in ALL_METHODS]
     envelopes: dict[tuple[str, str], Envelope] = {}
     samples: dict[str, Samples] = {}
     for case, method in _bar(tasks, progress, "reproduce"):
@@ -132,7 +134,7 @@ def run(
     divergence: dict[tuple[str, str], float | None] = {
         (c.name, m): divergence_time(envelopes[c.name, m], samples[c.name])
         for c in UNCERTAIN_CASES
-        for m in METHODS
+        for m in ALL_METHODS
     }
     band = 0.02 * SNAP[0]  # within 2 % of the initial displacement
     settling = {
@@ -145,12 +147,12 @@ def run(
 def divergence_table(results: Results) -> str:
     """The divergence times as a Markdown table."""
     lines = [
-        f"| case | {' | '.join(METHODS)} |",
-        "|---|" + "---|" * len(METHODS),
+        f"| case | {' | '.join(ALL_METHODS)} |",
+        "|---|" + "---|" * len(ALL_METHODS),
     ]
     for c in UNCERTAIN_CASES:
         cells = []
-        for m in METHODS:
+        for m in ALL_METHODS:
             d = results.divergence[c.name, m]
             cells.append("never" if d is None else f"{d:g} s")
         lines.append(f"| {c.name} | {' | '.join(cells)} |")
@@ -229,10 +231,18 @@ def write(
             ),
             f"fig{fig_no}_{case}.png",
         )
+    save(
+        plot.plot_envelope(
+            env["passive_transient", TIGHT],
+            smp["passive_transient"],
+            title="Passive transient, uncertain parameters, method='tight'",
+        ),
+        "tight_passive_transient.png",
+    )
     for c in UNCERTAIN_CASES:
         save(
             plot.plot_width_ratio(
-                {m: env[c.name, m] for m in METHODS},
+                {m: env[c.name, m] for m in ALL_METHODS},
                 smp[c.name],
                 title=c.title,
             ),

@@ -14,6 +14,7 @@ from typing import Any, Union, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm import tight
 from ivexpm._validate import as_float_array
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
@@ -23,8 +24,10 @@ from ivexpm.models import MacPherson
 
 System = Union[MacPherson, tuple[Any, Any]]
 
-# The schemes by preference; `method=None` takes the first.
-BEST_METHOD = "scaling_squaring"
+# `method=None` uses the dependency-aware method (ivexpm.tight); the paper's
+# schemes stay selectable by name.
+BEST_METHOD = "tight"
+SIMULATION_METHODS = ("tight", *METHODS)
 DEFAULT_TIMES = np.linspace(0.0, 10.0, 1001)
 # Times per call to the core when a progress bar is shown.
 _CHUNK = 50
@@ -101,8 +104,10 @@ def simulate(
     road : Step or Sine, optional
         The input u(t), handled exactly by state augmentation.
     method : str, optional
-        An exponential scheme of :data:`ivexpm.METHODS`; ``None`` picks the
-        best available.
+        ``"tight"`` (the default): the dependency-aware enclosure of
+        :mod:`ivexpm.tight`, which keeps the link between the matrix entries
+        and the parameters. Or one of the paper's schemes,
+        :data:`ivexpm.METHODS`, applied to the interval matrix.
     progress : bool
         Show a progress bar (needs ``tqdm``).
 
@@ -120,8 +125,9 @@ def simulate(
         method = BEST_METHOD
     if not isinstance(method, str):
         raise TypeError(f"method must be a string or None, got {type(method).__name__}")
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if method not in SIMULATION_METHODS:
+        known = ", ".join(SIMULATION_METHODS)
+        raise ValueError(f"unknown method {method!r}; expected one of {known}")
     t = check_times(times)
     A, B, A_nom, B_nom, states = system_matrices(system)
     n = A.shape[0]
@@ -141,11 +147,77 @@ def simulate(
 
     lo = np.empty((t.size, n))
     hi = np.empty((t.size, n))
+    family = parametric_family(system, road) if method == "tight" else None
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
-        X = response(A_aug, t[sl], method)
-        lo[sl], hi[sl] = X.lo[:, :n], X.hi[:, :n]
-    nominal = response(A_nom_aug, t, BEST_METHOD).mid[:, :n]
+        if family is not None:
+            ylo, yhi = tight.enclose(family, t[sl], x_aug[:, None])
+            lo[sl], hi[sl] = ylo[:, :n, 0], yhi[:, :n, 0]
+        else:
+            X = response(A_aug, t[sl], method)
+            lo[sl], hi[sl] = X.lo[:, :n], X.hi[:, :n]
+    nominal = response(A_nom_aug, t, "scaling_squaring").mid[:, :n]
     return Envelope(t, lo, hi, nominal, states, method)
+
+
+def parametric_family(system: System, road: Input | None) -> tight.ParametricMatrix:
+    """The augmented system matrix as a function of its uncertain parameters.
+
+    For a MacPherson model the parameters are the physical ones given as
+    intervals; for an (A, B) pair, every entry of nonzero width.
+    """
+    if isinstance(system, MacPherson):
+        return _model_family(system, road)
+    A, B, _, _, _ = system_matrices(system)
+    lo, hi, _ = augment(A.lo, A.hi, B.lo, B.hi, np.zeros(A.shape[0]), road)
+    return tight.entry_family(IntervalMatrix(lo, hi))
+
+
+def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatrix:
+    box = model.uncertain
+    names = list(box)
+    lows = np.array([box[n][0] for n in names])
+    highs = np.array([box[n][1] for n in names])
+    centre = 0.5 * (lows + highs)
+    radius = np.nextafter(np.maximum(highs - centre, centre - lows), np.inf)
+    zero = np.zeros(4)
+
+    def augmented(lo_a: Any, hi_a: Any, lo_b: Any, hi_b: Any, constant: bool) -> IntervalMatrix:
+        lo, hi, _ = augment(lo_a, hi_a, lo_b, hi_b, zero, road)
+        lo, hi = np.array(lo), np.array(hi)
+        if not constant:  # the input's own dynamics do not depend on p
+            lo[4:, 4:] = 0.0
+            hi[4:, 4:] = 0.0
+        return IntervalMatrix(lo, hi)
+
+    ss = model.state_space()
+    derivatives = [
+        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
+        for dA, dB in model.derivatives().values()
+    ]
+    cache: dict[tuple[float, ...], IntervalMatrix] = {}
+
+    def at(keys: NDArray[np.float64]) -> IntervalMatrix:
+        mats = []
+        for key in keys:
+            k = tuple(float(v) for v in key)
+            if k not in cache:
+                values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
+                point = model.replace(**{n: float(v) for n, v in zip(names, values)})
+                s = point.state_space()
+                cache[k] = augmented(s.A.lo, s.A.hi, s.B2.lo, s.B2.hi, constant=True)
+            mats.append(cache[k])
+        return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
+
+    def split(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
+        name = names[k]
+        a, b, m = lows[k], highs[k], centre[k]
+        return (
+            _model_family(model.replace(**{name: (a, m)}), road),
+            _model_family(model.replace(**{name: (m, b)}), road),
+        )
+
+    box_matrix = augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True)
+    return tight.ParametricMatrix(box_matrix, derivatives, radius, at, split)
 
 
 def _chunks(size: int, progress: bool, label: str) -> Iterable[slice]:

@@ -1,0 +1,320 @@
+"""Dependency-aware enclosures of exp(A(p) t) R over a parameter box: the "tight" method.
+
+An interval matrix forgets that its entries come from a few parameters p, and
+interval products of wide matrices wrap: in the suspension's own coordinates
+the envelope of plain scaling and squaring is 10^12 times the true hull after
+10 s. Three measures keep the dependency and stop the wrapping:
+
+1. **Modal coordinates.** With T the real eigenvector basis of the centre
+   matrix A(c), exp(A t) = T exp(B t) T^-1 for B = T^-1 A T, which is nearly
+   block diagonal. Interval squarings of B do not wrap the way squarings of a
+   rotating, badly scaled A do. T^-1 is enclosed rigorously; T is any float
+   matrix.
+2. **Sensitivities and monotonicity.** d/dp_j exp(A t) is the upper right
+   block of exp([[A, A_j], [0, A]] t), with A_j = dA/dp_j, enclosed over the
+   whole box (in modal coordinates too). Where the derivative of an output
+   has a fixed sign for parameter j, the output's minimum and maximum lie on
+   faces of the box, so that parameter is fixed at the right endpoint.
+3. **Point exponentials at those faces.** Each bound is a rigorous point
+   exponential at the face centre, plus a mean-value term
+   sum_j g_j(box) [-r_j, r_j] over the parameters whose sign is not fixed.
+   Where every sign is fixed, the bound is the vertex value: the exact hull,
+   up to rounding.
+
+Each bound is also intersected with the plain mean-value form and with the
+modal-coordinates enclosure of exp(A(box) t) R; all of them are rigorous, so
+the intersection is too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ivexpm._core import Interval
+from ivexpm.exponential import expm
+from ivexpm.matrix import IntervalMatrix
+
+FloatArray = NDArray[np.float64]
+
+# Above this condition number the eigenvector basis is not worth its
+# rounding; the identity is used instead (still rigorous, only wider).
+_MAX_CONDITION = 1e10
+
+
+@dataclass(frozen=True)
+class ParametricMatrix:
+    """A(p) for p in a box of d parameters, as :func:`enclose` needs it.
+
+    - ``box``: an enclosure of A(p) over the whole box, (N, N).
+    - ``derivatives``: enclosures of dA/dp_j over the whole box, each (N, N).
+    - ``radius``: r_j >= the distance from the centre to either end of p_j.
+    - ``at(keys)``: rigorous thin enclosures of A at the points whose
+      coordinates are coded -1 (the lower end), 0 (the centre) or +1 (the
+      upper end); ``keys`` has shape (P, d), the result (P, N, N).
+    """
+
+    box: IntervalMatrix
+    derivatives: Sequence[IntervalMatrix]
+    radius: FloatArray
+    at: Callable[[FloatArray], IntervalMatrix]
+    # The two halves of the box along parameter j, for bisection (optional).
+    split: Callable[[int], tuple[ParametricMatrix, ParametricMatrix]] | None = None
+
+
+def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
+    """(T, T^-1) as interval matrices: T the real eigenvector basis of ``a``, thin,
+    and a rigorous enclosure of its inverse. Falls back to the identity."""
+    n = a.shape[0]
+    eye = np.eye(n)
+    try:
+        w, v = np.linalg.eig(a)
+    except np.linalg.LinAlgError:
+        return IntervalMatrix(eye), IntervalMatrix(eye)
+    cols = []
+    # For lambda = s + i w with eigenvector u + i v, A [u v] = [u v] [[s, w], [-w, s]]:
+    # the pair is kept as it is (one scale for both), so the block stays a
+    # scaled rotation, which squares without wrapping.
+    for k in range(n):
+        vk = v[:, k] / np.linalg.norm(v[:, k])
+        if w[k].imag > 0:
+            cols += [vk.real, vk.imag]
+        elif w[k].imag == 0:
+            cols.append(vk.real)
+    if len(cols) != n or not np.isfinite(v).all():
+        return IntervalMatrix(eye), IntervalMatrix(eye)
+    t = np.array(cols).T
+    if not np.isfinite(t).all() or np.linalg.cond(t) > _MAX_CONDITION:
+        return IntervalMatrix(eye), IntervalMatrix(eye)
+    inv = verified_inverse(t)
+    if inv is None:
+        return IntervalMatrix(eye), IntervalMatrix(eye)
+    return IntervalMatrix(t), inv
+
+
+def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
+    """An interval matrix that contains the exact inverse of the float matrix ``t``.
+
+    With R ~ inv(t) and C = I - R t (enclosed in interval arithmetic), if
+    ||C|| < 1 then t^-1 = (I - C)^-1 R and |t^-1 - R| <= ||C|| ||R|| / (1 - ||C||)
+    entrywise (infinity norms, rounded up).
+    """
+    n = t.shape[0]
+    try:
+        r = np.linalg.inv(t)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.isfinite(r).all():
+        return None
+    c = IntervalMatrix(np.eye(n)) - IntervalMatrix(r) @ IntervalMatrix(t)
+    mag = np.maximum(np.abs(c.lo), np.abs(c.hi))
+    slack = 1.0 + 4.0 * n * np.finfo(float).eps  # covers the float sums below
+    norm_c = float(mag.sum(axis=1).max()) * slack
+    if not norm_c < 0.5:
+        return None
+    norm_r = float(np.abs(r).sum(axis=1).max()) * slack
+    err = norm_c * norm_r / (1.0 - norm_c) * slack
+    lo = np.nextafter(r - err, -np.inf)
+    hi = np.nextafter(r + err, np.inf)
+    return IntervalMatrix(lo, hi)
+
+
+def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
+    return Ti @ M @ T
+
+
+def _block(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
+    """[[a, b], [0, a]]."""
+    n = a.shape[-1]
+    lo = np.zeros((2 * n, 2 * n))
+    hi = np.zeros((2 * n, 2 * n))
+    for out, x, y in ((lo, a.lo, b.lo), (hi, a.hi, b.hi)):
+        out[:n, :n] = x
+        out[n:, n:] = x
+        out[:n, n:] = y
+    return IntervalMatrix(lo, hi)
+
+
+# Bisection: a box is split while the parameters of unknown sign contribute
+# more than this fraction of an output's width. Each level costs about one
+# more pass over the times that need it, so the depth falls with the number
+# of parameters d (one split halves one parameter).
+SPLIT_FRACTION = 1e-3
+
+
+def default_splits(d: int) -> int:
+    """Bisection levels used when none are given: 6 for d <= 2, 1 up to d = 6, else 0."""
+    return 6 if d <= 2 else (1 if d <= 6 else 0)
+
+
+def enclose(
+    family: ParametricMatrix, times: FloatArray, R: FloatArray, splits: int | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Bounds (lo, hi) of exp(A(p) t_k) R for all p in the box, shape (k, N, q).
+
+    Where parameters of unknown sign still weigh on a bound, the box is halved
+    along the heaviest of them and each half enclosed in turn (``splits``
+    levels at most); the union of the halves' bounds, intersected with the
+    whole box's, is returned.
+    """
+    if splits is None:
+        splits = default_splits(np.size(family.radius))
+    lo, hi, free_spread = _enclose_once(family, times, R)
+    if splits <= 0 or family.split is None or free_spread is None:
+        return lo, hi
+    width = hi - lo
+    heavy = free_spread.sum(axis=-1) > SPLIT_FRACTION * width  # (k, N, q, d) -> (k, N, q)
+    rows = np.flatnonzero(heavy.any(axis=(1, 2)) & np.isfinite(width).all(axis=(1, 2)))
+    if rows.size == 0:
+        return lo, hi
+    j = int(np.argmax(free_spread[rows].sum(axis=(0, 1, 2))))
+    halves = family.split(j)
+    parts = [enclose(h, times[rows], R, splits - 1) for h in halves]
+    lo[rows] = np.maximum(lo[rows], np.minimum(parts[0][0], parts[1][0]))
+    hi[rows] = np.minimum(hi[rows], np.maximum(parts[0][1], parts[1][1]))
+    return lo, hi
+
+
+def _enclose_once(
+    family: ParametricMatrix, times: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
+    times = np.asarray(times, dtype=np.float64)
+    N = family.box.shape[0]
+    r = np.asarray(family.radius, dtype=np.float64)
+    d = r.size
+    A_c = family.at(np.zeros((1, d)))[0]
+    T, Ti = modal_basis(A_c.mid)
+    RI = IntervalMatrix(R)
+    Ti_R = Ti @ RI
+
+    # A over the box in modal coordinates: the tighter of T^-1 A(box) T and the
+    # mean-value form B(c) + sum_j B_j(box) [-r_j, r_j], entry by entry.
+    B_js = [_modal(T, Ti, Aj) for Aj in family.derivatives]
+    B = _intersect(_modal(T, Ti, family.box), _mean_value(_modal(T, Ti, A_c), B_js, r))
+    plain = T @ (expm(B, times) @ Ti_R)  # (k, N, q)
+    lo, hi = plain.lo.copy(), plain.hi.copy()
+    if d == 0:
+        return lo, hi, None
+
+    # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R.
+    grads = []
+    for Bj in B_js:
+        E = expm(_block(B, Bj), times)
+        upper = IntervalMatrix(E.lo[:, :N, N:], E.hi[:, :N, N:])
+        grads.append(T @ (upper @ Ti_R))
+    g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
+    g_hi = np.stack([g.hi for g in grads], axis=-1)
+    increasing = g_lo >= 0
+    decreasing = g_hi <= 0
+    free = ~(increasing | decreasing)
+
+    def point_response(M: IntervalMatrix, ts: FloatArray) -> IntervalMatrix:
+        # In modal coordinates too: the same enclosure, several times faster.
+        return T @ (expm(_modal(T, Ti, M), ts) @ Ti_R)
+
+    # The mean-value form over the whole box, around the centre.
+    centre = point_response(A_c, times)
+    spread = _spread(g_lo, g_hi, r, np.ones_like(free))
+    lo = np.maximum(lo, _down(centre.lo - spread))
+    hi = np.minimum(hi, _up(centre.hi + spread))
+
+    # Faces: fix each monotone parameter at its minimising (maximising) end.
+    free_spread = _spread(g_lo, g_hi, r, free)
+    for side, sign in (("lo", -1.0), ("hi", 1.0)):
+        # +1: the parameter sits at its upper end, -1: lower, 0: centre.
+        pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
+        flat = pattern.reshape(-1, d)
+        keys, inverse = np.unique(flat, axis=0, return_inverse=True)
+        inverse = inverse.reshape(pattern.shape[:-1])
+        mats = family.at(keys)  # (P, N, N)
+        for u in range(keys.shape[0]):
+            where = inverse == u
+            rows = np.flatnonzero(where.any(axis=(1, 2)))
+            Y = point_response(mats[u], times[rows])  # (rows, N, q)
+            sel = where[rows]
+            if side == "lo":
+                bound = _down(Y.lo - free_spread[rows])
+                cur = lo[rows]
+                lo[rows] = np.where(sel, np.maximum(cur, bound), cur)
+            else:
+                bound = _up(Y.hi + free_spread[rows])
+                cur = hi[rows]
+                hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
+    shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
+    return lo, hi, shares
+
+
+def _mean_value(
+    center: IntervalMatrix, slopes: Sequence[IntervalMatrix], r: FloatArray
+) -> IntervalMatrix:
+    """center + sum_j slopes_j * [-r_j, r_j]."""
+    out = center
+    for Sj, rj in zip(slopes, r):
+        out = out + Sj * Interval(-rj, rj)
+    return out
+
+
+def _intersect(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
+    return IntervalMatrix(np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
+
+
+def _down(x: FloatArray) -> FloatArray:
+    """One float below a sum rounded to nearest: a lower bound of the exact sum."""
+    return np.asarray(np.nextafter(x, -np.inf), dtype=np.float64)
+
+
+def _up(x: FloatArray) -> FloatArray:
+    return np.asarray(np.nextafter(x, np.inf), dtype=np.float64)
+
+
+def _spread(
+    g_lo: FloatArray, g_hi: FloatArray, r: FloatArray, mask: NDArray[np.bool_]
+) -> FloatArray:
+    """An upper bound of sum_j |g_j| r_j over the masked parameters (rounded up)."""
+    mag = np.maximum(np.abs(g_lo), np.abs(g_hi))
+    terms = np.where(mask, mag * r, 0.0)
+    total = terms.sum(axis=-1)
+    d = r.size
+    # Float sums of non-negative terms: relative error below d * eps.
+    return _up(total * (1.0 + 2.0 * d * np.finfo(float).eps))
+
+
+def entry_family(M: IntervalMatrix) -> ParametricMatrix:
+    """An interval matrix as a family whose parameters are its entries of nonzero width."""
+    lo, hi = M.lo, M.hi
+    where = np.argwhere(lo < hi)
+    mid = M.mid
+    radius = _up(np.maximum(hi - mid, mid - lo)[lo < hi])
+    derivatives = []
+    for i, j in where:
+        e = np.zeros_like(lo)
+        e[i, j] = 1.0
+        derivatives.append(IntervalMatrix(e))
+    choices = np.stack([lo, mid, hi])  # indexed by key + 1
+
+    def at(keys: FloatArray) -> IntervalMatrix:
+        out = np.repeat(mid[None], keys.shape[0], axis=0)
+        for col, (i, j) in enumerate(where):
+            out[:, i, j] = choices[keys[:, col].astype(int) + 1, i, j]
+        return IntervalMatrix(out)
+
+    def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
+        i, j = where[k]
+        halves = []
+        for a, b in ((lo[i, j], mid[i, j]), (mid[i, j], hi[i, j])):
+            nlo, nhi = lo.copy(), hi.copy()
+            nlo[i, j], nhi[i, j] = a, b
+            halves.append(entry_family(IntervalMatrix(nlo, nhi)))
+        return halves[0], halves[1]
+
+    return ParametricMatrix(M, derivatives, radius, at, split)
+
+
+def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
+    n = M.shape[-1]
+    return enclose(entry_family(M), times, np.eye(n))

@@ -1,0 +1,117 @@
+"""expm(method="tight") and the parts of ivexpm.tight: containment, and loose tightness."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from mpmath import mp, mpf
+
+from ivexpm import IntervalMatrix, expm
+from ivexpm.tight import modal_basis, verified_inverse
+from oracle import expm_mp
+
+PAPER = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
+GN = IntervalMatrix([[0, 1], [0, -3]], [[0, 1], [0, -2]])
+OSCILLATOR = IntervalMatrix([[0, 1], [-4.1, -1.1]], [[0, 1], [-3.9, -0.9]])
+
+
+def test_paper_and_goldsztejn_neumaier_examples_reach_the_hull() -> None:
+    with mp.workdps(40):
+        a = [mpf(-9), mpf(-7)]
+        e2 = mp.exp(2)
+        hull = [
+            (PAPER, 0, 0, [mp.exp(x) for x in a]),
+            (PAPER, 1, 0, [(e2 - mp.exp(x)) / (2 - x) for x in a]),
+            (GN, 0, 1, [(mp.exp(b) - 1) / b for b in (mpf(-3), mpf(-2))]),
+            (GN, 1, 1, [mp.exp(mpf(-3)), mp.exp(mpf(-2))]),
+        ]
+        for A, i, j, ends in hull:
+            E = expm(A, method="tight")
+            lo, hi = min(ends), max(ends)
+            assert mpf(E.lo[i, j]) <= lo and hi <= mpf(E.hi[i, j])
+            assert E.wid[i, j] <= 1.0001 * float(hi - lo)  # target 1.0001, Octave 1.009
+
+
+@pytest.mark.parametrize("t", [1.0, 5.0, 20.0])
+def test_damped_oscillator_contains_30_digit_samples(t: float) -> None:
+    # Octave's interval expm misses a point of this box at t = 20 (PEERS.md).
+    E = expm(OSCILLATOR, t, method="tight")
+    rng = np.random.default_rng(3)
+    corners = list(itertools.product((-4.1, -3.9), (-1.1, -0.9)))
+    inner = [(rng.uniform(-4.1, -3.9), rng.uniform(-1.1, -0.9)) for _ in range(20)]
+    points = corners + inner + [(-4.055, -0.9)]
+    for a, b in points:
+        exact = expm_mp([[0.0, 1.0], [a, b]], t, digits=30)
+        for i, j in itertools.product(range(2), range(2)):
+            assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j]), (a, b, i, j)
+    # Loosely tight: the plain interval scheme is 3x to 34x wider here.
+    spread = np.array(
+        [[float(v) for row in expm_mp([[0.0, 1.0], [a, b]], t, 20) for v in row] for a, b in points]
+    ).reshape(-1, 2, 2)
+    hull = spread.max(axis=0) - spread.min(axis=0)
+    assert np.all(E.wid <= 2.0 * hull)
+
+
+def test_random_interval_matrices_are_enclosed() -> None:
+    rng = np.random.default_rng(11)
+    for n in (1, 2, 3, 4):
+        mid = rng.uniform(-2, 2, (n, n))
+        rad = 0.05 * np.abs(mid) * rng.random((n, n))
+        A = IntervalMatrix.from_midrad(mid, rad)
+        for t in (-0.7, 1.5):
+            E = expm(A, t, method="tight")
+            for _ in range(15):
+                M = A.lo + (A.hi - A.lo) * rng.integers(0, 2, (n, n))  # vertices
+                exact = expm_mp(M.tolist(), t, digits=30)
+                for i, j in itertools.product(range(n), range(n)):
+                    assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j])
+
+
+def test_point_and_batched_inputs() -> None:
+    E = expm(np.array([[0.0, 1.0], [-1.0, 0.0]]), math.pi / 2, method="tight")
+    assert E.contains(np.array([[0.0, 1.0], [-1.0, 0.0]]))
+    assert E.wid.max() < 1e-14
+    batch = IntervalMatrix(np.stack([PAPER.lo, GN.lo]), np.stack([PAPER.hi, GN.hi]))
+    E = expm(batch, [0.5, 1.0], method="tight")
+    assert E.shape == (2, 2, 2, 2)
+    assert E[1, 0].contains(expm(PAPER, 1.0, method="tight").mid)
+
+
+def test_tight_rejects_overrides() -> None:
+    with pytest.raises(ValueError, match="do not apply"):
+        expm(PAPER, method="tight", order=10)
+    with pytest.raises(ValueError, match="return_info"):
+        expm(PAPER, method="tight", return_info=True)  # type: ignore[call-overload]
+
+
+def test_verified_inverse_contains_the_exact_inverse() -> None:
+    from fractions import Fraction
+
+    t = np.array([[2.0, 1.0, 0.5], [0.1, 3.0, 1.0], [1.0, 0.0, 1.5]])
+    inv = verified_inverse(t)
+    assert inv is not None
+    # Exact inverse by Gauss-Jordan over the rationals.
+    n = 3
+    m = [
+        [Fraction(t[i, j]) for j in range(n)] + [Fraction(int(i == j)) for j in range(n)]
+        for i in range(n)
+    ]
+    for c in range(n):
+        p = next(r for r in range(c, n) if m[r][c] != 0)
+        m[c], m[p] = m[p], m[c]
+        m[c] = [v / m[c][c] for v in m[c]]
+        for r in range(n):
+            if r != c:
+                m[r] = [a - m[r][c] * b for a, b in zip(m[r], m[c])]
+    for i, j in itertools.product(range(n), range(n)):
+        assert Fraction(inv.lo[i, j]) <= m[i][n + j] <= Fraction(inv.hi[i, j])
+    assert verified_inverse(np.array([[1.0, 1.0], [1.0, 1.0]])) is None
+
+
+def test_modal_basis_falls_back_to_identity_for_defective_matrices() -> None:
+    T, Ti = modal_basis(np.array([[0.0, 1.0], [0.0, 0.0]]))  # a Jordan block
+    np.testing.assert_array_equal(T.lo, np.eye(2))
+    np.testing.assert_array_equal(Ti.hi, np.eye(2))
