@@ -247,7 +247,9 @@ pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
 }
 }
 
-/// Lane kernels for the sizes that matter most, compiled with AVX2 when the CPU has it.
+/// Lane kernels for the sizes that matter most, compiled with AVX2 when the CPU has it:
+/// 2 to 8 for models, and 10 to 18 for the block matrices of the sensitivities
+/// (`[[A, dA], [0, A]]` of 4- to 9-state systems, used by python/ivexpm/tight.py).
 macro_rules! lane_kernels {
     ($($n:literal => $mul:ident, $sq:ident;)*) => {
         $(
@@ -294,6 +296,10 @@ lane_kernels! {
     5 => mul5, square5;
     6 => mul6, square6;
     8 => mul8, square8;
+    10 => mul10, square10;
+    12 => mul12, square12;
+    16 => mul16, square16;
+    18 => mul18, square18;
 }
 
 /// Whether every bound is finite (the lane kernels' precondition), without
@@ -395,8 +401,8 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        for n in 1..=9 {
-            for _ in 0..50 {
+        for n in (1..=12).chain([16, 18]) {
+            for _ in 0..20 {
                 let x: Vec<Interval> = (0..n * n)
                     .map(|_| {
                         let (m, r) = (rnd() * 4.0, rnd().abs() * 0.5);

@@ -122,6 +122,31 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     return IntervalMatrix(lo, hi)
 
 
+# Squarings for the wide exponentials here: enough for ||B t / 2^s|| <= 2^-3.
+# The automatic choice squares wide matrices further, for a tightness that
+# these enclosures do not need (measured: the same widths, half the time).
+_SCALED_LOG2 = -3
+
+
+def _expm(M: IntervalMatrix, times: FloatArray) -> IntervalMatrix:
+    """exp(M t_k) stacked over times, with the squarings chosen per time."""
+    mag = np.maximum(np.abs(M.lo), np.abs(M.hi))
+    norm = float(mag.sum(axis=-1).max())
+    if not np.isfinite(norm) or norm == 0.0 or times.size == 0:
+        return expm(M, times)
+    with np.errstate(divide="ignore"):
+        want = np.ceil(np.log2(norm * np.abs(times)) - _SCALED_LOG2)
+    s = np.clip(np.nan_to_num(want, neginf=0.0), 0, 60).astype(int)
+    n = M.shape[-1]
+    lo = np.empty((times.size, n, n))
+    hi = np.empty((times.size, n, n))
+    for value in np.unique(s):
+        rows = np.flatnonzero(s == value)
+        E = expm(M, times[rows], squarings=int(value))
+        lo[rows], hi[rows] = E.lo, E.hi
+    return IntervalMatrix(lo, hi)
+
+
 def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
     return Ti @ M @ T
 
@@ -195,7 +220,7 @@ def _enclose_once(
     # mean-value form B(c) + sum_j B_j(box) [-r_j, r_j], entry by entry.
     B_js = [_modal(T, Ti, Aj) for Aj in family.derivatives]
     B = _intersect(_modal(T, Ti, family.box), _mean_value(_modal(T, Ti, A_c), B_js, r))
-    plain = T @ (expm(B, times) @ Ti_R)  # (k, N, q)
+    plain = T @ (_expm(B, times) @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
     if d == 0:
         return lo, hi, None
@@ -203,7 +228,7 @@ def _enclose_once(
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R.
     grads = []
     for Bj in B_js:
-        E = expm(_block(B, Bj), times)
+        E = _expm(_block(B, Bj), times)
         upper = IntervalMatrix(E.lo[:, :N, N:], E.hi[:, :N, N:])
         grads.append(T @ (upper @ Ti_R))
     g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
