@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ivexpm import _exact
 from ivexpm._core import Interval
-from ivexpm._monotone import Dual, enclose
+from ivexpm._monotone import Dual, Dual2, enclose
 from ivexpm.matrix import IntervalMatrix
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
@@ -288,6 +288,52 @@ class MacPherson:
                 dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
             out[name] = (IntervalMatrix(*dA), IntervalMatrix(*dB))
         return out
+
+    def second_derivatives(
+        self, names: Sequence[str] | None = None
+    ) -> tuple[
+        dict[str, tuple[IntervalMatrix, IntervalMatrix]],
+        dict[tuple[str, str], tuple[IntervalMatrix, IntervalMatrix]],
+    ]:
+        """First and second partial derivatives of (A, B2) over the box.
+
+        ``names`` are the parameters to differentiate by (default: the
+        uncertain ones); they may be point values, which gives the derivatives
+        at that point. Returns ({p: (dA, dB2)}, {(p, q): (d2A, d2B2)}).
+        """
+        names = list(self.uncertain) if names is None else list(names)
+        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        for k, name in enumerate(names):
+            p[name] = Dual2.variable(p[name], k, len(names))
+        cells = _entries(p, self._geometry)
+
+        def pick(part: Callable[[Any], Interval]) -> tuple[IntervalMatrix, IntervalMatrix]:
+            dA = (np.zeros((4, 4)), np.zeros((4, 4)))
+            dB = (np.zeros((4, 1)), np.zeros((4, 1)))
+            for (i, j), key in _A_LAYOUT.items():
+                g = part(cells[key])
+                dA[0][i, j], dA[1][i, j] = g.lo, g.hi
+            for row, key in ((1, "b2_2"), (3, "b2_4")):
+                g = part(cells[key])
+                dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
+            return IntervalMatrix(*dA), IntervalMatrix(*dB)
+
+        zero = Interval(0.0)
+
+        def grad(k: int) -> Callable[[Any], Interval]:
+            return lambda x: x.grad[k] if isinstance(x, Dual2) else zero
+
+        def hess(j: int, k: int) -> Callable[[Any], Interval]:
+            return lambda x: x.hess[j][k] if isinstance(x, Dual2) else zero
+
+        first = {n: pick(grad(k)) for k, n in enumerate(names)}
+        second = {
+            (a, b): pick(hess(j, k))
+            for j, a in enumerate(names)
+            for k, b in enumerate(names)
+            if k >= j
+        }
+        return first, second
 
     def point_matrices(
         self, values: Mapping[str, Any] | None = None

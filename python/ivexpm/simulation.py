@@ -87,6 +87,7 @@ def simulate(
     x0: ArrayLike | None = None,
     road: Input | None = None,
     method: str | None = None,
+    second_order: bool | None = None,
     progress: bool = False,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
@@ -108,6 +109,11 @@ def simulate(
         :mod:`ivexpm.tight`, which keeps the link between the matrix entries
         and the parameters. Or one of the paper's schemes,
         :data:`ivexpm.METHODS`, applied to the interval matrix.
+    second_order : bool, optional
+        For ``method="tight"``: add the Hessian terms, which tighten the
+        envelope where monotonicity cannot be certified, at d^2 more
+        exponentials per time for d uncertain parameters. Default: on for
+        d <= 2 (see the README for the measured trade-off).
     progress : bool
         Show a progress bar (needs ``tqdm``).
 
@@ -150,7 +156,7 @@ def simulate(
     family = parametric_family(system, road) if method == "tight" else None
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:
-            ylo, yhi = tight.enclose(family, t[sl], x_aug[:, None])
+            ylo, yhi = tight.enclose(family, t[sl], x_aug[:, None], second_order=second_order)
             lo[sl], hi[sl] = ylo[:, :n, 0], yhi[:, :n, 0]
         else:
             X = response(A_aug, t[sl], method)
@@ -190,10 +196,19 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         return IntervalMatrix(lo, hi)
 
     ss = model.state_space()
+    first, second = model.second_derivatives(names)
     derivatives = [
-        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
-        for dA, dB in model.derivatives().values()
+        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in first.values()
     ]
+    at_centre, _ = model.nominal.second_derivatives(names)
+    centre_derivatives = [
+        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in at_centre.values()
+    ]
+    index = {n: k for k, n in enumerate(names)}
+    second_matrices = {
+        (index[a], index[b]): augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
+        for (a, b), (dA, dB) in second.items()
+    }
     cache: dict[tuple[float, ...], IntervalMatrix] = {}
 
     def at(keys: NDArray[np.float64]) -> IntervalMatrix:
@@ -217,7 +232,9 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         )
 
     box_matrix = augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True)
-    return tight.ParametricMatrix(box_matrix, derivatives, radius, at, split)
+    return tight.ParametricMatrix(
+        box_matrix, derivatives, radius, at, split, centre_derivatives, second_matrices
+    )
 
 
 def _chunks(size: int, progress: bool, label: str) -> Iterable[slice]:

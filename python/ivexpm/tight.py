@@ -63,6 +63,10 @@ class ParametricMatrix:
     at: Callable[[FloatArray], IntervalMatrix]
     # The two halves of the box along parameter j, for bisection (optional).
     split: Callable[[int], tuple[ParametricMatrix, ParametricMatrix]] | None = None
+    # For the second-order terms (optional): dA/dp_j at the centre (thin), and
+    # d2A/dp_j dp_l over the box for j <= l (missing pairs are zero).
+    center_derivatives: Sequence[IntervalMatrix] | None = None
+    second: dict[tuple[int, int], IntervalMatrix] | None = None
 
 
 def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
@@ -122,29 +126,10 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     return IntervalMatrix(lo, hi)
 
 
-# Squarings for the wide exponentials here: enough for ||B t / 2^s|| <= 2^-3.
-# The automatic choice squares wide matrices further, for a tightness that
-# these enclosures do not need (measured: the same widths, half the time).
-_SCALED_LOG2 = -3
-
-
 def _expm(M: IntervalMatrix, times: FloatArray) -> IntervalMatrix:
-    """exp(M t_k) stacked over times, with the squarings chosen per time."""
-    mag = np.maximum(np.abs(M.lo), np.abs(M.hi))
-    norm = float(mag.sum(axis=-1).max())
-    if not np.isfinite(norm) or norm == 0.0 or times.size == 0:
-        return expm(M, times)
-    with np.errstate(divide="ignore"):
-        want = np.ceil(np.log2(norm * np.abs(times)) - _SCALED_LOG2)
-    s = np.clip(np.nan_to_num(want, neginf=0.0), 0, 60).astype(int)
-    n = M.shape[-1]
-    lo = np.empty((times.size, n, n))
-    hi = np.empty((times.size, n, n))
-    for value in np.unique(s):
-        rows = np.flatnonzero(s == value)
-        E = expm(M, times[rows], squarings=int(value))
-        lo[rows], hi[rows] = E.lo, E.hi
-    return IntervalMatrix(lo, hi)
+    """exp(M t_k) stacked over times (the core's automatic order and squarings;
+    fewer squarings measured no faster here, and no tighter)."""
+    return expm(M, times)
 
 
 def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
@@ -176,7 +161,11 @@ def default_splits(d: int) -> int:
 
 
 def enclose(
-    family: ParametricMatrix, times: FloatArray, R: FloatArray, splits: int | None = None
+    family: ParametricMatrix,
+    times: FloatArray,
+    R: FloatArray,
+    splits: int | None = None,
+    second_order: bool | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Bounds (lo, hi) of exp(A(p) t_k) R for all p in the box, shape (k, N, q).
 
@@ -184,10 +173,16 @@ def enclose(
     along the heaviest of them and each half enclosed in turn (``splits``
     levels at most); the union of the halves' bounds, intersected with the
     whole box's, is returned.
+
+    ``second_order`` adds the Hessian terms (d^2 exponentials per time for d
+    parameters); by default it is on for d <= 2.
     """
+    d = int(np.size(family.radius))
     if splits is None:
-        splits = default_splits(np.size(family.radius))
-    lo, hi, free_spread = _enclose_once(family, times, R)
+        splits = default_splits(d)
+    if second_order is None:
+        second_order = d <= 2
+    lo, hi, free_spread = _enclose_once(family, times, R, second_order)
     if splits <= 0 or family.split is None or free_spread is None:
         return lo, hi
     width = hi - lo
@@ -197,14 +192,14 @@ def enclose(
         return lo, hi
     j = int(np.argmax(free_spread[rows].sum(axis=(0, 1, 2))))
     halves = family.split(j)
-    parts = [enclose(h, times[rows], R, splits - 1) for h in halves]
+    parts = [enclose(h, times[rows], R, splits - 1, second_order) for h in halves]
     lo[rows] = np.maximum(lo[rows], np.minimum(parts[0][0], parts[1][0]))
     hi[rows] = np.minimum(hi[rows], np.maximum(parts[0][1], parts[1][1]))
     return lo, hi
 
 
 def _enclose_once(
-    family: ParametricMatrix, times: FloatArray, R: FloatArray
+    family: ParametricMatrix, times: FloatArray, R: FloatArray, second_order: bool
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
     times = np.asarray(times, dtype=np.float64)
@@ -233,16 +228,27 @@ def _enclose_once(
         grads.append(T @ (upper @ Ti_R))
     g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
     g_hi = np.stack([g.hi for g in grads], axis=-1)
-    increasing = g_lo >= 0
-    decreasing = g_hi <= 0
-    free = ~(increasing | decreasing)
 
     def point_response(M: IntervalMatrix, ts: FloatArray) -> IntervalMatrix:
         # In modal coordinates too: the same enclosure, several times faster.
         return T @ (expm(_modal(T, Ti, M), ts) @ Ti_R)
 
-    # The mean-value form over the whole box, around the centre.
     centre = point_response(A_c, times)
+    if second_order and family.center_derivatives is not None:
+        rows = np.flatnonzero(((g_lo < 0) & (g_hi > 0)).any(axis=(1, 2, 3)))
+        if rows.size:
+            so = _second_order(family, T, Ti, Ti_R, B, B_js, A_c, times[rows])
+            if so is not None:
+                c_lo, c_hi, h_lo, h_hi = so
+                g_lo[rows] = np.maximum(g_lo[rows], c_lo)
+                g_hi[rows] = np.minimum(g_hi[rows], c_hi)
+                lo[rows] = np.maximum(lo[rows], _down(centre.lo[rows] + h_lo))
+                hi[rows] = np.minimum(hi[rows], _up(centre.hi[rows] + h_hi))
+    increasing = g_lo >= 0
+    decreasing = g_hi <= 0
+    free = ~(increasing | decreasing)
+
+    # The mean-value form over the whole box, around the centre.
     spread = _spread(g_lo, g_hi, r, np.ones_like(free))
     lo = np.maximum(lo, _down(centre.lo - spread))
     hi = np.minimum(hi, _up(centre.hi + spread))
@@ -271,6 +277,100 @@ def _enclose_once(
                 hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
     shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
     return lo, hi, shares
+
+
+def _corner(E: IntervalMatrix, N: int, i: int, j: int) -> IntervalMatrix:
+    """Block (i, j) (of size N) of a stack of block matrices."""
+    return IntervalMatrix(
+        E.lo[:, i * N : (i + 1) * N, j * N : (j + 1) * N],
+        E.hi[:, i * N : (i + 1) * N, j * N : (j + 1) * N],
+    )
+
+
+def _block3(
+    x: IntervalMatrix, y: IntervalMatrix, z: IntervalMatrix, w: IntervalMatrix
+) -> IntervalMatrix:
+    """[[x, y, z], [0, x, w], [0, 0, x]]."""
+    n = x.shape[-1]
+    lo = np.zeros((3 * n, 3 * n))
+    hi = np.zeros((3 * n, 3 * n))
+    for k in range(3):
+        lo[k * n : (k + 1) * n, k * n : (k + 1) * n] = x.lo
+        hi[k * n : (k + 1) * n, k * n : (k + 1) * n] = x.hi
+    for (i, j), m in (((0, 1), y), ((0, 2), z), ((1, 2), w)):
+        lo[i * n : (i + 1) * n, j * n : (j + 1) * n] = m.lo
+        hi[i * n : (i + 1) * n, j * n : (j + 1) * n] = m.hi
+    return IntervalMatrix(lo, hi)
+
+
+def _second_order(
+    family: ParametricMatrix,
+    T: IntervalMatrix,
+    Ti: IntervalMatrix,
+    Ti_R: IntervalMatrix,
+    B: IntervalMatrix,
+    B_js: Sequence[IntervalMatrix],
+    A_c: IntervalMatrix,
+    times: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
+    """Second-order enclosures at ``times``.
+
+    Returns bounds of the gradient over the box, g_j(c) + sum_l H_jl(box)
+    [-r_l, r_l], shape (k, N, q, d), and of the Taylor form's increment
+    x(p) - x(c) in g(c) . delta + 1/2 delta^T H(box) delta, shape (k, N, q).
+
+    The mixed derivative d2/dp_j dp_l exp(B t) is the corner block of
+    exp([[B, B_j, B_jl], [0, B, B_l], [0, 0, B]] t) plus that of
+    exp([[B, B_l, 0], [0, B, B_j], [0, 0, B]] t): the two orders of the
+    perturbations (and B_jl once).
+    """
+    assert family.center_derivatives is not None
+    N = B.shape[0]
+    r = np.asarray(family.radius, dtype=np.float64)
+    d = r.size
+    zero = IntervalMatrix(np.zeros((N, N)))
+    second = family.second or {}
+    B_c = _modal(T, Ti, A_c)
+
+    def back(M: IntervalMatrix) -> IntervalMatrix:
+        return T @ (M @ Ti_R)
+
+    g_c = []
+    for Ajc in family.center_derivatives:
+        E = _expm(_block(B_c, _modal(T, Ti, Ajc)), times)
+        g_c.append(back(_corner(E, N, 0, 1)))
+    H: dict[tuple[int, int], IntervalMatrix] = {}
+    for j in range(d):
+        for k in range(j, d):
+            Z = second.get((j, k))
+            Bjk = _modal(T, Ti, Z) if Z is not None else zero
+            if j == k:
+                E = _expm(_block3(B, B_js[j], Bjk * 0.5, B_js[j]), times)
+                H[j, k] = back(_corner(E, N, 0, 2)) * 2.0
+            else:
+                E1 = _expm(_block3(B, B_js[j], Bjk, B_js[k]), times)
+                E2 = _expm(_block3(B, B_js[k], zero, B_js[j]), times)
+                H[j, k] = back(_corner(E1, N, 0, 2)) + back(_corner(E2, N, 0, 2))
+    if not all(h.is_bounded for h in H.values()):
+        return None
+    rad = [Interval(-x, x) for x in r]
+    grads = []
+    for j in range(d):
+        gj = g_c[j]
+        for k in range(d):
+            gj = gj + H[min(j, k), max(j, k)] * rad[k]
+        grads.append(gj)
+    inc = g_c[0] * rad[0]
+    for j in range(1, d):
+        inc = inc + g_c[j] * rad[j]
+    for j in range(d):
+        inc = inc + H[j, j] * Interval(0.0, 0.5 * float(np.nextafter(r[j] * r[j], np.inf)))
+        for k in range(j + 1, d):
+            rr = float(np.nextafter(r[j] * r[k], np.inf))
+            inc = inc + H[j, k] * Interval(-rr, rr)
+    c_lo = np.stack([g.lo for g in grads], axis=-1)
+    c_hi = np.stack([g.hi for g in grads], axis=-1)
+    return c_lo, c_hi, inc.lo, inc.hi
 
 
 def _mean_value(
@@ -336,7 +436,8 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
             halves.append(entry_family(IntervalMatrix(nlo, nhi)))
         return halves[0], halves[1]
 
-    return ParametricMatrix(M, derivatives, radius, at, split)
+    # Affine in its entries: the derivatives are constant, the second ones zero.
+    return ParametricMatrix(M, derivatives, radius, at, split, derivatives, {})
 
 
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
