@@ -237,7 +237,7 @@ def test_envelope_fields_and_csv(tmp_path: object) -> None:
 def test_default_grid_and_progress_bar() -> None:
     env = simulate(MacPherson.paper(), x0=SNAP, progress=True)
     assert env.times.shape == (1001,) and env.times[-1] == 10.0
-    assert env.method == "scaling_squaring" and env.bounded
+    assert env.method == "tight" and env.bounded
 
 
 # --- bad input -------------------------------------------------------------------------------

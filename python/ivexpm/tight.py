@@ -177,6 +177,15 @@ def enclose(
     ``second_order`` adds the Hessian terms (d^2 exponentials per time for d
     parameters); by default it is on for d <= 2.
     """
+    times = np.asarray(times, dtype=np.float64)
+    zero = times == 0.0
+    if zero.any():  # exp(A 0) R = R exactly
+        lo = np.empty((times.size, *np.shape(R)))
+        hi = np.empty_like(lo)
+        lo[zero] = hi[zero] = R
+        if not zero.all():
+            lo[~zero], hi[~zero] = enclose(family, times[~zero], R, splits, second_order)
+        return lo, hi
     d = int(np.size(family.radius))
     if splits is None:
         splits = default_splits(d)
@@ -207,8 +216,12 @@ def _enclose_once(
     r = np.asarray(family.radius, dtype=np.float64)
     d = r.size
     A_c = family.at(np.zeros((1, d)))[0]
-    T, Ti = modal_basis(A_c.mid)
     RI = IntervalMatrix(R)
+    if d == 0:
+        # A point matrix: its own exponential is tighter than any transform.
+        direct = expm(A_c, times) @ RI
+        return direct.lo.copy(), direct.hi.copy(), None
+    T, Ti = modal_basis(A_c.mid)
     Ti_R = Ti @ RI
 
     # A over the box in modal coordinates: the tighter of T^-1 A(box) T and the
@@ -217,8 +230,6 @@ def _enclose_once(
     B = _intersect(_modal(T, Ti, family.box), _mean_value(_modal(T, Ti, A_c), B_js, r))
     plain = T @ (_expm(B, times) @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
-    if d == 0:
-        return lo, hi, None
 
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R.
     grads = []
