@@ -17,6 +17,7 @@ import ivexpm.models
 import ivexpm.plot
 import ivexpm.sampling
 import ivexpm.simulation
+import ivexpm.tight
 
 MODULES = [
     ivexpm,
@@ -30,6 +31,7 @@ MODULES = [
     ivexpm.plot,
     ivexpm.sampling,
     ivexpm.simulation,
+    ivexpm.tight,
 ]
 
 

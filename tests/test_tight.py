@@ -115,3 +115,27 @@ def test_modal_basis_falls_back_to_identity_for_defective_matrices() -> None:
     T, Ti = modal_basis(np.array([[0.0, 1.0], [0.0, 0.0]]))  # a Jordan block
     np.testing.assert_array_equal(T.lo, np.eye(2))
     np.testing.assert_array_equal(Ti.hi, np.eye(2))
+
+
+def test_affine_family_contains_samples_and_rejects_bad_boxes() -> None:
+    from ivexpm.tight import affine_family, enclose
+
+    A0 = np.array([[0.0, 1.0], [-4.0, -1.0]])
+    terms = [np.array([[0.0, 0.0], [-1.0, 0.0]]), np.array([[0.0, 0.0], [0.0, -1.0]])]
+    fam = affine_family(A0, terms, [-0.1, -0.1], [0.1, 0.1])
+    times = np.array([0.5, 3.0])
+    lo, hi = enclose(fam, times, np.eye(2))
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        p = rng.uniform(-0.1, 0.1, 2)
+        M = A0 + p[0] * terms[0] + p[1] * terms[1]
+        for k, t in enumerate(times):
+            exact = expm_mp(M.tolist(), float(t), digits=30)
+            for i, j in itertools.product(range(2), range(2)):
+                assert mpf(lo[k, i, j]) <= exact[i][j] <= mpf(hi[k, i, j])
+    with pytest.raises(ValueError, match="lo <= hi"):
+        affine_family(A0, terms, [0.1, 0.0], [-0.1, 0.0])
+    with pytest.raises(ValueError, match="one entry per term"):
+        affine_family(A0, terms, [0.0], [0.1])
+    with pytest.raises(ValueError, match="shape of A0"):
+        affine_family(A0, [np.eye(3)], [0.0], [0.1])

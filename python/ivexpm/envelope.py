@@ -26,6 +26,9 @@ class Envelope:
         The state names, in column order.
     method : str
         The exponential scheme used.
+    tube : bool
+        False: the bounds hold at the listed times only. (Bounds valid over
+        whole time intervals between grid points are not computed yet.)
     """
 
     times: NDArray[np.float64]
@@ -34,6 +37,7 @@ class Envelope:
     nominal: NDArray[np.float64]
     states: tuple[str, ...]
     method: str
+    tube: bool = False
 
     @property
     def width(self) -> NDArray[np.float64]:

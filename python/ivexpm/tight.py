@@ -32,7 +32,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ivexpm._core import Interval
 from ivexpm.exponential import expm
@@ -455,3 +455,62 @@ def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatA
     """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
     n = M.shape[-1]
     return enclose(entry_family(M), times, np.eye(n))
+
+
+def affine_family(
+    A0: ArrayLike, terms: Sequence[ArrayLike], lo: ArrayLike, hi: ArrayLike
+) -> ParametricMatrix:
+    """The family A(p) = A0 + sum_k p_k A_k for p in the box [lo, hi].
+
+    ``A0`` and each ``A_k`` are float (n, n) arrays; ``lo`` and ``hi`` give
+    the box, one entry per term.
+
+    The damped oscillator with an uncertain stiffness, k in 4 + [-0.1, 0.1]:
+
+    >>> A0 = [[0.0, 1.0], [-4.0, -1.0]]
+    >>> fam = affine_family(A0, [[[0, 0], [-1, 0]]], [-0.1], [0.1])
+    >>> lo, hi = enclose(fam, np.array([1.0]), np.eye(2))
+    >>> E0 = expm(np.array(A0), 1.0).mid     # the centre lies inside
+    >>> bool((lo[0] <= E0).all() and (E0 <= hi[0]).all()), lo.shape
+    (True, (1, 2, 2))
+    """
+    a0 = np.asarray(A0, dtype=np.float64)
+    mats = [np.asarray(m, dtype=np.float64) for m in terms]
+    plo = np.asarray(lo, dtype=np.float64).reshape(-1)
+    phi = np.asarray(hi, dtype=np.float64).reshape(-1)
+    if a0.ndim != 2 or a0.shape[0] != a0.shape[1]:
+        raise ValueError(f"A0 must be a square matrix, got shape {a0.shape}")
+    if any(m.shape != a0.shape for m in mats):
+        raise ValueError(f"every term must have the shape of A0, {a0.shape}")
+    if plo.shape != (len(mats),) or phi.shape != (len(mats),):
+        raise ValueError(f"lo and hi need one entry per term ({len(mats)})")
+    if not (np.isfinite(plo).all() and np.isfinite(phi).all()) or (plo > phi).any():
+        raise ValueError("the box must be finite with lo <= hi")
+    centre = 0.5 * (plo + phi)
+    radius = _up(np.maximum(phi - centre, centre - plo))
+    A0_I = IntervalMatrix(a0)
+    terms_I = [IntervalMatrix(m) for m in mats]
+
+    def combine(values: Sequence[Interval]) -> IntervalMatrix:
+        out = A0_I
+        for Ak, v in zip(terms_I, values):
+            out = out + Ak * v
+        return out
+
+    box = combine([Interval(a, b) for a, b in zip(plo, phi)])
+    choices = np.stack([plo, centre, phi])
+
+    def at(keys: FloatArray) -> IntervalMatrix:
+        rows = []
+        for key in keys:
+            vals = [Interval(float(choices[int(k) + 1, j])) for j, k in enumerate(key)]
+            rows.append(combine(vals))
+        return IntervalMatrix(np.stack([m.lo for m in rows]), np.stack([m.hi for m in rows]))
+
+    def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
+        a, b, m = plo.copy(), phi.copy(), centre[k]
+        left_hi, right_lo = phi.copy(), plo.copy()
+        left_hi[k], right_lo[k] = m, m
+        return affine_family(a0, mats, a, left_hi), affine_family(a0, mats, right_lo, b)
+
+    return ParametricMatrix(box, terms_I, radius, at, split, terms_I, {})
