@@ -360,6 +360,26 @@ fn square_kernel<P: Policy>(x: &[Interval], out: &mut [Interval], n: usize) {
 }
 
 /// Upper bound of the infinity norm of a column-major n x p interval matrix.
+/// An upper bound of the infinity norm, cheaper than [`norm_inf`]: each row
+/// is summed rounding to nearest, and the sum of p non-negative terms is then
+/// at most `(1 + 2 p eps)` times too small, so that factor and one step up
+/// make it an upper bound (at most a few ulps above the exact rounding).
+pub(crate) fn norm_inf_upper(x: &[Interval], n: usize, p: usize) -> f64 {
+    let inflate = 1.0 + 2.0 * p as f64 * f64::EPSILON;
+    let mut best = 0.0_f64;
+    for i in 0..n {
+        let mut s = 0.0;
+        for j in 0..p {
+            s += x[i + j * n].mag();
+        }
+        best = best.max(s);
+    }
+    if best == 0.0 {
+        return 0.0; // exact, and keeps exp(0) the exact identity
+    }
+    crate::policy::up(best * inflate)
+}
+
 pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
     let mut best = 0.0_f64;
     for i in 0..n {

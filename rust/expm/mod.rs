@@ -19,7 +19,7 @@ use remainder::remainder_estimate;
 
 use crate::error::Error;
 use crate::interval::Interval;
-use crate::matrix::{norm_inf, IntervalMatrix};
+use crate::matrix::{norm_inf_upper, IntervalMatrix};
 use crate::round::exp2i;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -130,7 +130,7 @@ fn enclose(a: &[Interval], n: usize, t: f64, method: Method, opts: Options) -> R
         vec![0; n]
     };
     let at = balance::similarity(&at, n, &balance);
-    let norm = norm_inf(&at, n, n);
+    let norm = norm_inf_upper(&at, n, n);
     let (order, squarings) = match choose(norm, norm_rad(&at, n), method, opts)? {
         Some(p) => p,
         None => return Ok(unbounded(n, opts)),
@@ -141,7 +141,7 @@ fn enclose(a: &[Interval], n: usize, t: f64, method: Method, opts: Options) -> R
         let scale = exp2i(-(squarings as i32));
         at.iter().map(|v| v.scale(scale)).collect()
     };
-    let rho = match remainder_bound(norm_inf(&x, n, n), order) {
+    let rho = match remainder_bound(norm_inf_upper(&x, n, n), order) {
         Some(r) => r,
         None => return Ok(unbounded(n, opts)),
     };
