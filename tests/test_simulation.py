@@ -280,3 +280,13 @@ def test_bad_inputs() -> None:
         Sine(0.02, math.nan)
     with pytest.raises(TypeError, match="amplitude must be a real number"):
         Sine("big", 1.0)  # type: ignore[arg-type]
+
+
+def test_second_order_tight_envelope_contains_samples_and_is_tighter() -> None:
+    m = MacPherson.paper_uncertain()
+    t = np.linspace(0.0, 10.0, 41)
+    first = simulate(m, t, x0=SNAP)
+    second = simulate(m, t, x0=SNAP, second_order=True)
+    smp = sample(m, t, x0=SNAP, n_random=100)
+    assert first.contains(smp.trajectories) and second.contains(smp.trajectories)
+    assert second.width[1:].sum() < 0.8 * first.width[1:].sum()
