@@ -21,6 +21,8 @@ import time
 # One core for the timings, as the target asks; set before rayon starts.
 os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
+import sys  # noqa: E402
+
 import numpy as np  # noqa: E402
 from scipy.linalg import expm as scipy_expm  # noqa: E402
 
@@ -30,10 +32,8 @@ from ivexpm.inputs import SNAP, Sine  # noqa: E402
 from ivexpm.models import DEFAULTS, PAPER_UNCERTAINTY  # noqa: E402
 from ivexpm.sampling import sample  # noqa: E402
 
-try:
-    from flint import arb, arb_mat
-except ImportError:  # pragma: no cover
-    arb = arb_mat = None
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compare import arb_mat, arb_widths, octave_expm, to_arb  # noqa: E402
 
 HARMONIC = Sine(0.02, 10.0)
 
@@ -108,25 +108,10 @@ def speed() -> None:
     )
 
 
-def to_arb(lo: np.ndarray, hi: np.ndarray) -> object:
-    return arb_mat(
-        [
-            [arb(float(lo[i, j])).union(arb(float(hi[i, j]))) for j in range(lo.shape[1])]
-            for i in range(lo.shape[0])
-        ]
-    )
-
-
-def arb_width(m: object, n: int) -> np.ndarray:
-    return np.array(
-        [[float(m[i, j].upper()) - float(m[i, j].lower()) for j in range(n)] for i in range(n)]
-    )
-
-
 def interval_matrices() -> None:
     print("## Interval-matrix expm: worst entry width / hull width")
-    print("| case | hull | scaling_squaring | tight | python-flint |")
-    print("|---|---|---|---|---|")
+    print("| case | hull | scaling_squaring | tight | python-flint | Octave interval |")
+    print("|---|---|---|---|---|---|")
     a = np.array([-9.0, -7.0])
     paper = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
     paper_hull = np.array(
@@ -154,10 +139,42 @@ def interval_matrices() -> None:
             row.append(f"{(E.wid[keep] / hull[keep]).max():.5g}")
         if arb_mat is not None:
             F = (to_arb(A.lo, A.hi) * t).exp()
-            row.append(f"{(arb_width(F, 2)[keep] / hull[keep]).max():.4g}")
+            row.append(f"{(arb_widths(F, 2)[keep] / hull[keep]).max():.4g}")
         else:
             row.append("not installed")
+        # Octave gets A t with its bounds multiplied in floating point (exact for t = 1).
+        oct_result = octave_expm(A.lo * t, A.hi * t)
+        if oct_result is None:
+            row.append("not installed")
+        else:
+            olo, ohi, _ = oct_result
+            row.append(f"{((ohi - olo)[keep] / hull[keep]).max():.4g}")
         print("| " + " | ".join(row) + " |")
+    print()
+
+
+def suspension_peers() -> None:
+    """PEERS.md's measurement: exp(A t) x0 for the componentwise hull A of the paper box."""
+    model = MacPherson.paper_uncertain()
+    A = model.state_space().A
+    times = np.array([0.1, 1.0, 2.0, 5.0, 10.0])
+    smp = sample(model, np.concatenate([[0.0], times]), x0=SNAP, n_random=200)
+    lo, hi = smp.hull()
+    hull = (hi - lo)[1:, 0]
+    tight = simulate(model, np.concatenate([[0.0], times]), x0=SNAP).width[1:, 0]
+    plain = (expm(A, times) @ np.array(SNAP)).wid[:, 0]
+    print("## Paper box, passive, z_s width / sampled hull at t = 0.1, 1, 2, 5, 10 s")
+    print("| method | " + " | ".join(f"{t:g} s" for t in times) + " |")
+    print("|---|" + "---|" * len(times))
+    print("| tight | " + " | ".join(f"{v:.3g}" for v in tight / hull) + " |")
+    print("| scaling_squaring | " + " | ".join(f"{v:.3g}" for v in plain / hull) + " |")
+    if arb_mat is not None:
+        x0 = to_arb(np.array(SNAP)[:, None], np.array(SNAP)[:, None])
+        ratios = []
+        for k, t in enumerate(times):
+            z = ((to_arb(A.lo, A.hi) * float(t)).exp() * x0)[0, 0]
+            ratios.append((float(z.upper()) - float(z.lower())) / hull[k])
+        print("| python-flint arb_mat.exp | " + " | ".join(f"{v:.3g}" for v in ratios) + " |")
     print()
 
 
@@ -167,6 +184,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="skip the slow second-order runs")
     args = parser.parse_args()
     interval_matrices()
+    suspension_peers()
     speed()
     suspension(args.samples, args.quick)
 
