@@ -21,9 +21,14 @@ the envelope of plain scaling and squaring is 10^12 times the true hull after
    Where every sign is fixed, the bound is the vertex value: the exact hull,
    up to rounding.
 
+4. **Second order** (optional): the Hessian over the box, from 3x3-block
+   exponentials, tightens the gradients and gives a second Taylor bound.
+5. **Bisection** of the heaviest parameter whose sign is not fixed.
+
 Each bound is also intersected with the plain mean-value form and with the
 modal-coordinates enclosure of exp(A(box) t) R; all of them are rigorous, so
-the intersection is too.
+the intersection is too. docs/algorithms.md gives the argument for each, and
+the README the measured tightness and cost.
 """
 
 from __future__ import annotations
