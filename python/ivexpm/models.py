@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ivexpm import _exact
 from ivexpm._core import Interval
-from ivexpm._monotone import Dual, Dual2, enclose
+from ivexpm._monotone import Dual2, enclose
 from ivexpm.matrix import IntervalMatrix
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
@@ -240,10 +240,16 @@ class MacPherson:
         """
         box = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
         g = self._geometry
-        cells: dict[str, Interval] = {}
-        keys = _entries({n: 1.0 for n in PHYSICAL}, g.midpoints()).keys()
-        for key in keys:
-            cells[key] = enclose(lambda p, key=key: _entries(p, g)[key], box)  # type: ignore[misc]
+        if not self.uncertain:
+            # A point model: one evaluation gives every entry (enclose would
+            # repeat it for each of them).
+            cells: dict[str, Interval] = _entries(box, g)
+        else:
+            keys = _entries({n: 1.0 for n in PHYSICAL}, g.midpoints()).keys()
+            cells = {
+                key: enclose(lambda p, key=key: _entries(p, g)[key], box)  # type: ignore[misc]
+                for key in keys
+            }
         lo = np.zeros((4, 4))
         hi = np.zeros((4, 4))
         lo[0, 1] = hi[0, 1] = lo[2, 3] = hi[2, 3] = 1.0
@@ -259,35 +265,6 @@ class MacPherson:
             return IntervalMatrix(clo, chi)
 
         return StateSpace(IntervalMatrix(lo, hi), column("b1"), column("b2"), column("b3"))
-
-    def derivatives(self) -> dict[str, tuple[IntervalMatrix, IntervalMatrix]]:
-        """Enclosures of (dA/dp, dB2/dp) over the box, for each uncertain parameter p.
-
-        The partial derivatives come from evaluating the entry formulas on
-        dual numbers over the whole box (``ivexpm._monotone.Dual``); they are
-        what the "tight" simulation's sensitivities need.
-        """
-        names = list(self.uncertain)
-        if not names:
-            return {}
-        zero = Interval(0.0)
-        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
-        for k, name in enumerate(names):
-            grad = tuple(Interval(1.0) if j == k else zero for j in range(len(names)))
-            p[name] = Dual(p[name], grad)
-        cells = _entries(p, self._geometry)
-        out = {}
-        for k, name in enumerate(names):
-            dA = (np.zeros((4, 4)), np.zeros((4, 4)))
-            dB = (np.zeros((4, 1)), np.zeros((4, 1)))
-            for (i, j), key in _A_LAYOUT.items():
-                g = _gradient(cells[key], k)
-                dA[0][i, j], dA[1][i, j] = g.lo, g.hi
-            for row, key in ((1, "b2_2"), (3, "b2_4")):
-                g = _gradient(cells[key], k)
-                dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
-            out[name] = (IntervalMatrix(*dA), IntervalMatrix(*dB))
-        return out
 
     def second_derivatives(
         self, names: Sequence[str] | None = None
@@ -425,11 +402,6 @@ class MacPherson:
             if getattr(self, n) != DEFAULTS[n]
         ]
         return f"MacPherson({', '.join(changed)})"
-
-
-def _gradient(x: Any, k: int) -> Interval:
-    """The k-th partial derivative of an entry (zero if the entry is constant)."""
-    return x.grad[k] if isinstance(x, Dual) else Interval(0.0)
 
 
 def _relative_box(rel: Mapping[str, float]) -> dict[str, ParameterValue]:

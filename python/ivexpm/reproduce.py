@@ -16,6 +16,7 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from ivexpm._progress import progress as progress_bar
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, TIGHT
 from ivexpm.inputs import SNAP, Input, Sine
@@ -126,7 +127,7 @@ def run(
     tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in ALL_METHODS]
     envelopes: dict[tuple[str, str], Envelope] = {}
     samples: dict[str, Samples] = {}
-    for case, method in _bar(tasks, progress, "reproduce"):
+    for case, method in progress_bar(tasks, "reproduce", progress):
         model = case.model()
         envelopes[case.name, method] = simulate(model, t, x0=case.x0, road=case.road, method=method)
         if case.name not in samples:
@@ -265,13 +266,3 @@ def write(
         )
         print(f"\nWrote {len(written)} files to {root}", file=stream)
     return written
-
-
-def _bar(items: list[Any], progress: bool, label: str) -> Any:
-    if not progress:
-        return items
-    try:
-        from tqdm import tqdm
-    except ImportError:  # the bar is a convenience; run without it
-        return items
-    return tqdm(items, desc=label)

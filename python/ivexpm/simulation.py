@@ -8,13 +8,14 @@ the envelope holds for every A in the interval matrix, at every time.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from typing import Any, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import tight
+from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
@@ -115,7 +116,7 @@ def simulate(
         exponentials per time for d uncertain parameters. Default: on for
         d <= 2 (see the README for the measured trade-off).
     progress : bool
-        Show a progress bar (needs ``tqdm``).
+        Show a progress bar (when ``tqdm`` is installed).
 
     Examples
     --------
@@ -237,20 +238,12 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
     )
 
 
-def _chunks(size: int, progress: bool, label: str) -> Iterable[slice]:
-    if not progress:
+def _chunks(size: int, show: bool, label: str) -> Iterable[slice]:
+    """One slice of all times, or slices of _CHUNK times under a progress bar."""
+    if not show:
         return [slice(0, size)]
     slices = [slice(i, min(i + _CHUNK, size)) for i in range(0, size, _CHUNK)]
-    bar = _progress_bar(len(slices), label)
-    return cast(Iterable[slice], bar(slices))
-
-
-def _progress_bar(total: int, label: str) -> Callable[[list[slice]], Any]:
-    try:
-        from tqdm import tqdm
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("progress=True needs tqdm: pip install 'ivexpm[plot]'") from exc
-    return lambda items: tqdm(items, desc=label, total=total, leave=False)
+    return progress_bar(slices, label, True, leave=False)
 
 
 def _as_matrix(x: Any, name: str) -> IntervalMatrix:

@@ -131,12 +131,6 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     return IntervalMatrix(lo, hi)
 
 
-def _expm(M: IntervalMatrix, times: FloatArray) -> IntervalMatrix:
-    """exp(M t_k) stacked over times (the core's automatic order and squarings;
-    fewer squarings measured no faster here, and no tighter)."""
-    return expm(M, times)
-
-
 def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
     return Ti @ M @ T
 
@@ -233,13 +227,13 @@ def _enclose_once(
     # mean-value form B(c) + sum_j B_j(box) [-r_j, r_j], entry by entry.
     B_js = [_modal(T, Ti, Aj) for Aj in family.derivatives]
     B = _intersect(_modal(T, Ti, family.box), _mean_value(_modal(T, Ti, A_c), B_js, r))
-    plain = T @ (_expm(B, times) @ Ti_R)  # (k, N, q)
+    plain = T @ (expm(B, times) @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
 
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R.
     grads = []
     for Bj in B_js:
-        E = _expm(_block(B, Bj), times)
+        E = expm(_block(B, Bj), times)
         upper = IntervalMatrix(E.lo[:, :N, N:], E.hi[:, :N, N:])
         grads.append(T @ (upper @ Ti_R))
     g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
@@ -353,7 +347,7 @@ def _second_order(
 
     g_c = []
     for Ajc in family.center_derivatives:
-        E = _expm(_block(B_c, _modal(T, Ti, Ajc)), times)
+        E = expm(_block(B_c, _modal(T, Ti, Ajc)), times)
         g_c.append(back(_corner(E, N, 0, 1)))
     H: dict[tuple[int, int], IntervalMatrix] = {}
     for j in range(d):
@@ -361,11 +355,11 @@ def _second_order(
             Z = second.get((j, k))
             Bjk = _modal(T, Ti, Z) if Z is not None else zero
             if j == k:
-                E = _expm(_block3(B, B_js[j], Bjk * 0.5, B_js[j]), times)
+                E = expm(_block3(B, B_js[j], Bjk * 0.5, B_js[j]), times)
                 H[j, k] = back(_corner(E, N, 0, 2)) * 2.0
             else:
-                E1 = _expm(_block3(B, B_js[j], Bjk, B_js[k]), times)
-                E2 = _expm(_block3(B, B_js[k], zero, B_js[j]), times)
+                E1 = expm(_block3(B, B_js[j], Bjk, B_js[k]), times)
+                E2 = expm(_block3(B, B_js[k], zero, B_js[j]), times)
                 H[j, k] = back(_corner(E1, N, 0, 2)) + back(_corner(E2, N, 0, 2))
     if not all(h.is_bounded for h in H.values()):
         return None
