@@ -6,27 +6,31 @@
 //! named target features, and that copy runs when the CPU has them. What it
 //! calls is `#[inline(always)]`, so it is compiled inside each copy.
 
-/// `cpu_dispatched!("fma", fn name(args) -> ret { body })`: the body runs
-/// with the named feature when the CPU supports it.
+/// `cpu_dispatched!(["avx2", "fma"], fn name(args) -> ret { body })`: the
+/// body runs with the named features when the CPU supports all of them.
+/// A single feature needs no brackets.
 macro_rules! cpu_dispatched {
-    ($feature:tt, $(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+    ([$($feature:tt),+], $(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$meta])*
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[inline(always)]
             fn generic($($arg: $ty),*) $(-> $ret)? $body
 
             #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = $feature)]
+            $(#[target_feature(enable = $feature)])+
             fn with_feature($($arg: $ty),*) $(-> $ret)? {
                 generic($($arg),*)
             }
 
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!($feature) {
-                // SAFETY: the CPU supports the feature, as checked on the line above.
+            if $(std::arch::is_x86_feature_detected!($feature))&&+ {
+                // SAFETY: the CPU supports the features, as checked on the line above.
                 return unsafe { with_feature($($arg),*) };
             }
             generic($($arg),*)
         }
+    };
+    ($feature:tt, $($rest:tt)*) => {
+        cpu_dispatched! { [$feature], $($rest)* }
     };
 }

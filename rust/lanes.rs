@@ -3,10 +3,28 @@
 //! A column of the result is computed at once: `C[:, j] = sum_l A[:, l] B[l, j]`,
 //! with the rows `i` as lanes of `[f64; N]` arrays, lower and upper bounds
 //! apart. Every lane does the same thing, so the compiler turns the loops
-//! into vector instructions, and no horizontal sum is needed. The rounding
-//! is [`Outward`](crate::policy::Outward)'s: nearest, then one float out.
+//! into vector instructions, and no horizontal sum is needed.
 //!
-//! Only for finite bounds: then no product is `0 * inf` and no sum is
+//! Rounding: the corner products and the sums are computed rounding to
+//! nearest, with no step per operation; each entry is rounded outward once,
+//! at the end, by an a-priori bound of all the errors. For the `m` terms
+//! `t_l` of a bound (each the nearest-rounded minimum or maximum of four
+//! corner products), the computed sum `S` and the computed sum `A` of the
+//! `|t_l|` satisfy
+//!
+//! ```text
+//! |sum_l exact_l - S| <= (gamma_{m-1} + u / (1 - u)) sum |t_l| + m eta / 2
+//!                     <= (m + 1) u A + m eta
+//! ```
+//!
+//! with `u = 2^-53` and `eta = 2^-1074` (a product may underflow; a sum
+//! that underflows is exact). The step from the first line to the second
+//! holds for `m <= 2^20`, which covers every size here, and needs no sum to
+//! overflow, which `A <= 2^1000` ensures. Entries that fail that test become
+//! `[-inf, +inf]`. The bound is about as tight as stepping every operation
+//! outward, and it halves the instructions.
+//!
+//! Only for finite inputs: then no product is `0 * inf` and no sum is
 //! `inf - inf`, so no NaN can arise and the plain corner formula holds.
 //! Callers check that and fall back to the scalar kernels otherwise.
 
@@ -15,7 +33,7 @@ use crate::policy::{down, max, min, up, Outward, Policy};
 
 type Lanes<const N: usize> = [f64; N];
 
-/// Lane-wise interval product, rounded outward.
+/// The corner products' minimum and maximum, lane by lane, rounded to nearest.
 #[inline(always)]
 fn mul<const N: usize>(
     alo: &Lanes<N>,
@@ -32,8 +50,8 @@ fn mul<const N: usize>(
             ahi[i] * blo[i],
             ahi[i] * bhi[i],
         );
-        lo[i] = down(min(min(p1, p2), min(p3, p4)));
-        hi[i] = up(max(max(p1, p2), max(p3, p4)));
+        lo[i] = min(min(p1, p2), min(p3, p4));
+        hi[i] = max(max(p1, p2), max(p3, p4));
     }
     (lo, hi)
 }
@@ -47,71 +65,197 @@ fn add_into<const N: usize>(acc: &mut (Lanes<N>, Lanes<N>), lo: &Lanes<N>, hi: &
     }
 }
 
-/// The bounds of a column-major N x N matrix as columns of lanes.
+/// `if keep { a } else { b }` by bit masks, which the compiler keeps in
+/// vector registers where a branch would not vectorize.
 #[inline(always)]
-fn columns<const N: usize>(x: &[Interval]) -> ([Lanes<N>; N], [Lanes<N>; N]) {
-    let mut lo = [[0.0; N]; N];
-    let mut hi = [[0.0; N]; N];
-    for c in 0..N {
-        for r in 0..N {
-            lo[c][r] = x[r + c * N].lo();
-            hi[c][r] = x[r + c * N].hi();
-        }
-    }
-    (lo, hi)
+fn select(keep: bool, a: f64, b: f64) -> f64 {
+    let mask = (keep as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
-#[inline(always)]
-fn store<const N: usize>(out: &mut [Interval], j: usize, acc: &(Lanes<N>, Lanes<N>)) {
-    for i in 0..N {
-        out[i + j * N] = Interval::from_bounds(acc.0[i], acc.1[i]);
+/// Sums of terms rounded to nearest, with the sums of their magnitudes for
+/// the final rounding (see the module documentation).
+struct Sum<const N: usize> {
+    lo: Lanes<N>,
+    hi: Lanes<N>,
+    abs_lo: Lanes<N>,
+    abs_hi: Lanes<N>,
+}
+
+impl<const N: usize> Sum<N> {
+    #[inline(always)]
+    fn first(lo: Lanes<N>, hi: Lanes<N>) -> Self {
+        Sum {
+            abs_lo: lo.map(f64::abs),
+            abs_hi: hi.map(f64::abs),
+            lo,
+            hi,
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, lo: &Lanes<N>, hi: &Lanes<N>) {
+        for i in 0..N {
+            self.lo[i] += lo[i];
+            self.hi[i] += hi[i];
+            self.abs_lo[i] += lo[i].abs();
+            self.abs_hi[i] += hi[i].abs();
+        }
+    }
+
+    /// Rigorous bounds of the exact sums of `terms` terms.
+    ///
+    /// The error bound `e >= (m + 1) u A + m eta` is computed rounding to
+    /// nearest from `c = (m + 2) u` and `2 m eta`: two roundings lose at most
+    /// a factor `(1 - u)^2` on a normal result and nothing on a subnormal sum,
+    /// which the extra `u A` and `m eta` cover. Only the final bound is
+    /// stepped outward.
+    #[inline(always)]
+    fn finish(&self, terms: usize) -> (Lanes<N>, Lanes<N>) {
+        const LIMIT: f64 = 1.0715086071862673e301; // 2^1000
+        let c = (terms + 2) as f64 * (1.0 / 9007199254740992.0); // (m + 2) 2^-53, exact
+        let tiny = (2 * terms) as f64 * f64::from_bits(1); // 2 m eta, exact
+        let mut lo = [0.0; N];
+        let mut hi = [0.0; N];
+        for i in 0..N {
+            let elo = c * self.abs_lo[i] + tiny;
+            let ehi = c * self.abs_hi[i] + tiny;
+            lo[i] = select(
+                self.abs_lo[i] <= LIMIT,
+                down(self.lo[i] - elo),
+                f64::NEG_INFINITY,
+            );
+            hi[i] = select(self.abs_hi[i] <= LIMIT, up(self.hi[i] + ehi), f64::INFINITY);
+        }
+        (lo, hi)
+    }
+}
+
+/// An N x N interval matrix as columns of lanes: `lo[c][r]` and `hi[c][r]`
+/// are the bounds of entry `(r, c)`. The exponential of a small matrix keeps
+/// its work in this form from start to end (see `expm::small`), and the
+/// slice kernels below load into it and store out of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LaneMatrix<const N: usize> {
+    pub(crate) lo: [Lanes<N>; N],
+    pub(crate) hi: [Lanes<N>; N],
+}
+
+impl<const N: usize> LaneMatrix<N> {
+    /// The bounds of a column-major N x N matrix.
+    #[inline(always)]
+    pub(crate) fn load(x: &[Interval]) -> Self {
+        let x = &x[..N * N];
+        let mut m = LaneMatrix {
+            lo: [[0.0; N]; N],
+            hi: [[0.0; N]; N],
+        };
+        for c in 0..N {
+            for r in 0..N {
+                m.lo[c][r] = x[r + c * N].lo();
+                m.hi[c][r] = x[r + c * N].hi();
+            }
+        }
+        m
+    }
+
+    /// Writes the matrix to a column-major slice.
+    #[inline(always)]
+    pub(crate) fn store(&self, out: &mut [Interval]) {
+        let out = &mut out[..N * N];
+        for c in 0..N {
+            for r in 0..N {
+                out[r + c * N] = Interval::from_bounds(self.lo[c][r], self.hi[c][r]);
+            }
+        }
+    }
+
+    /// Entry `(r, c)`.
+    #[inline(always)]
+    pub(crate) fn get(&self, r: usize, c: usize) -> Interval {
+        Interval::from_bounds(self.lo[c][r], self.hi[c][r])
+    }
+
+    /// Sets entry `(r, c)`.
+    #[inline(always)]
+    pub(crate) fn set(&mut self, r: usize, c: usize, v: Interval) {
+        (self.lo[c][r], self.hi[c][r]) = (v.lo(), v.hi());
+    }
+
+    /// Whether every bound is finite, the precondition of [`mul`](Self::mul)
+    /// and [`square`](Self::square): `b - b` is 0 for a finite `b` and NaN otherwise.
+    #[inline(always)]
+    pub(crate) fn is_bounded(&self) -> bool {
+        let mut acc = [0.0; N];
+        for c in 0..N {
+            for r in 0..N {
+                acc[r] += (self.lo[c][r] - self.lo[c][r]) + (self.hi[c][r] - self.hi[c][r]);
+            }
+        }
+        acc.iter().sum::<f64>() == 0.0
+    }
+
+    /// `self * b`, for finite bounds.
+    #[inline(always)]
+    pub(crate) fn mul(&self, b: &Self) -> Self {
+        let mut out = *b;
+        for j in 0..N {
+            let (blo, bhi) = ([b.lo[j][0]; N], [b.hi[j][0]; N]);
+            let (tlo, thi) = mul(&self.lo[0], &self.hi[0], &blo, &bhi);
+            let mut acc = Sum::first(tlo, thi);
+            for l in 1..N {
+                let (blo, bhi) = ([b.lo[j][l]; N], [b.hi[j][l]; N]);
+                let (tlo, thi) = mul(&self.lo[l], &self.hi[l], &blo, &bhi);
+                acc.add(&tlo, &thi);
+            }
+            (out.lo[j], out.hi[j]) = acc.finish(N);
+        }
+        out
+    }
+
+    /// `self^2` by the exact square, for finite bounds.
+    ///
+    /// For column `j`, lane `i` accumulates the single-use expression of entry
+    /// `(i, j)`: the `l = j` term is `x_ij (x_ii + x_jj)` (lane `j`: `x_jj^2`),
+    /// and each `l != j` term `x_il x_lj` leaves out lane `l`, whose product is
+    /// already inside that combined term.
+    #[inline(always)]
+    pub(crate) fn square(&self) -> Self {
+        let (lo, hi) = (&self.lo, &self.hi);
+        let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
+        let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
+        let mut out = *self;
+        for j in 0..N {
+            let mut diag = (dlo, dhi);
+            add_into(&mut diag, &[lo[j][j]; N], &[hi[j][j]; N]);
+            let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &diag.0, &diag.1);
+            // x_jj^2 is already rounded outward: as a term it only adds to the bound.
+            let sq = Outward::sqr(self.get(j, j));
+            (tlo[j], thi[j]) = (sq.lo(), sq.hi());
+            let mut acc = Sum::first(tlo, thi);
+            for l in 0..N {
+                if l != j {
+                    let (mut tlo, mut thi) = mul(&lo[l], &hi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
+                    (tlo[l], thi[l]) = (0.0, 0.0);
+                    acc.add(&tlo, &thi);
+                }
+            }
+            (out.lo[j], out.hi[j]) = acc.finish(N);
+        }
+        out
     }
 }
 
 /// `out = a * b` for column-major N x N matrices with finite bounds.
 #[inline(always)]
 pub(crate) fn mul_into<const N: usize>(a: &[Interval], b: &[Interval], out: &mut [Interval]) {
-    // Fixed lengths let the compiler drop every bounds check below.
-    let (a, b, out) = (&a[..N * N], &b[..N * N], &mut out[..N * N]);
-    let (alo, ahi) = columns::<N>(a);
-    for j in 0..N {
-        let bj = |l: usize| b[l + j * N];
-        let (blo, bhi) = ([bj(0).lo(); N], [bj(0).hi(); N]);
-        let mut acc = mul(&alo[0], &ahi[0], &blo, &bhi);
-        for l in 1..N {
-            let (blo, bhi) = ([bj(l).lo(); N], [bj(l).hi(); N]);
-            let (tlo, thi) = mul(&alo[l], &ahi[l], &blo, &bhi);
-            add_into(&mut acc, &tlo, &thi);
-        }
-        store(out, j, &acc);
-    }
+    LaneMatrix::<N>::load(a)
+        .mul(&LaneMatrix::load(b))
+        .store(out)
 }
 
 /// `out = x^2` by the exact square, for a column-major N x N matrix with finite bounds.
-///
-/// For column `j`, lane `i` accumulates the single-use expression of entry
-/// `(i, j)`: the `l = j` term is `x_ij (x_ii + x_jj)` (lane `j`: `x_jj^2`),
-/// and each `l != j` term `x_il x_lj` leaves out lane `l`, whose product is
-/// already inside that combined term.
 #[inline(always)]
 pub(crate) fn square_into<const N: usize>(x: &[Interval], out: &mut [Interval]) {
-    let (x, out) = (&x[..N * N], &mut out[..N * N]);
-    let (lo, hi) = columns::<N>(x);
-    let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
-    let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
-    for j in 0..N {
-        let mut diag = (dlo, dhi);
-        add_into(&mut diag, &[lo[j][j]; N], &[hi[j][j]; N]);
-        let mut acc = mul(&lo[j], &hi[j], &diag.0, &diag.1);
-        let sq = Outward::sqr(x[j + j * N]);
-        (acc.0[j], acc.1[j]) = (sq.lo(), sq.hi());
-        for l in 0..N {
-            if l != j {
-                let (mut tlo, mut thi) = mul(&lo[l], &hi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
-                (tlo[l], thi[l]) = (0.0, 0.0);
-                add_into(&mut acc, &tlo, &thi);
-            }
-        }
-        store(out, j, &acc);
-    }
+    LaneMatrix::<N>::load(x).square().store(out)
 }

@@ -295,6 +295,7 @@ lane_kernels! {
     4 => mul4, square4;
     5 => mul5, square5;
     6 => mul6, square6;
+    7 => mul7, square7;
     8 => mul8, square8;
     10 => mul10, square10;
     12 => mul12, square12;
@@ -372,7 +373,11 @@ pub(crate) fn norm_inf_upper(x: &[Interval], n: usize, p: usize) -> f64 {
         for j in 0..p {
             s += x[i + j * n].mag();
         }
-        best = best.max(s);
+        // Not `best.max(s)`: with AVX enabled and the loops unrolled for
+        // n = 6 or 7, rustc 1.95 (LLVM) miscompiles that maxnum reduction and
+        // drops the last row (tests::norms_see_every_row). A compare and
+        // select is correct, and the row sums are never NaN.
+        best = crate::policy::max(best, s);
     }
     if best == 0.0 {
         return 0.0; // exact, and keeps exp(0) the exact identity
@@ -387,7 +392,7 @@ pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
         for j in 0..p {
             s = round::add_up(s, x[i + j * n].mag());
         }
-        best = best.max(s);
+        best = crate::policy::max(best, s); // see norm_inf_upper
     }
     best
 }
@@ -396,6 +401,8 @@ pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
 mod tests {
     use super::*;
     use nalgebra::dmatrix;
+    use num_rational::BigRational;
+    use num_traits::{ToPrimitive, Zero};
 
     #[test]
     fn exact_square_beats_the_product_on_a_dependent_entry() {
@@ -410,10 +417,81 @@ mod tests {
         assert_eq!(prod.get(0, 0), Interval::new(-1.0, 1.0).unwrap());
     }
 
-    /// The lane kernels use the exact kernels' formula and order with wider
-    /// rounding, so they contain the exact kernels' results and stay close.
+    fn q(x: f64) -> BigRational {
+        BigRational::from_float(x).expect("finite")
+    }
+
+    /// The exact range of an interval product, as rationals.
+    fn exact_mul(a: Interval, b: Interval) -> (BigRational, BigRational) {
+        let c = [
+            q(a.lo()) * q(b.lo()),
+            q(a.lo()) * q(b.hi()),
+            q(a.hi()) * q(b.lo()),
+            q(a.hi()) * q(b.hi()),
+        ];
+        let lo = c.iter().min().unwrap().clone();
+        let hi = c.iter().max().unwrap().clone();
+        (lo, hi)
+    }
+
+    /// The exact value of the interval expression of entry `(i, j)` of the
+    /// product `x y`, or of the exact square of `x` when `y` is `None`.
+    fn exact_entry(
+        x: &[Interval],
+        y: Option<&[Interval]>,
+        n: usize,
+        i: usize,
+        j: usize,
+    ) -> (BigRational, BigRational) {
+        let at = |m: &[Interval], r: usize, c: usize| m[r + c * n];
+        let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
+        let mut add = |(l, h): (BigRational, BigRational)| {
+            lo += l;
+            hi += h;
+        };
+        match y {
+            Some(y) => (0..n).for_each(|l| add(exact_mul(at(x, i, l), at(y, l, j)))),
+            None => {
+                if i == j {
+                    let v = at(x, i, i);
+                    let (l, h) = (q(v.lo()), q(v.hi()));
+                    let zero = BigRational::zero();
+                    let sq_lo = if v.lo() <= 0.0 && v.hi() >= 0.0 {
+                        zero
+                    } else {
+                        (&l * &l).min(&h * &h)
+                    };
+                    add((sq_lo, (&l * &l).max(&h * &h)));
+                } else {
+                    let (d, e) = (at(x, i, i), at(x, j, j));
+                    let c = at(x, i, j);
+                    let (slo, shi) = (q(d.lo()) + q(e.lo()), q(d.hi()) + q(e.hi()));
+                    let corners = [
+                        q(c.lo()) * &slo,
+                        q(c.lo()) * &shi,
+                        q(c.hi()) * &slo,
+                        q(c.hi()) * &shi,
+                    ];
+                    add((
+                        corners.iter().min().unwrap().clone(),
+                        corners.iter().max().unwrap().clone(),
+                    ));
+                }
+                for l in (0..n).filter(|&l| l != i && l != j) {
+                    add(exact_mul(at(x, i, l), at(x, l, j)));
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The lane kernels round once per entry by an a-priori error bound
+    /// (crate::lanes); the result must contain the exact value of each
+    /// entry's interval expression, computed here in rationals, and stay
+    /// within a few ulps of it. Magnitudes reach the subnormal range and
+    /// 2^500, where products underflow.
     #[test]
-    fn lane_kernels_contain_the_exactly_rounded_kernels() {
+    fn lane_kernels_contain_the_exact_entries() {
         let mut seed = 7u64;
         let mut rnd = || {
             seed = seed
@@ -422,33 +500,41 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for n in (1..=12).chain([16, 18]) {
-            for _ in 0..20 {
+            for trial in 0..12 {
+                let scale = [1.0, 4.0, 1e-160, 1e-300, 2f64.powi(250), 1e-3][trial % 6];
                 let x: Vec<Interval> = (0..n * n)
-                    .map(|_| {
-                        let (m, r) = (rnd() * 4.0, rnd().abs() * 0.5);
-                        Interval::new(m - r, m + r).unwrap()
+                    .map(|k| {
+                        let (m, r) = (rnd() * scale, rnd().abs() * 0.5 * scale);
+                        if k % 5 == 3 {
+                            Interval::new(m, m).unwrap() // points, whose products may be exact
+                        } else {
+                            Interval::new(m - r, m + r).unwrap()
+                        }
                     })
                     .collect();
                 let y: Vec<Interval> = (0..n * n).map(|k| x[(k * 7) % (n * n)]).collect();
-                let (mut tight, mut lane) =
-                    (vec![Interval::ZERO; n * n], vec![Interval::ZERO; n * n]);
-                square_into(&x, &mut tight, n);
-                square_into_outward(&x, &mut lane, n);
-                for (t, l) in tight.iter().zip(&lane) {
-                    assert!(t.subset(*l), "square n={n}: {t:?} not in {l:?}");
-                    assert!(
-                        l.wid() <= t.wid() + 1e-13 * (1.0 + l.mag()),
-                        "square n={n}: {l:?} vs {t:?}"
-                    );
-                }
-                mul_into(&x, &y, &mut tight, n, n, n);
-                mul_into_outward(&x, &y, &mut lane, n);
-                for (t, l) in tight.iter().zip(&lane) {
-                    assert!(t.subset(*l), "mul n={n}: {t:?} not in {l:?}");
-                    assert!(
-                        l.wid() <= t.wid() + 1e-13 * (1.0 + l.mag()),
-                        "mul n={n}: {l:?} vs {t:?}"
-                    );
+                let mut lane = vec![Interval::ZERO; n * n];
+                for (what, other) in [("square", None), ("mul", Some(&y[..]))] {
+                    match other {
+                        None => square_into_outward(&x, &mut lane, n),
+                        Some(y) => mul_into_outward(&x, y, &mut lane, n),
+                    }
+                    for j in 0..n {
+                        for i in 0..n {
+                            let (lo, hi) = exact_entry(&x, other, n, i, j);
+                            let got = lane[i + j * n];
+                            assert!(
+                                q(got.lo()) <= lo && hi <= q(got.hi()),
+                                "{what} n={n} scale={scale:e} ({i}, {j}): {got:?} misses [{lo}, {hi}]"
+                            );
+                            let slack = 1e-14 * got.mag() + 1e-300;
+                            assert!(
+                                got.lo() >= lo.to_f64().unwrap() - slack
+                                    && got.hi() <= hi.to_f64().unwrap() + slack,
+                                "{what} n={n} ({i}, {j}): {got:?} is loose"
+                            );
+                        }
+                    }
                 }
             }
         }

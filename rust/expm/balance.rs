@@ -18,8 +18,21 @@ use crate::round::exp2i;
 pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
     let mut e = vec![0i32; n];
     let mag: Vec<f64> = x.iter().map(|v| v.mag()).collect();
-    if mag.iter().any(|m| !m.is_finite()) {
-        return e;
+    balance_into(|i, j| mag[i + j * n], &mut e);
+    e
+}
+
+/// The balancing exponents, into `e` (one per row, zero on entry), from the
+/// magnitude `mag(i, j)` of each entry. They stay zero if a magnitude is infinite.
+#[inline(always)]
+pub(crate) fn balance_into(mag: impl Fn(usize, usize) -> f64, e: &mut [i32]) {
+    let n = e.len();
+    for i in 0..n {
+        for j in 0..n {
+            if !mag(i, j).is_finite() {
+                return;
+            }
+        }
     }
     for _sweep in 0..32 {
         let mut changed = false;
@@ -29,8 +42,8 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
             for j in 0..n {
                 if j != i {
                     let s = e[j] - e[i];
-                    c += mag[j + i * n] * exp2i(-s);
-                    r += mag[i + j * n] * exp2i(s);
+                    c += mag(j, i) * exp2i(-s);
+                    r += mag(i, j) * exp2i(s);
                 }
             }
             if r == 0.0 || c == 0.0 {
@@ -47,7 +60,6 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
             break;
         }
     }
-    e
 }
 
 /// `D^-1 X D` for `D = diag(2^e_i)`.

@@ -9,19 +9,30 @@ use crate::policy::Outward;
 
 cpu_dispatched! { "fma",
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
+/// The innermost level, `I + X/K`, needs no product.
 pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval> {
-    let mut h = identity(n);
+    let divided = |k: usize, out: &mut [Interval]| {
+        for (d, s) in out.iter_mut().zip(x) {
+            *d = Outward::div_positive(*s, k as f64);
+        }
+    };
+    let plus_identity = |m: &mut [Interval]| {
+        for i in 0..n {
+            m[i + i * n] = m[i + i * n] + Interval::ONE;
+        }
+    };
+    if order == 0 {
+        return identity(n);
+    }
+    let mut h = vec![Interval::ZERO; n * n];
+    divided(order, &mut h);
+    plus_identity(&mut h);
     let mut xk = vec![Interval::ZERO; n * n];
     let mut prod = vec![Interval::ZERO; n * n];
-    for k in (1..=order).rev() {
-        let kf = k as f64;
-        for (d, s) in xk.iter_mut().zip(x) {
-            *d = Outward::div_positive(*s, kf);
-        }
+    for k in (1..order).rev() {
+        divided(k, &mut xk);
         mul_into_outward(&xk, &h, &mut prod, n);
-        for i in 0..n {
-            prod[i + i * n] = prod[i + i * n] + Interval::ONE;
-        }
+        plus_identity(&mut prod);
         std::mem::swap(&mut h, &mut prod);
     }
     h

@@ -12,6 +12,7 @@ mod balance;
 mod horner;
 mod remainder;
 mod scaling_squaring;
+mod small;
 mod taylor;
 
 pub use remainder::remainder_bound;
@@ -20,6 +21,7 @@ use remainder::remainder_estimate;
 use crate::error::Error;
 use crate::interval::Interval;
 use crate::matrix::{norm_inf_upper, IntervalMatrix};
+use crate::policy::{Outward, Policy};
 use crate::round::exp2i;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -117,51 +119,93 @@ const TOLERANCE: f64 = 1.0 / (1u64 << 62) as f64;
 pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result<Expm, Error> {
     check_square(a)?;
     check_time(t)?;
-    enclose(a.as_slice(), a.shape().0, t, method, opts)
+    let n = a.shape().0;
+    let mut out = vec![Interval::ZERO; n * n];
+    let p = enclose_into(a.as_slice(), n, t, method, opts, &mut out)?;
+    Ok(Expm {
+        matrix: IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, out)),
+        order: p.order,
+        squarings: p.squarings,
+        bounded: p.bounded,
+    })
+}
+
+/// The enclosure of `exp(A t)` for a checked square `a` (column-major n x n)
+/// and a finite `t`, written to `out`: on the stack for small n, else by
+/// [`enclose_general`].
+fn enclose_into(
+    a: &[Interval],
+    n: usize,
+    t: f64,
+    method: Method,
+    opts: Options,
+    out: &mut [Interval],
+) -> Result<ExpmParams, Error> {
+    match small::enclose(a, n, t, method, opts, out) {
+        Some(result) => result,
+        None => enclose_general(a, n, t, method, opts, out),
+    }
 }
 
 cpu_dispatched! { "fma",
-/// The enclosure itself, for a checked square `a` (column-major n x n) and finite `t`.
-fn enclose(a: &[Interval], n: usize, t: f64, method: Method, opts: Options) -> Result<Expm, Error> {
-    let at: Vec<Interval> = a.iter().map(|v| v.scale(t)).collect();
+/// The enclosure for any size and method, on heap buffers.
+fn enclose_general(
+    a: &[Interval],
+    n: usize,
+    t: f64,
+    method: Method,
+    opts: Options,
+    out: &mut [Interval],
+) -> Result<ExpmParams, Error> {
     let balance = if method == Method::ScalingSquaring {
-        balance::balancing_exponents(&at, n)
+        balance::balancing_exponents(a, n)
     } else {
         vec![0; n]
     };
-    let at = balance::similarity(&at, n, &balance);
-    let norm = norm_inf_upper(&at, n, n);
-    let (order, squarings) = match choose(norm, norm_rad(&at, n), method, opts)? {
+    let b = balance::similarity(a, n, &balance);
+    let (norm, rad) = scaled_norms(norm_inf_upper(&b, n, n), norm_rad(&b, n), t);
+    let unbounded = |out: &mut [Interval]| {
+        out.fill(Interval::ENTIRE);
+        Ok(ExpmParams {
+            order: opts.order.unwrap_or(0),
+            squarings: opts.squarings.unwrap_or(0),
+            bounded: false,
+        })
+    };
+    let (order, squarings) = match choose(norm, rad, method, opts)? {
         Some(p) => p,
-        None => return Ok(unbounded(n, opts)),
+        None => return unbounded(out),
     };
-    let x: Vec<Interval> = if squarings == 0 {
-        at
-    } else {
-        let scale = exp2i(-(squarings as i32));
-        at.iter().map(|v| v.scale(scale)).collect()
-    };
+    let (t1, t2) = time_factors(t, squarings);
+    let x: Vec<Interval> = b
+        .iter()
+        .map(|v| match t2 {
+            None => v.scale(t1),
+            Some(t2) => v.scale(t1).scale(t2),
+        })
+        .collect();
     let rho = match remainder_bound(norm_inf_upper(&x, n, n), order) {
         Some(r) => r,
-        None => return Ok(unbounded(n, opts)),
+        None => return unbounded(out),
     };
     let mut e = match method {
         Method::Taylor => taylor::taylor_sum(&x, n, order),
         Method::Horner | Method::ScalingSquaring => horner::horner_sum(&x, n, order),
     };
-    let r = Interval::from_bounds(-rho, rho);
-    for v in e.iter_mut() {
-        *v = *v + r;
+    if rho > 0.0 {
+        // Stepping outward is free next to the remainder; a zero one adds nothing.
+        let r = Interval::from_bounds(-rho, rho);
+        for v in e.iter_mut() {
+            *v = Outward::add(*v, r);
+        }
     }
     scaling_squaring::square_repeatedly(&mut e, n, squarings);
     balance::unbalance(&mut e, n, &balance);
-    let matrix = IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, e));
-    let bounded = matrix.is_bounded();
-    Ok(Expm {
-        matrix,
+    out.copy_from_slice(&e);
+    Ok(ExpmParams {
         order,
         squarings,
-        bounded,
+        bounded: e.iter().all(|v| v.is_bounded()),
     })
 }
 }
@@ -233,19 +277,14 @@ pub fn expm_batch_into(
     check_times(times)?;
     let count = a.len() / nn;
     let run = |(idx, block): (usize, &mut [Interval])| {
-        let e = enclose(
+        enclose_into(
             &a[(idx % count) * nn..][..nn],
             n,
             times[idx / count],
             method,
             opts,
-        )?;
-        block.copy_from_slice(e.matrix.as_slice());
-        Ok(ExpmParams {
-            order: e.order,
-            squarings: e.squarings,
-            bounded: e.bounded,
-        })
+            block,
+        )
     };
     if times.len() * count * n.pow(3) < PARALLEL_WORK {
         out.chunks_mut(nn).enumerate().map(run).collect()
@@ -255,6 +294,29 @@ pub fn expm_batch_into(
             .with_min_len(8)
             .map(run)
             .collect()
+    }
+}
+
+/// `||A t||` and `||rad(A t)||` from the norms of `A` (the first an upper
+/// bound, the second an estimate): scaling by `|t|` commutes with balancing.
+#[inline(always)]
+fn scaled_norms(norm: f64, rad: f64, t: f64) -> (f64, f64) {
+    if t == 0.0 {
+        return (0.0, 0.0); // exp(0) = I exactly, even for unbounded entries
+    }
+    (crate::round::mul_up(norm, t.abs()), rad * t.abs())
+}
+
+/// The factors that take `A` to `A t / 2^s`: one, `t 2^-s`, when that
+/// product is exact (it is unless it underflows), or else `t` and then `2^-s`.
+#[inline(always)]
+fn time_factors(t: f64, squarings: u32) -> (f64, Option<f64>) {
+    let down = exp2i(-(squarings as i32));
+    let ts = t * down;
+    if squarings == 0 || ts * exp2i(squarings as i32) == t {
+        (ts, None)
+    } else {
+        (t, Some(down))
     }
 }
 
@@ -292,15 +354,6 @@ fn check_time(t: f64) -> Result<(), Error> {
     }
 }
 
-fn unbounded(n: usize, opts: Options) -> Expm {
-    Expm {
-        matrix: IntervalMatrix::from_intervals(DMatrix::from_element(n, n, Interval::ENTIRE)),
-        order: opts.order.unwrap_or(0),
-        squarings: opts.squarings.unwrap_or(0),
-        bounded: false,
-    }
-}
-
 /// Automatic squarings from `norm = ||A t||` and `rad_norm = ||rad(A t)||`.
 ///
 /// On a wide `X = A t / 2^s` the series overestimates the width by a
@@ -332,7 +385,7 @@ fn norm_rad(x: &[Interval], n: usize) -> f64 {
                 .map(|j| 0.5 * (x[i + j * n].hi() - x[i + j * n].lo()))
                 .sum::<f64>()
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, crate::policy::max) // not f64::max: see matrix::norm_inf_upper
 }
 
 /// The smallest s with `norm / 2^s <= target`.
