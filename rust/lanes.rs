@@ -65,6 +65,13 @@ fn add_into<const N: usize>(acc: &mut (Lanes<N>, Lanes<N>), lo: &Lanes<N>, hi: &
     }
 }
 
+/// 0 for a finite `x`, NaN for an infinite one, without a branch.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+fn zero_if_finite(x: f64) -> f64 {
+    x - x
+}
+
 /// `if keep { a } else { b }` by bit masks, which the compiler keeps in
 /// vector registers where a branch would not vectorize.
 #[inline(always)]
@@ -187,9 +194,9 @@ impl<const N: usize> LaneMatrix<N> {
     #[inline(always)]
     pub(crate) fn is_bounded(&self) -> bool {
         let mut acc = [0.0; N];
-        for c in 0..N {
-            for r in 0..N {
-                acc[r] += (self.lo[c][r] - self.lo[c][r]) + (self.hi[c][r] - self.hi[c][r]);
+        for (lo, hi) in self.lo.iter().zip(&self.hi) {
+            for ((a, &l), &h) in acc.iter_mut().zip(lo).zip(hi) {
+                *a += zero_if_finite(l) + zero_if_finite(h);
             }
         }
         acc.iter().sum::<f64>() == 0.0
