@@ -95,16 +95,31 @@ def main() -> None:
     # --- speed ---------------------------------------------------------------
     batch = random_batch(1000)
     single = batch[0]
-    t_single = median_time(lambda: ivexpm.expm(single), number=200)
-    t_batch = median_time(lambda: ivexpm.expm(batch), repeat=5) / 1000
+    t_single = median_time(lambda: ivexpm.expm(single), repeat=9, number=500)
+    t_batch = median_time(lambda: ivexpm.expm(batch), repeat=9, number=5) / 1000
     print(f"ivexpm single call from Python   : {t_single * 1e6:9.2f} us per matrix")
     print(f"ivexpm batch of 1000 (rayon)     : {t_batch * 1e6:9.2f} us per matrix")
     if arb_mat is not None:
         arbs = [to_arb(batch.lo[k], batch.hi[k]) for k in range(100)]
-        t_arb = median_time(lambda: [m.exp() for m in arbs], repeat=5) / len(arbs)
+
+        def arb_once() -> float:
+            return median_time(lambda: [m.exp() for m in arbs], repeat=1) / len(arbs)
+
+        def ours_single_once() -> float:
+            return median_time(lambda: ivexpm.expm(single), repeat=1, number=200)
+
+        def ours_batch_once() -> float:
+            return median_time(lambda: ivexpm.expm(batch), repeat=1, number=2) / 1000
+
+        # The machine's speed drifts over seconds (other tenants), so each
+        # ratio compares timings taken back to back, and the ratios' median is reported.
+        rounds = [(arb_once(), ours_single_once(), ours_batch_once()) for _ in range(15)]
+        t_arb = statistics.median(r[0] for r in rounds)
         print(f"python-flint arb_mat.exp         : {t_arb * 1e6:9.2f} us per matrix")
-        print(f"speed-up vs flint, single call   : {t_arb / t_single:9.1f}x")
-        print(f"speed-up vs flint, batched       : {t_arb / t_batch:9.1f}x")
+        single_ratio = statistics.median(a / s for a, s, _ in rounds)
+        batch_ratio = statistics.median(a / b for a, _, b in rounds)
+        print(f"speed-up vs flint, single call   : {single_ratio:9.1f}x (paired median)")
+        print(f"speed-up vs flint, batched       : {batch_ratio:9.1f}x")
         ours = batch[:100]
         E = ivexpm.expm(ours)
         ratios = [float((E.wid[k] / arb_widths(arbs[k].exp(), 4)).max()) for k in range(len(arbs))]

@@ -80,6 +80,9 @@ fn select(keep: bool, a: f64, b: f64) -> f64 {
     f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
 }
 
+/// Above this sum of magnitudes (2^1000) a bound is not finished but made infinite.
+const LIMIT: f64 = 1.0715086071862673e301;
+
 /// Sums of terms rounded to nearest, with the sums of their magnitudes for
 /// the final rounding (see the module documentation).
 struct Sum<const N: usize> {
@@ -117,9 +120,10 @@ impl<const N: usize> Sum<N> {
     /// a factor `(1 - u)^2` on a normal result and nothing on a subnormal sum,
     /// which the extra `u A` and `m eta` cover. Only the final bound is
     /// stepped outward.
+    /// `worst` keeps the lane-wise largest magnitude sum, for
+    /// [`LaneMatrix::mul_tracked`].
     #[inline(always)]
-    fn finish(&self, terms: usize) -> (Lanes<N>, Lanes<N>) {
-        const LIMIT: f64 = 1.0715086071862673e301; // 2^1000
+    fn finish(&self, terms: usize, worst: &mut Lanes<N>) -> (Lanes<N>, Lanes<N>) {
         let c = (terms + 2) as f64 * (1.0 / 9007199254740992.0); // (m + 2) 2^-53, exact
         let tiny = (2 * terms) as f64 * f64::from_bits(1); // 2 m eta, exact
         let mut lo = [0.0; N];
@@ -133,6 +137,7 @@ impl<const N: usize> Sum<N> {
                 f64::NEG_INFINITY,
             );
             hi[i] = select(self.abs_hi[i] <= LIMIT, up(self.hi[i] + ehi), f64::INFINITY);
+            worst[i] = max(worst[i], max(self.abs_lo[i], self.abs_hi[i]));
         }
         (lo, hi)
     }
@@ -192,19 +197,44 @@ impl<const N: usize> LaneMatrix<N> {
     /// Whether every bound is finite, the precondition of [`mul`](Self::mul)
     /// and [`square`](Self::square): `b - b` is 0 for a finite `b` and NaN otherwise.
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lane-wise loops are what vectorizes
     pub(crate) fn is_bounded(&self) -> bool {
         let mut acc = [0.0; N];
-        for (lo, hi) in self.lo.iter().zip(&self.hi) {
-            for ((a, &l), &h) in acc.iter_mut().zip(lo).zip(hi) {
-                *a += zero_if_finite(l) + zero_if_finite(h);
+        for c in 0..N {
+            for r in 0..N {
+                acc[r] += zero_if_finite(self.lo[c][r]) + zero_if_finite(self.hi[c][r]);
             }
         }
         acc.iter().sum::<f64>() == 0.0
     }
 
+    /// Every entry divided by a positive float, rounded outward; by 1, exactly.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
+    pub(crate) fn div_positive(&self, k: f64) -> Self {
+        if k == 1.0 {
+            return *self;
+        }
+        let mut out = *self;
+        for c in 0..N {
+            for r in 0..N {
+                out.lo[c][r] = down(self.lo[c][r] / k);
+                out.hi[c][r] = up(self.hi[c][r] / k);
+            }
+        }
+        out
+    }
+
     /// `self * b`, for finite bounds.
     #[inline(always)]
     pub(crate) fn mul(&self, b: &Self) -> Self {
+        self.mul_tracked(b).0
+    }
+
+    /// `self * b` and whether every bound of it is finite, for finite bounds.
+    #[inline(always)]
+    pub(crate) fn mul_tracked(&self, b: &Self) -> (Self, bool) {
+        let mut worst = [0.0; N];
         let mut out = *b;
         for j in 0..N {
             let (blo, bhi) = ([b.lo[j][0]; N], [b.hi[j][0]; N]);
@@ -215,9 +245,9 @@ impl<const N: usize> LaneMatrix<N> {
                 let (tlo, thi) = mul(&self.lo[l], &self.hi[l], &blo, &bhi);
                 acc.add(&tlo, &thi);
             }
-            (out.lo[j], out.hi[j]) = acc.finish(N);
+            (out.lo[j], out.hi[j]) = acc.finish(N, &mut worst);
         }
-        out
+        (out, worst.iter().all(|&w| w <= LIMIT))
     }
 
     /// `self^2` by the exact square, for finite bounds.
@@ -228,6 +258,13 @@ impl<const N: usize> LaneMatrix<N> {
     /// already inside that combined term.
     #[inline(always)]
     pub(crate) fn square(&self) -> Self {
+        self.square_tracked().0
+    }
+
+    /// `self^2` and whether every bound of it is finite, for finite bounds.
+    #[inline(always)]
+    pub(crate) fn square_tracked(&self) -> (Self, bool) {
+        let mut worst = [0.0; N];
         let (lo, hi) = (&self.lo, &self.hi);
         let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
         let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
@@ -247,9 +284,9 @@ impl<const N: usize> LaneMatrix<N> {
                     acc.add(&tlo, &thi);
                 }
             }
-            (out.lo[j], out.hi[j]) = acc.finish(N);
+            (out.lo[j], out.hi[j]) = acc.finish(N, &mut worst);
         }
-        out
+        (out, worst.iter().all(|&w| w <= LIMIT))
     }
 }
 

@@ -128,6 +128,24 @@ def expm(
     >>> expm(A, [0.5, 1.0]).shape
     (2, 2, 2)
     """
+    if (
+        type(t) is float
+        and type(A) is IntervalMatrix
+        and order is None
+        and squarings is None
+        and not return_info
+        and method in METHODS
+    ):
+        # The most common call, one n x n matrix at one float time, skips the
+        # general argument handling (about half the time of a 4 x 4 call).
+        # It is the same call to the core as below.
+        lo = A._lo
+        if lo.ndim == 2 and lo.shape[0] == lo.shape[1] != 0 and math.isfinite(t):
+            n = lo.shape[0]
+            rlo, rhi, _ = _core.expm(
+                lo.ravel(), A._hi.ravel(), 1, n, np.array([t]), method, [n, n], None, None
+            )
+            return IntervalMatrix._trusted(rlo, rhi)
     if not isinstance(method, str):
         raise TypeError(f"method must be a string, got {type(method).__name__}")
     if method not in METHODS and method != TIGHT:

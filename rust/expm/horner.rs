@@ -5,20 +5,25 @@
 use super::taylor::identity;
 use crate::interval::Interval;
 use crate::matrix::mul_into_outward;
-use crate::policy::Outward;
+use crate::policy::{Outward, Policy};
 
 cpu_dispatched! { "fma",
 /// Encloses `sum_{k=0}^{K} M^k / k!` for every `M` in `x` (column-major, n x n).
 /// The innermost level, `I + X/K`, needs no product.
 pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval> {
+    // X / 1 is X: no rounding.
     let divided = |k: usize, out: &mut [Interval]| {
         for (d, s) in out.iter_mut().zip(x) {
-            *d = Outward::div_positive(*s, k as f64);
+            *d = if k == 1 {
+                *s
+            } else {
+                Outward::div_positive(*s, k as f64)
+            };
         }
     };
     let plus_identity = |m: &mut [Interval]| {
         for i in 0..n {
-            m[i + i * n] = m[i + i * n] + Interval::ONE;
+            m[i + i * n] = Outward::add(m[i + i * n], Interval::ONE);
         }
     };
     if order == 0 {

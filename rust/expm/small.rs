@@ -78,11 +78,13 @@ fn enclose_n<const N: usize>(
             }
         }
     }
+    // h is finite: the Horner sum of a finite x of norm below K + 2, plus rho.
     for _ in 0..squarings {
-        if !h.is_bounded() {
+        let (sq, bounded) = h.square_tracked();
+        if !bounded {
             return None;
         }
-        h = h.square();
+        h = sq;
     }
     for c in 0..N {
         for r in 0..N {
@@ -96,37 +98,31 @@ fn enclose_n<const N: usize>(
     Some(Ok(ExpmParams {
         order,
         squarings,
-        bounded: h.is_bounded(),
+        bounded: h.is_bounded(), // unbalancing can still overflow
     }))
 }
 
 /// [`super::horner::horner_sum`] on lanes; `None` if a bound became infinite.
 #[inline(always)]
 fn horner<const N: usize>(x: &LaneMatrix<N>, order: usize) -> Option<LaneMatrix<N>> {
-    let divided = |k: usize| {
-        let mut xk = *x;
-        for c in 0..N {
-            for r in 0..N {
-                xk.set(r, c, Outward::div_positive(x.get(r, c), k as f64));
-            }
-        }
-        xk
-    };
+    let divided = |k: usize| x.div_positive(k as f64);
     let plus_identity = |mut m: LaneMatrix<N>| {
         for i in 0..N {
-            m.set(i, i, m.get(i, i) + Interval::ONE);
+            m.set(i, i, Outward::add(m.get(i, i), Interval::ONE));
         }
         m
     };
     if order == 0 {
         return Some(identity());
     }
+    // x is finite, so I + x/K is too, and each product says whether it stayed finite.
     let mut h = plus_identity(divided(order));
     for k in (1..order).rev() {
-        if !h.is_bounded() {
+        let (p, bounded) = divided(k).mul_tracked(&h);
+        if !bounded {
             return None;
         }
-        h = plus_identity(divided(k).mul(&h));
+        h = plus_identity(p);
     }
     Some(h)
 }
