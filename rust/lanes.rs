@@ -290,6 +290,38 @@ impl<const N: usize> LaneMatrix<N> {
     }
 }
 
+impl<const N: usize> LaneMatrix<N> {
+    /// The upper right block of the exact square of `[[e, f], [0, e]]`, for
+    /// finite bounds: per entry `f_ij (e_ii + e_jj) + sum_{k != i} e_ik f_kj +
+    /// sum_{k != j} f_ik e_kj` (see `expm::sensitivity`), and whether it is finite.
+    #[inline(always)]
+    pub(crate) fn upper_right_square(e: &Self, f: &Self) -> (Self, bool) {
+        let mut worst = [0.0; N];
+        let dlo: Lanes<N> = std::array::from_fn(|i| e.lo[i][i]);
+        let dhi: Lanes<N> = std::array::from_fn(|i| e.hi[i][i]);
+        let mut out = *f;
+        for j in 0..N {
+            let mut diag = (dlo, dhi);
+            add_into(&mut diag, &[e.lo[j][j]; N], &[e.hi[j][j]; N]);
+            let (tlo, thi) = mul(&f.lo[j], &f.hi[j], &diag.0, &diag.1);
+            let mut acc = Sum::first(tlo, thi);
+            for k in 0..N {
+                // e_ik f_kj for k != i: lane k is already in the first term.
+                let (mut tlo, mut thi) =
+                    mul(&e.lo[k], &e.hi[k], &[f.lo[j][k]; N], &[f.hi[j][k]; N]);
+                (tlo[k], thi[k]) = (0.0, 0.0);
+                acc.add(&tlo, &thi);
+                if k != j {
+                    let (tlo, thi) = mul(&f.lo[k], &f.hi[k], &[e.lo[j][k]; N], &[e.hi[j][k]; N]);
+                    acc.add(&tlo, &thi);
+                }
+            }
+            (out.lo[j], out.hi[j]) = acc.finish(2 * N, &mut worst);
+        }
+        (out, worst.iter().all(|&w| w <= LIMIT))
+    }
+}
+
 /// `out = a * b` for column-major N x N matrices with finite bounds.
 #[inline(always)]
 pub(crate) fn mul_into<const N: usize>(a: &[Interval], b: &[Interval], out: &mut [Interval]) {

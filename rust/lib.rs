@@ -28,6 +28,8 @@ pub mod round;
 mod python;
 
 pub use error::Error;
-pub use expm::{expm, expm_batch, expm_batch_into, Expm, ExpmParams, Method, Options};
+pub use expm::{
+    expm, expm_batch, expm_batch_into, expm_sensitivities_into, Expm, ExpmParams, Method, Options,
+};
 pub use interval::Interval;
 pub use matrix::IntervalMatrix;

@@ -7,7 +7,7 @@
 //! `RuntimeError` instead of reaching Python as `PanicException`.
 
 use crate::error::Error;
-use crate::expm::{expm_batch_into, Method, Options};
+use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
@@ -455,6 +455,89 @@ fn expm<'py>(
     ))
 }
 
+/// Row-major (count, n, n) bounds to column-major intervals, named `what[k]` on error.
+fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<Interval>> {
+    let nn = n * n;
+    if n == 0 || lo.len() != hi.len() || !lo.len().is_multiple_of(nn) {
+        return Err(PyValueError::new_err(format!(
+            "{what}: {} and {} bounds do not form n x n matrices with n = {n}",
+            lo.len(),
+            hi.len()
+        )));
+    }
+    let mut out = Vec::with_capacity(lo.len());
+    for b in 0..lo.len() / nn {
+        for j in 0..n {
+            for i in 0..n {
+                let k = b * nn + i * n + j;
+                out.push(Interval::checked_with(lo[k], hi[k], || {
+                    format!("{what}[{k}]")
+                })?);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Column-major n x n blocks back to row-major bounds.
+fn row_major(v: &[Interval], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let (mut lo, mut hi) = (Vec::with_capacity(v.len()), Vec::with_capacity(v.len()));
+    for block in v.chunks(n * n) {
+        for i in 0..n {
+            for j in 0..n {
+                lo.push(block[i + j * n].lo());
+                hi.push(block[i + j * n].hi());
+            }
+        }
+    }
+    (lo, hi)
+}
+
+type SensitivitiesOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// exp(A t_k) and its derivatives along directions D_j (the upper right
+/// blocks of exp([[A, D_j], [0, A]] t_k)), for row-major A (n, n), D (d, n, n)
+/// and times (k,). Returns flat row-major bounds of E (k, n, n) and F (k, d, n, n).
+#[pyfunction]
+fn expm_sensitivities<'py>(
+    py: Python<'py>,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
+    dlo: PyReadonlyArray1<'py, f64>,
+    dhi: PyReadonlyArray1<'py, f64>,
+    n: usize,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<SensitivitiesOut<'py>> {
+    let a = column_major(read(&lo, "lo")?, read(&hi, "hi")?, n, "A")?;
+    if a.len() != n * n {
+        return Err(PyValueError::new_err(
+            "expm_sensitivities: A must be one n x n matrix",
+        ));
+    }
+    let dirs = if read(&dlo, "dlo")?.is_empty() {
+        Vec::new()
+    } else {
+        column_major(read(&dlo, "dlo")?, read(&dhi, "dhi")?, n, "D")?
+    };
+    let times = read(&times, "times")?.to_vec();
+    let mut e = vec![Interval::ZERO; times.len() * n * n];
+    let mut f = vec![Interval::ZERO; times.len() * dirs.len()];
+    py.detach(|| guarded(|| expm_sensitivities_into(&a, &dirs, n, &times, &mut e, &mut f)))?;
+    let (elo, ehi) = row_major(&e, n);
+    let (flo, fhi) = row_major(&f, n);
+    Ok((
+        elo.into_pyarray(py),
+        ehi.into_pyarray(py),
+        flo.into_pyarray(py),
+        fhi.into_pyarray(py),
+    ))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInterval>()?;
@@ -462,6 +545,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(midrad, m)?)?;
     m.add_function(wrap_pyfunction!(matmul, m)?)?;
     m.add_function(wrap_pyfunction!(expm, m)?)?;
+    m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
     Ok(())

@@ -92,3 +92,16 @@ def expm(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
     """Lower and upper bounds shaped ``shape``, and flat (order, squarings,
     bounded) per result."""
+
+def expm_sensitivities(
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    dlo: NDArray[np.float64],
+    dhi: NDArray[np.float64],
+    n: int,
+    times: NDArray[np.float64],
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
+]:
+    """Flat row-major bounds of exp(A t_k), shape (k, n, n), and of its
+    derivatives along the directions D_j, shape (k, d, n, n)."""

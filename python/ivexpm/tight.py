@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm import _core
 from ivexpm._core import Interval
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
@@ -131,6 +132,32 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     return IntervalMatrix(lo, hi)
 
 
+def sensitivities(
+    A: IntervalMatrix, directions: Sequence[IntervalMatrix], times: FloatArray
+) -> tuple[IntervalMatrix, IntervalMatrix]:
+    """Enclosures of exp(A t_k), shape (k, N, N), and of its derivatives along
+    each direction D_j, the upper right blocks of exp([[A, D_j], [0, A]] t_k),
+    shape (k, d, N, N), computed together (the core shares exp(A t) between
+    the directions, at about a third of the cost of each block exponential).
+    """
+    N = A.shape[-1]
+    d = len(directions)
+    times = np.ascontiguousarray(times, dtype=np.float64).reshape(-1)
+    if d:
+        dlo = np.ascontiguousarray(np.stack([D.lo for D in directions])).ravel()
+        dhi = np.ascontiguousarray(np.stack([D.hi for D in directions])).ravel()
+    else:
+        dlo = dhi = np.empty(0)
+    elo, ehi, flo, fhi = _core.expm_sensitivities(
+        np.ascontiguousarray(A.lo).ravel(), np.ascontiguousarray(A.hi).ravel(), dlo, dhi, N, times
+    )
+    k = times.size
+    return (
+        IntervalMatrix._trusted(elo.reshape(k, N, N), ehi.reshape(k, N, N)),
+        IntervalMatrix._trusted(flo.reshape(k, d, N, N), fhi.reshape(k, d, N, N)),
+    )
+
+
 def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
     return Ti @ M @ T
 
@@ -211,7 +238,6 @@ def _enclose_once(
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
     times = np.asarray(times, dtype=np.float64)
-    N = family.box.shape[0]
     r = np.asarray(family.radius, dtype=np.float64)
     d = r.size
     A_c = family.at(np.zeros((1, d)))[0]
@@ -230,12 +256,12 @@ def _enclose_once(
     plain = T @ (expm(B, times) @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
 
-    # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R.
-    grads = []
-    for Bj in B_js:
-        E = expm(_block(B, Bj), times)
-        upper = IntervalMatrix(E.lo[:, :N, N:], E.hi[:, :N, N:])
-        grads.append(T @ (upper @ Ti_R))
+    # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
+    # all directions in one pass that shares exp(B t), which also tightens `plain`.
+    E, F = sensitivities(B, B_js, times)
+    shared = T @ (E @ Ti_R)
+    lo, hi = np.maximum(lo, shared.lo), np.minimum(hi, shared.hi)
+    grads = [T @ (IntervalMatrix(F.lo[:, j], F.hi[:, j]) @ Ti_R) for j in range(d)]
     g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
     g_hi = np.stack([g.hi for g in grads], axis=-1)
 

@@ -12,6 +12,7 @@ mod balance;
 mod horner;
 mod remainder;
 mod scaling_squaring;
+mod sensitivity;
 mod small;
 mod taylor;
 
@@ -317,6 +318,66 @@ fn time_factors(t: f64, squarings: u32) -> (f64, Option<f64>) {
         (ts, None)
     } else {
         (t, Some(down))
+    }
+}
+
+/// Encloses `exp(A t_k)` and the directional derivatives of it along each of
+/// `d` directions `A_j`: the upper right blocks of `exp([[A, A_j], [0, A]] t_k)`,
+/// which share the work of `exp(A t_k)` (see `sensitivity.rs`).
+///
+/// `a` is a column-major n x n matrix and `dirs` holds `d` of them one after
+/// another. Result `k` goes to block `k` of `e` (n x n) and of `f` (`d`
+/// matrices n x n). Times run in parallel.
+pub fn expm_sensitivities_into(
+    a: &[Interval],
+    dirs: &[Interval],
+    n: usize,
+    times: &[f64],
+    e: &mut [Interval],
+    f: &mut [Interval],
+) -> Result<Vec<ExpmParams>, Error> {
+    let nn = n * n;
+    if n == 0
+        || a.len() != nn
+        || !dirs.len().is_multiple_of(nn)
+        || e.len() != times.len() * nn
+        || f.len() != times.len() * dirs.len()
+    {
+        return Err(Error::Shape {
+            what: format!(
+                "expm_sensitivities_into: A has {} entries, the directions {}, for n = {n} and {} times",
+                a.len(),
+                dirs.len(),
+                times.len()
+            ),
+        });
+    }
+    check_times(times)?;
+    if dirs.is_empty() {
+        return e
+            .chunks_mut(nn)
+            .zip(times)
+            .map(|(ek, &t)| sensitivity::enclose_sensitivities(a, dirs, n, t, ek, &mut []))
+            .collect();
+    }
+    let per_f = dirs.len();
+    let run = |(k, (ek, fk)): (usize, (&mut [Interval], &mut [Interval]))| {
+        sensitivity::enclose_sensitivities(a, dirs, n, times[k], ek, fk)
+    };
+    let work = times.len() * (1 + dirs.len() / nn) * n.pow(3);
+    if work < PARALLEL_WORK {
+        e.chunks_mut(nn)
+            .zip(f.chunks_mut(per_f))
+            .enumerate()
+            .map(run)
+            .collect()
+    } else {
+        e.par_chunks_mut(nn)
+            .zip(f.par_chunks_mut(per_f))
+            .enumerate()
+            .with_min_len(4)
+            .map(run)
+            .collect()
     }
 }
 
