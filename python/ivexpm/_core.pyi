@@ -100,8 +100,6 @@ def expm_sensitivities(
     dhi: NDArray[np.float64],
     n: int,
     times: NDArray[np.float64],
-) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
-]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Flat row-major bounds of exp(A t_k), shape (k, n, n), and of its
     derivatives along the directions D_j, shape (k, d, n, n)."""
