@@ -293,9 +293,15 @@ impl<const N: usize> LaneMatrix<N> {
 impl<const N: usize> LaneMatrix<N> {
     /// The upper right block of the exact square of `[[e, f], [0, e]]`, for
     /// finite bounds: per entry `f_ij (e_ii + e_jj) + sum_{k != i} e_ik f_kj +
-    /// sum_{k != j} f_ik e_kj` (see `expm::sensitivity`), and whether it is finite.
+    /// sum_{k != j} f_ik e_kj` (see `expm::sensitivity`), and whether it is
+    /// finite. With `cross = (a, b)` it adds `a b + b a`, the term by which
+    /// the corner block of a 3 x 3 block matrix differs (second derivatives).
     #[inline(always)]
-    pub(crate) fn upper_right_square(e: &Self, f: &Self) -> (Self, bool) {
+    pub(crate) fn upper_right_square(
+        e: &Self,
+        f: &Self,
+        cross: Option<(&Self, &Self)>,
+    ) -> (Self, bool) {
         let mut worst = [0.0; N];
         let dlo: Lanes<N> = std::array::from_fn(|i| e.lo[i][i]);
         let dhi: Lanes<N> = std::array::from_fn(|i| e.hi[i][i]);
@@ -315,8 +321,15 @@ impl<const N: usize> LaneMatrix<N> {
                     let (tlo, thi) = mul(&f.lo[k], &f.hi[k], &[e.lo[j][k]; N], &[e.hi[j][k]; N]);
                     acc.add(&tlo, &thi);
                 }
+                if let Some((a, b)) = cross {
+                    let (tlo, thi) = mul(&a.lo[k], &a.hi[k], &[b.lo[j][k]; N], &[b.hi[j][k]; N]);
+                    acc.add(&tlo, &thi);
+                    let (tlo, thi) = mul(&b.lo[k], &b.hi[k], &[a.lo[j][k]; N], &[a.hi[j][k]; N]);
+                    acc.add(&tlo, &thi);
+                }
             }
-            (out.lo[j], out.hi[j]) = acc.finish(2 * N, &mut worst);
+            let terms = if cross.is_some() { 4 * N } else { 2 * N };
+            (out.lo[j], out.hi[j]) = acc.finish(terms, &mut worst);
         }
         (out, worst.iter().all(|&w| w <= LIMIT))
     }

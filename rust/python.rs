@@ -498,18 +498,25 @@ type SensitivitiesOut<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
 );
 
 /// exp(A t_k) and its derivatives along directions D_j (the upper right
 /// blocks of exp([[A, D_j], [0, A]] t_k)), for row-major A (n, n), D (d, n, n)
-/// and times (k,). Returns flat row-major bounds of E (k, n, n) and F (k, d, n, n).
+/// and times (k,); with second derivatives S (pairs, n, n) of A, also the
+/// second derivatives of exp(A t_k). Returns flat row-major bounds of
+/// E (k, n, n), F (k, d, n, n) and H (k, pairs, n, n).
 #[pyfunction]
+#[allow(clippy::too_many_arguments)]
 fn expm_sensitivities<'py>(
     py: Python<'py>,
     lo: PyReadonlyArray1<'py, f64>,
     hi: PyReadonlyArray1<'py, f64>,
     dlo: PyReadonlyArray1<'py, f64>,
     dhi: PyReadonlyArray1<'py, f64>,
+    slo: PyReadonlyArray1<'py, f64>,
+    shi: PyReadonlyArray1<'py, f64>,
     n: usize,
     times: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<SensitivitiesOut<'py>> {
@@ -524,17 +531,28 @@ fn expm_sensitivities<'py>(
     } else {
         column_major(read(&dlo, "dlo")?, read(&dhi, "dhi")?, n, "D")?
     };
+    let seconds = if read(&slo, "slo")?.is_empty() {
+        Vec::new()
+    } else {
+        column_major(read(&slo, "slo")?, read(&shi, "shi")?, n, "S")?
+    };
     let times = read(&times, "times")?.to_vec();
     let mut e = vec![Interval::ZERO; times.len() * n * n];
     let mut f = vec![Interval::ZERO; times.len() * dirs.len()];
-    py.detach(|| guarded(|| expm_sensitivities_into(&a, &dirs, n, &times, &mut e, &mut f)))?;
+    let mut h = vec![Interval::ZERO; times.len() * seconds.len()];
+    py.detach(|| {
+        guarded(|| expm_sensitivities_into(&a, &dirs, &seconds, n, &times, &mut e, &mut f, &mut h))
+    })?;
     let (elo, ehi) = row_major(&e, n);
     let (flo, fhi) = row_major(&f, n);
+    let (hlo, hhi) = row_major(&h, n);
     Ok((
         elo.into_pyarray(py),
         ehi.into_pyarray(py),
         flo.into_pyarray(py),
         fhi.into_pyarray(py),
+        hlo.into_pyarray(py),
+        hhi.into_pyarray(py),
     ))
 }
 

@@ -133,45 +133,59 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
 
 
 def sensitivities(
-    A: IntervalMatrix, directions: Sequence[IntervalMatrix], times: FloatArray
-) -> tuple[IntervalMatrix, IntervalMatrix]:
+    A: IntervalMatrix,
+    directions: Sequence[IntervalMatrix],
+    times: FloatArray,
+    second: Sequence[IntervalMatrix] | None = None,
+) -> tuple[IntervalMatrix, IntervalMatrix, IntervalMatrix | None]:
     """Enclosures of exp(A t_k), shape (k, N, N), and of its derivatives along
     each direction D_j, the upper right blocks of exp([[A, D_j], [0, A]] t_k),
-    shape (k, d, N, N), computed together (the core shares exp(A t) between
-    the directions, at about a third of the cost of each block exponential).
+    shape (k, d, N, N), computed together: the core shares exp(A t) between the
+    directions, at about a third of the cost of each block exponential.
+
+    With ``second``, the second derivatives D_jk of A for the pairs j <= k in
+    the order (0, 0), (0, 1), ..., (1, 1), ..., also the second derivatives
+    of exp(A t_k), shape (k, pairs, N, N): the sums of the corner blocks of
+    exp([[A, D_j, D_jk], [0, A, D_k], [0, 0, A]] t) and
+    exp([[A, D_k, 0], [0, A, D_j], [0, 0, A]] t), found the same way.
     """
     N = A.shape[-1]
     d = len(directions)
     times = np.ascontiguousarray(times, dtype=np.float64).reshape(-1)
-    if d:
-        dlo = np.ascontiguousarray(np.stack([D.lo for D in directions])).ravel()
-        dhi = np.ascontiguousarray(np.stack([D.hi for D in directions])).ravel()
-    else:
-        dlo = dhi = np.empty(0)
-    elo, ehi, flo, fhi = _core.expm_sensitivities(
-        np.ascontiguousarray(A.lo).ravel(), np.ascontiguousarray(A.hi).ravel(), dlo, dhi, N, times
+
+    def flat(ms: Sequence[IntervalMatrix]) -> tuple[FloatArray, FloatArray]:
+        if not ms:
+            return np.empty(0), np.empty(0)
+        return (
+            np.ascontiguousarray(np.stack([m.lo for m in ms])).ravel(),
+            np.ascontiguousarray(np.stack([m.hi for m in ms])).ravel(),
+        )
+
+    dlo, dhi = flat(directions)
+    slo, shi = flat(second or [])
+    elo, ehi, flo, fhi, hlo, hhi = _core.expm_sensitivities(
+        np.ascontiguousarray(A.lo).ravel(),
+        np.ascontiguousarray(A.hi).ravel(),
+        dlo,
+        dhi,
+        slo,
+        shi,
+        N,
+        times,
     )
     k = times.size
+    pairs = len(second or [])
     return (
         IntervalMatrix._trusted(elo.reshape(k, N, N), ehi.reshape(k, N, N)),
         IntervalMatrix._trusted(flo.reshape(k, d, N, N), fhi.reshape(k, d, N, N)),
+        IntervalMatrix._trusted(hlo.reshape(k, pairs, N, N), hhi.reshape(k, pairs, N, N))
+        if second
+        else None,
     )
 
 
 def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> IntervalMatrix:
     return Ti @ M @ T
-
-
-def _block(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
-    """[[a, b], [0, a]]."""
-    n = a.shape[-1]
-    lo = np.zeros((2 * n, 2 * n))
-    hi = np.zeros((2 * n, 2 * n))
-    for out, x, y in ((lo, a.lo, b.lo), (hi, a.hi, b.hi)):
-        out[:n, :n] = x
-        out[n:, n:] = x
-        out[:n, n:] = y
-    return IntervalMatrix(lo, hi)
 
 
 # Bisection: a box is split while the parameters of unknown sign contribute
@@ -258,7 +272,7 @@ def _enclose_once(
 
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
     # all directions in one pass that shares exp(B t), which also tightens `plain`.
-    E, F = sensitivities(B, B_js, times)
+    E, F, _ = sensitivities(B, B_js, times)
     shared = T @ (E @ Ti_R)
     lo, hi = np.maximum(lo, shared.lo), np.minimum(hi, shared.hi)
     grads = [T @ (IntervalMatrix(F.lo[:, j], F.hi[:, j]) @ Ti_R) for j in range(d)]
@@ -315,30 +329,6 @@ def _enclose_once(
     return lo, hi, shares
 
 
-def _corner(E: IntervalMatrix, N: int, i: int, j: int) -> IntervalMatrix:
-    """Block (i, j) (of size N) of a stack of block matrices."""
-    return IntervalMatrix(
-        E.lo[:, i * N : (i + 1) * N, j * N : (j + 1) * N],
-        E.hi[:, i * N : (i + 1) * N, j * N : (j + 1) * N],
-    )
-
-
-def _block3(
-    x: IntervalMatrix, y: IntervalMatrix, z: IntervalMatrix, w: IntervalMatrix
-) -> IntervalMatrix:
-    """[[x, y, z], [0, x, w], [0, 0, x]]."""
-    n = x.shape[-1]
-    lo = np.zeros((3 * n, 3 * n))
-    hi = np.zeros((3 * n, 3 * n))
-    for k in range(3):
-        lo[k * n : (k + 1) * n, k * n : (k + 1) * n] = x.lo
-        hi[k * n : (k + 1) * n, k * n : (k + 1) * n] = x.hi
-    for (i, j), m in (((0, 1), y), ((0, 2), z), ((1, 2), w)):
-        lo[i * n : (i + 1) * n, j * n : (j + 1) * n] = m.lo
-        hi[i * n : (i + 1) * n, j * n : (j + 1) * n] = m.hi
-    return IntervalMatrix(lo, hi)
-
-
 def _second_order(
     family: ParametricMatrix,
     T: IntervalMatrix,
@@ -371,22 +361,17 @@ def _second_order(
     def back(M: IntervalMatrix) -> IntervalMatrix:
         return T @ (M @ Ti_R)
 
-    g_c = []
-    for Ajc in family.center_derivatives:
-        E = expm(_block(B_c, _modal(T, Ti, Ajc)), times)
-        g_c.append(back(_corner(E, N, 0, 1)))
-    H: dict[tuple[int, int], IntervalMatrix] = {}
-    for j in range(d):
-        for k in range(j, d):
-            Z = second.get((j, k))
-            Bjk = _modal(T, Ti, Z) if Z is not None else zero
-            if j == k:
-                E = expm(_block3(B, B_js[j], Bjk * 0.5, B_js[j]), times)
-                H[j, k] = back(_corner(E, N, 0, 2)) * 2.0
-            else:
-                E1 = expm(_block3(B, B_js[j], Bjk, B_js[k]), times)
-                E2 = expm(_block3(B, B_js[k], zero, B_js[j]), times)
-                H[j, k] = back(_corner(E1, N, 0, 2)) + back(_corner(E2, N, 0, 2))
+    _, Fc, _ = sensitivities(B_c, [_modal(T, Ti, Ajc) for Ajc in family.center_derivatives], times)
+    g_c = [back(IntervalMatrix(Fc.lo[:, j], Fc.hi[:, j])) for j in range(d)]
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    Z = [second.get(p) for p in pairs]
+    _, _, S = sensitivities(
+        B, B_js, times, [_modal(T, Ti, z) if z is not None else zero for z in Z]
+    )
+    assert S is not None
+    H: dict[tuple[int, int], IntervalMatrix] = {
+        p: back(IntervalMatrix(S.lo[:, u], S.hi[:, u])) for u, p in enumerate(pairs)
+    }
     if not all(h.is_bounded for h in H.values()):
         return None
     rad = [Interval(-x, x) for x in r]

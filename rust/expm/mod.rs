@@ -323,61 +323,73 @@ fn time_factors(t: f64, squarings: u32) -> (f64, Option<f64>) {
 
 /// Encloses `exp(A t_k)` and the directional derivatives of it along each of
 /// `d` directions `A_j`: the upper right blocks of `exp([[A, A_j], [0, A]] t_k)`,
-/// which share the work of `exp(A t_k)` (see `sensitivity.rs`).
+/// which share the work of `exp(A t_k)` (see `sensitivity.rs`). If `seconds`
+/// holds the second derivatives `A_jk` (pairs j <= k in the order (0,0),
+/// (0,1), ..., (1,1), ...), the second derivatives of `exp(A t_k)` go to `h`.
 ///
-/// `a` is a column-major n x n matrix and `dirs` holds `d` of them one after
-/// another. Result `k` goes to block `k` of `e` (n x n) and of `f` (`d`
-/// matrices n x n). Times run in parallel.
+/// `a` is a column-major n x n matrix, and `dirs` and `seconds` hold n x n
+/// matrices one after another. Result `k` goes to block `k` of `e` (one
+/// matrix), `f` (d matrices) and `h` (one per pair). Times run in parallel.
+#[allow(clippy::too_many_arguments)]
 pub fn expm_sensitivities_into(
     a: &[Interval],
     dirs: &[Interval],
+    seconds: &[Interval],
     n: usize,
     times: &[f64],
     e: &mut [Interval],
     f: &mut [Interval],
+    h: &mut [Interval],
 ) -> Result<Vec<ExpmParams>, Error> {
     let nn = n * n;
+    let d = if n == 0 { 0 } else { dirs.len() / nn };
+    let pairs = d * (d + 1) / 2;
+    let k = times.len();
     if n == 0
         || a.len() != nn
-        || !dirs.len().is_multiple_of(nn)
-        || e.len() != times.len() * nn
-        || f.len() != times.len() * dirs.len()
+        || dirs.len() != d * nn
+        || !(seconds.is_empty() || seconds.len() == pairs * nn)
+        || e.len() != k * nn
+        || f.len() != k * dirs.len()
+        || h.len() != k * seconds.len()
     {
         return Err(Error::Shape {
             what: format!(
-                "expm_sensitivities_into: A has {} entries, the directions {}, for n = {n} and {} times",
+                "expm_sensitivities_into: A has {} entries, the directions {} and the second \
+                 derivatives {} (n = {n}, d = {d}), for {k} times",
                 a.len(),
                 dirs.len(),
-                times.len()
+                seconds.len()
             ),
         });
     }
     check_times(times)?;
-    if dirs.is_empty() {
-        return e
-            .chunks_mut(nn)
-            .zip(times)
-            .map(|(ek, &t)| sensitivity::enclose_sensitivities(a, dirs, n, t, ek, &mut []))
-            .collect();
+    // Per-time blocks of each output (empty ones when not asked for).
+    fn blocks(v: &mut [Interval], size: usize, k: usize) -> Vec<&mut [Interval]> {
+        if size == 0 {
+            (0..k).map(|_| <&mut [Interval]>::default()).collect()
+        } else {
+            v.chunks_mut(size).collect()
+        }
     }
-    let per_f = dirs.len();
-    let run = |(k, (ek, fk)): (usize, (&mut [Interval], &mut [Interval]))| {
-        sensitivity::enclose_sensitivities(a, dirs, n, times[k], ek, fk)
+    type Job<'a> = (
+        ((&'a mut [Interval], &'a mut [Interval]), &'a mut [Interval]),
+        &'a f64,
+    );
+    let jobs: Vec<Job<'_>> = blocks(e, nn, k)
+        .into_iter()
+        .zip(blocks(f, dirs.len(), k))
+        .zip(blocks(h, seconds.len(), k))
+        .zip(times)
+        .collect();
+    let run = |(((e, f), h), &t): Job<'_>| {
+        sensitivity::enclose_sensitivities(a, dirs, seconds, n, t, sensitivity::Outputs { e, f, h })
     };
-    let work = times.len() * (1 + dirs.len() / nn) * n.pow(3);
+    let work = k * (1 + d + pairs) * n.pow(3);
     if work < PARALLEL_WORK {
-        e.chunks_mut(nn)
-            .zip(f.chunks_mut(per_f))
-            .enumerate()
-            .map(run)
-            .collect()
+        jobs.into_iter().map(run).collect()
     } else {
-        e.par_chunks_mut(nn)
-            .zip(f.par_chunks_mut(per_f))
-            .enumerate()
-            .with_min_len(4)
-            .map(run)
-            .collect()
+        jobs.into_par_iter().with_min_len(4).map(run).collect()
     }
 }
 

@@ -26,36 +26,83 @@ use crate::error::Error;
 use crate::interval::Interval;
 use crate::lanes::LaneMatrix;
 use crate::matrix::{mul_into_outward, norm_inf_upper, square_into_outward};
-use crate::policy::{Outward, Policy};
+use crate::policy::{max, Outward, Policy};
 use crate::round::exp2i;
 
-/// Enclosures of `exp(A t)` (n x n) and of the upper right blocks of
-/// `exp([[A, A_j], [0, A]] t)` for each of the `d` directions in `dirs`
-/// (column-major n x n matrices one after another), written to `e` and `f`.
+/// Where [`enclose_sensitivities`] writes: `exp(A t)` (n x n), the first
+/// derivatives (d blocks), and, when second derivatives were given, the
+/// second ones (one block per pair j <= k, in the order (0,0), (0,1), ...).
+pub(crate) struct Outputs<'a> {
+    pub(crate) e: &'a mut [Interval],
+    pub(crate) f: &'a mut [Interval],
+    pub(crate) h: &'a mut [Interval],
+}
+
+/// Enclosures of `exp(A t)`, of its derivatives `F_j` along the directions
+/// `A_j` in `dirs` (upper right blocks of `exp([[A, A_j], [0, A]] t)`), and,
+/// if `seconds` holds the second derivatives `A_jk` of A (pairs j <= k), of
+/// the second derivatives
+///
+/// ```text
+/// H_jk = [exp([[A, A_j, A_jk], [0, A, A_k], [0, 0, A]] t)]_13
+///      + [exp([[A, A_k, 0], [0, A, A_j], [0, 0, A]] t)]_13,
+/// ```
+///
+/// (for j = k this is twice the first corner with `A_jj / 2`, the same value).
+/// With `M = [[E, F, G], [0, E, F'], [0, 0, E]]`, the corner of `M^2` is
+/// `E G + G E + F F'`, so the sum of the two corners follows
+/// `S <- E S + S E + F_j F_k + F_k F_j`, and Horner likewise.
 pub(crate) fn enclose_sensitivities(
     a: &[Interval],
     dirs: &[Interval],
+    seconds: &[Interval],
     n: usize,
     t: f64,
-    e: &mut [Interval],
-    f: &mut [Interval],
+    out: Outputs<'_>,
 ) -> Result<ExpmParams, Error> {
     let nn = n * n;
     let d = dirs.len() / nn;
-    let x: Vec<Interval> = a.iter().map(|v| v.scale(t)).collect();
-    let y: Vec<Interval> = dirs.iter().map(|v| v.scale(t)).collect();
-    // Norm and radius of the widest block's top rows [X Y_j].
-    let top = |x: &[Interval], y_j: &[Interval]| [x, y_j].concat();
-    let mut norm = norm_inf_upper(&x, n, n);
+    let pairs: Vec<(usize, usize)> = if seconds.is_empty() {
+        Vec::new()
+    } else {
+        (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect()
+    };
+    let scaled =
+        |m: &[Interval], c: f64| -> Vec<Interval> { m.iter().map(|v| v.scale(c)).collect() };
+    let (x, y, z) = (scaled(a, t), scaled(dirs, t), scaled(seconds, t));
+    // Row norms of the block matrices' rows: [X Y_j] and [X Y_j Z_jk].
+    let rows_norm = |parts: &[&[Interval]]| norm_inf_upper(&parts.concat(), n, parts.len() * n);
+    let rows_rad = |parts: &[&[Interval]]| norm_rad_rect(&parts.concat(), n, parts.len() * n);
+    let norms = |x: &[Interval], y: &[Interval], z: &[Interval]| {
+        let first: Vec<f64> = (0..d)
+            .map(|j| rows_norm(&[x, &y[j * nn..][..nn]]))
+            .collect();
+        let second: Vec<(f64, f64)> = pairs
+            .iter()
+            .enumerate()
+            .map(|(p, &(j, k))| {
+                let top = rows_norm(&[x, &y[j * nn..][..nn], &z[p * nn..][..nn]]);
+                (max(top, first[k]), max(first[j], first[k]))
+            })
+            .collect();
+        (norm_inf_upper(x, n, n), first, second)
+    };
+    let (nx, nf, ns) = norms(&x, &y, &z);
+    let mut norm = nx;
     let mut rad = norm_rad(&x, n);
-    for y_j in y.chunks(nn) {
-        let rows = top(&x, y_j);
-        norm = crate::policy::max(norm, norm_inf_upper(&rows, n, 2 * n));
-        rad = crate::policy::max(rad, norm_rad_rect(&rows, n, 2 * n));
+    for j in 0..d {
+        norm = max(norm, nf[j]);
+        rad = max(rad, rows_rad(&[&x, &y[j * nn..][..nn]]));
     }
-    let unbounded = |e: &mut [Interval], f: &mut [Interval]| {
+    for (p, &(j, _)) in pairs.iter().enumerate() {
+        norm = max(norm, ns[p].0);
+        rad = max(rad, rows_rad(&[&x, &y[j * nn..][..nn], &z[p * nn..][..nn]]));
+    }
+    let Outputs { e, f, h: h_out } = out;
+    let unbounded = |e: &mut [Interval], f: &mut [Interval], h: &mut [Interval]| {
         e.fill(Interval::ENTIRE);
         f.fill(Interval::ENTIRE);
+        h.fill(Interval::ENTIRE);
         Ok(ExpmParams {
             order: 0,
             squarings: 0,
@@ -64,23 +111,23 @@ pub(crate) fn enclose_sensitivities(
     };
     let Some((order, squarings)) = choose(norm, rad, Method::ScalingSquaring, Options::default())?
     else {
-        return unbounded(e, f);
+        return unbounded(e, f, h_out);
     };
-    let scale = exp2i(-(squarings as i32));
-    let x: Vec<Interval> = x.iter().map(|v| v.scale(scale)).collect();
-    let y: Vec<Interval> = y.iter().map(|v| v.scale(scale)).collect();
-    let Some(rho_e) = remainder_bound(norm_inf_upper(&x, n, n), order) else {
-        return unbounded(e, f);
+    let c = exp2i(-(squarings as i32));
+    let (x, y, z) = (scaled(&x, c), scaled(&y, c), scaled(&z, c));
+    let (nx, nf, ns) = norms(&x, &y, &z);
+    let rho = |v: f64| remainder_bound(v, order);
+    let (Some(rho_e), Some(rho_f), Some(rho_s)) = (
+        rho(nx),
+        nf.iter().map(|&v| rho(v)).collect::<Option<Vec<f64>>>(),
+        ns.iter()
+            .map(|&(v1, v2)| Some(crate::round::add_up(rho(v1)?, rho(v2)?)))
+            .collect::<Option<Vec<f64>>>(),
+    ) else {
+        return unbounded(e, f, h_out);
     };
-    let mut rho_f = Vec::with_capacity(d);
-    for y_j in y.chunks(nn) {
-        match remainder_bound(norm_inf_upper(&top(&x, y_j), n, 2 * n), order) {
-            Some(r) => rho_f.push(r),
-            None => return unbounded(e, f),
-        }
-    }
 
-    // Horner on the block: H <- (X/k) H + I and G_j <- (X/k) G_j + (Y_j/k) H.
+    // Horner, from the innermost level I + X/K (with G_j = Y_j/K, S = Z/K).
     let divided = |m: &[Interval], k: usize| -> Vec<Interval> {
         if k == 1 {
             return m.to_vec();
@@ -89,25 +136,43 @@ pub(crate) fn enclose_sensitivities(
             .map(|v| Outward::div_positive(*v, k as f64))
             .collect()
     };
-    let mut h = divided(&x, order.max(1));
-    let mut g = divided(&y, order.max(1));
-    if order == 0 {
-        h.fill(Interval::ZERO);
-        g.fill(Interval::ZERO);
-    }
+    let top = order.max(1);
+    let (mut h, mut g, mut s) = if order == 0 {
+        (
+            vec![Interval::ZERO; nn],
+            vec![Interval::ZERO; y.len()],
+            vec![Interval::ZERO; z.len()],
+        )
+    } else {
+        (divided(&x, top), divided(&y, top), divided(&z, top))
+    };
     add_identity(&mut h, n);
     let mut prod = vec![Interval::ZERO; nn];
-    let mut tmp = vec![Interval::ZERO; nn];
-    for k in (1..order).rev() {
-        let xk = divided(&x, k);
-        let yk = divided(&y, k);
-        for j in 0..d {
-            let gj = &mut g[j * nn..][..nn];
-            mul_into_outward(&xk, gj, &mut prod, n);
-            mul_into_outward(&yk[j * nn..][..nn], &h, &mut tmp, n);
-            for ((out, p), q) in gj.iter_mut().zip(&prod).zip(&tmp) {
-                *out = Outward::add(*p, *q);
+    let mut acc = vec![Interval::ZERO; nn];
+    let accumulate =
+        |acc: &mut [Interval], a: &[Interval], b: &[Interval], prod: &mut [Interval]| {
+            mul_into_outward(a, b, prod, n);
+            for (o, p) in acc.iter_mut().zip(prod.iter()) {
+                *o = Outward::add(*o, *p);
             }
+        };
+    for k in (1..order).rev() {
+        let (xk, yk, zk) = (divided(&x, k), divided(&y, k), divided(&z, k));
+        let mut next_s = vec![Interval::ZERO; s.len()];
+        for (p, &(j, l)) in pairs.iter().enumerate() {
+            acc.fill(Interval::ZERO);
+            accumulate(&mut acc, &xk, &s[p * nn..][..nn], &mut prod);
+            accumulate(&mut acc, &yk[j * nn..][..nn], &g[l * nn..][..nn], &mut prod);
+            accumulate(&mut acc, &yk[l * nn..][..nn], &g[j * nn..][..nn], &mut prod);
+            accumulate(&mut acc, &zk[p * nn..][..nn], &h, &mut prod);
+            next_s[p * nn..][..nn].copy_from_slice(&acc);
+        }
+        s = next_s;
+        for j in 0..d {
+            acc.fill(Interval::ZERO);
+            accumulate(&mut acc, &xk, &g[j * nn..][..nn], &mut prod);
+            accumulate(&mut acc, &yk[j * nn..][..nn], &h, &mut prod);
+            g[j * nn..][..nn].copy_from_slice(&acc);
         }
         mul_into_outward(&xk, &h, &mut prod, n);
         add_identity(&mut prod, n);
@@ -117,22 +182,38 @@ pub(crate) fn enclose_sensitivities(
     for (gj, &r) in g.chunks_mut(nn).zip(&rho_f) {
         add_radius(gj, r);
     }
+    for (sp, &r) in s.chunks_mut(nn).zip(&rho_s) {
+        add_radius(sp, r);
+    }
 
     let mut next_g = vec![Interval::ZERO; g.len()];
+    let mut next_s = vec![Interval::ZERO; s.len()];
     for _ in 0..squarings {
-        for (gj, out) in g.chunks(nn).zip(next_g.chunks_mut(nn)) {
-            upper_right_square(&h, gj, out, n);
+        for (p, &(j, l)) in pairs.iter().enumerate() {
+            let cross = (&g[j * nn..][..nn], &g[l * nn..][..nn]);
+            upper_right_square(
+                &h,
+                &s[p * nn..][..nn],
+                Some(cross),
+                &mut next_s[p * nn..][..nn],
+                n,
+            );
+        }
+        for (gj, o) in g.chunks(nn).zip(next_g.chunks_mut(nn)) {
+            upper_right_square(&h, gj, None, o, n);
         }
         square_into_outward(&h, &mut prod, n);
         std::mem::swap(&mut h, &mut prod);
         std::mem::swap(&mut g, &mut next_g);
+        std::mem::swap(&mut s, &mut next_s);
     }
     e.copy_from_slice(&h);
     f.copy_from_slice(&g);
+    h_out.copy_from_slice(&s);
     Ok(ExpmParams {
         order,
         squarings,
-        bounded: h.iter().chain(&g).all(|v| v.is_bounded()),
+        bounded: h.iter().chain(&g).chain(&s).all(|v| v.is_bounded()),
     })
 }
 
@@ -159,14 +240,23 @@ fn norm_rad_rect(x: &[Interval], n: usize, p: usize) -> f64 {
                 .map(|j| 0.5 * (x[i + j * n].hi() - x[i + j * n].lo()))
                 .sum::<f64>()
         })
-        .fold(0.0, crate::policy::max)
+        .fold(0.0, max)
 }
 
-/// The upper right block of the exact square of `[[e, f], [0, e]]` into
-/// `out`: in lanes for the small sizes with finite bounds, else entry by entry.
-fn upper_right_square(e: &[Interval], f: &[Interval], out: &mut [Interval], n: usize) {
-    if !lane_upper_right_square(e, f, out, n) {
-        upper_right_square_scalar(e, f, out, n);
+type Cross<'a> = Option<(&'a [Interval], &'a [Interval])>;
+
+/// The upper right block of the exact square of `[[e, f], [0, e]]`, plus
+/// `a b + b a` for `cross = (a, b)`, into `out`: in lanes for the small
+/// sizes with finite bounds, else entry by entry.
+fn upper_right_square(
+    e: &[Interval],
+    f: &[Interval],
+    cross: Cross<'_>,
+    out: &mut [Interval],
+    n: usize,
+) {
+    if !lane_upper_right_square(e, f, cross, out, n) {
+        upper_right_square_scalar(e, f, cross, out, n);
     }
 }
 
@@ -174,21 +264,28 @@ macro_rules! lane_sizes {
     ($($n:literal => $name:ident),*) => {
         $(
             cpu_dispatched! { ["avx2", "fma"],
-                fn $name(e: &[Interval], f: &[Interval], out: &mut [Interval]) -> bool {
+                fn $name(e: &[Interval], f: &[Interval], cross: Cross<'_>, out: &mut [Interval]) -> bool {
                     let (e, f) = (LaneMatrix::<$n>::load(e), LaneMatrix::<$n>::load(f));
+                    let cross = cross.map(|(a, b)| (LaneMatrix::<$n>::load(a), LaneMatrix::<$n>::load(b)));
                     if !(e.is_bounded() && f.is_bounded()) {
                         return false;
                     }
-                    LaneMatrix::upper_right_square(&e, &f).0.store(out);
+                    if let Some((a, b)) = &cross {
+                        if !(a.is_bounded() && b.is_bounded()) {
+                            return false;
+                        }
+                    }
+                    let cross = cross.as_ref().map(|(a, b)| (a, b));
+                    LaneMatrix::upper_right_square(&e, &f, cross).0.store(out);
                     true
                 }
             }
         )*
 
         /// Whether the lane kernel took it (sizes 2 to 9, finite bounds).
-        fn lane_upper_right_square(e: &[Interval], f: &[Interval], out: &mut [Interval], n: usize) -> bool {
+        fn lane_upper_right_square(e: &[Interval], f: &[Interval], cross: Cross<'_>, out: &mut [Interval], n: usize) -> bool {
             match n {
-                $($n => $name(e, f, out),)*
+                $($n => $name(e, f, cross, out),)*
                 _ => false,
             }
         }
@@ -198,7 +295,7 @@ macro_rules! lane_sizes {
 lane_sizes! { 2 => ur2, 3 => ur3, 4 => ur4, 5 => ur5, 6 => ur6, 7 => ur7, 8 => ur8, 9 => ur9 }
 
 cpu_dispatched! { "fma",
-fn upper_right_square_scalar(e: &[Interval], f: &[Interval], out: &mut [Interval], n: usize) {
+fn upper_right_square_scalar(e: &[Interval], f: &[Interval], cross: Cross<'_>, out: &mut [Interval], n: usize) {
     for j in 0..n {
         for i in 0..n {
             let mut acc = Outward::mul(f[i + j * n], Outward::add(e[i + i * n], e[j + j * n]));
@@ -208,6 +305,10 @@ fn upper_right_square_scalar(e: &[Interval], f: &[Interval], out: &mut [Interval
                 }
                 if k != j {
                     acc = Outward::add(acc, Outward::mul(f[i + k * n], e[k + j * n]));
+                }
+                if let Some((a, b)) = cross {
+                    acc = Outward::add(acc, Outward::mul(a[i + k * n], b[k + j * n]));
+                    acc = Outward::add(acc, Outward::mul(b[i + k * n], a[k + j * n]));
                 }
             }
             out[i + j * n] = acc;
@@ -236,7 +337,19 @@ mod tests {
         for t in [0.1, 1.0, 4.0] {
             let mut e = vec![Interval::ZERO; n * n];
             let mut f = vec![Interval::ZERO; 2 * n * n];
-            enclose_sensitivities(&a, &dirs, n, t, &mut e, &mut f).unwrap();
+            enclose_sensitivities(
+                &a,
+                &dirs,
+                &[],
+                n,
+                t,
+                Outputs {
+                    e: &mut e,
+                    f: &mut f,
+                    h: &mut [],
+                },
+            )
+            .unwrap();
             for j in 0..2 {
                 let mut block = vec![Interval::ZERO; 4 * n * n];
                 for c in 0..n {
@@ -318,8 +431,8 @@ mod tests {
                 let (e, f) = (m(), m());
                 let mut lane = vec![Interval::ZERO; n * n];
                 let mut scalar = vec![Interval::ZERO; n * n];
-                upper_right_square(&e, &f, &mut lane, n);
-                upper_right_square_scalar(&e, &f, &mut scalar, n);
+                upper_right_square(&e, &f, None, &mut lane, n);
+                upper_right_square_scalar(&e, &f, None, &mut scalar, n);
                 for j in 0..n {
                     for i in 0..n {
                         let d = Interval::from_bounds(e[i + i * n].lo(), e[i + i * n].hi());
@@ -355,6 +468,93 @@ mod tests {
                             );
                         }
                     }
+                }
+            }
+        }
+    }
+
+    /// The second derivatives against the two 3n x 3n block exponentials
+    /// whose corners they sum (both enclosures, computed alike).
+    #[test]
+    fn second_derivatives_match_the_block_exponentials() {
+        let n = 2;
+        let nn = n * n;
+        let iv = |m: f64, r: f64| Interval::new(m - r, m + r).unwrap();
+        let a: Vec<Interval> = [-1.0, 2.0, -0.5, -0.7]
+            .iter()
+            .map(|&m| iv(m, 0.01))
+            .collect();
+        let dirs: Vec<Interval> = [0.3, -0.2, 0.1, 0.4, -0.1, 0.2, 0.5, 0.1]
+            .iter()
+            .map(|&m| iv(m, 0.001))
+            .collect();
+        let seconds: Vec<Interval> = (0..3 * nn)
+            .map(|k| iv(0.05 * k as f64 - 0.2, 0.002))
+            .collect();
+        let put = |m: &mut [Interval], src: &[Interval], bi: usize, bj: usize, scale: f64| {
+            for c in 0..n {
+                for r in 0..n {
+                    m[(bi * n + r) + (bj * n + c) * 3 * n] = src[r + c * n].scale(scale);
+                }
+            }
+        };
+        for t in [0.2, 1.5] {
+            let mut e = vec![Interval::ZERO; nn];
+            let mut f = vec![Interval::ZERO; 2 * nn];
+            let mut h = vec![Interval::ZERO; 3 * nn];
+            let out = Outputs {
+                e: &mut e,
+                f: &mut f,
+                h: &mut h,
+            };
+            enclose_sensitivities(&a, &dirs, &seconds, n, t, out).unwrap();
+            for (p, (j, k)) in [(0, 0), (0, 1), (1, 1)].into_iter().enumerate() {
+                let corner = |first: usize, z: Option<&[Interval]>, second: usize, zs: f64| {
+                    let mut m = vec![Interval::ZERO; 9 * nn];
+                    for b in 0..3 {
+                        put(&mut m, &a, b, b, 1.0);
+                    }
+                    put(&mut m, &dirs[first * nn..][..nn], 0, 1, 1.0);
+                    put(&mut m, &dirs[second * nn..][..nn], 1, 2, 1.0);
+                    if let Some(z) = z {
+                        put(&mut m, z, 0, 2, zs);
+                    }
+                    let mut full = vec![Interval::ZERO; 9 * nn];
+                    enclose_into(
+                        &m,
+                        3 * n,
+                        t,
+                        Method::ScalingSquaring,
+                        Options::default(),
+                        &mut full,
+                    )
+                    .unwrap();
+                    (0..nn)
+                        .map(|q| full[(q % n) + (2 * n + q / n) * 3 * n])
+                        .collect::<Vec<_>>()
+                };
+                let z = &seconds[p * nn..][..nn];
+                let reference: Vec<Interval> = if j == k {
+                    corner(j, Some(z), j, 0.5)
+                        .iter()
+                        .map(|v| v.scale(2.0))
+                        .collect()
+                } else {
+                    let (c1, c2) = (corner(j, Some(z), k, 1.0), corner(k, None, j, 1.0));
+                    c1.iter().zip(&c2).map(|(x, y)| *x + *y).collect()
+                };
+                for q in 0..nn {
+                    let ours = h[p * nn + q];
+                    assert!(
+                        ours.intersection(reference[q]).is_ok(),
+                        "t={t} pair {p}: {ours:?} vs {:?}",
+                        reference[q]
+                    );
+                    assert!(
+                        ours.wid() <= 1.1 * reference[q].wid() + 1e-12,
+                        "t={t} pair {p}: {ours:?} vs {:?}",
+                        reference[q]
+                    );
                 }
             }
         }
