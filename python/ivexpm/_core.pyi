@@ -98,8 +98,18 @@ def expm_sensitivities(
     hi: NDArray[np.float64],
     dlo: NDArray[np.float64],
     dhi: NDArray[np.float64],
+    slo: NDArray[np.float64],
+    shi: NDArray[np.float64],
     n: int,
     times: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Flat row-major bounds of exp(A t_k), shape (k, n, n), and of its
-    derivatives along the directions D_j, shape (k, d, n, n)."""
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]:
+    """Flat row-major bounds of exp(A t_k), shape (k, n, n), of its
+    derivatives along the directions D_j, shape (k, d, n, n), and, given the
+    second derivatives S of A, of its second derivatives, (k, pairs, n, n)."""
