@@ -5,7 +5,16 @@ from typing import SupportsFloat, TypeAlias, final
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Interval", "MAX_ORDER", "MAX_SQUARINGS", "elementwise", "expm", "matmul", "midrad"]
+__all__ = [
+    "Interval",
+    "MAX_ORDER",
+    "MAX_SQUARINGS",
+    "elementwise",
+    "expm",
+    "expm_sensitivities",
+    "matmul",
+    "midrad",
+]
 
 MAX_ORDER: int
 MAX_SQUARINGS: int
