@@ -112,9 +112,9 @@ def simulate(
         :data:`ivexpm.METHODS`, applied to the interval matrix.
     second_order : bool, optional
         For ``method="tight"``: add the Hessian terms, which tighten the
-        envelope where monotonicity cannot be certified, at d^2 more
-        exponentials per time for d uncertain parameters. Default: on for
-        d <= 2 (see the README for the measured trade-off).
+        envelope where monotonicity cannot be certified, at d(d+1)/2 more
+        block kernels per squaring for d uncertain parameters. Default: on
+        for d <= 6 (see the README for the measured trade-off).
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 

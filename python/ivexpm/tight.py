@@ -195,6 +195,11 @@ def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> Interval
 SPLIT_FRACTION = 1e-3
 
 
+# Second order by default up to this many parameters: its pass shares exp(B t)
+# and the gradients, so it costs about 3x the first order for d = 5.
+SECOND_ORDER_MAX = 6
+
+
 def default_splits(d: int) -> int:
     """Bisection levels used when none are given: 6 for d <= 2, 1 up to d = 6, else 0."""
     return 6 if d <= 2 else (1 if d <= 6 else 0)
@@ -214,8 +219,9 @@ def enclose(
     levels at most); the union of the halves' bounds, intersected with the
     whole box's, is returned.
 
-    ``second_order`` adds the Hessian terms (d^2 exponentials per time for d
-    parameters); by default it is on for d <= 2.
+    ``second_order`` adds the Hessian terms (d(d+1)/2 more block kernels per
+    squaring, in the same pass as the gradients); by default it is on for
+    d <= :data:`SECOND_ORDER_MAX`.
     """
     times = np.asarray(times, dtype=np.float64)
     zero = times == 0.0
@@ -230,7 +236,7 @@ def enclose(
     if splits is None:
         splits = default_splits(d)
     if second_order is None:
-        second_order = d <= 2
+        second_order = d <= SECOND_ORDER_MAX
     lo, hi, free_spread = _enclose_once(family, times, R, second_order)
     if splits <= 0 or family.split is None or free_spread is None:
         return lo, hi
