@@ -278,7 +278,12 @@ def _enclose_once(
 
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
     # all directions in one pass that shares exp(B t), which also tightens `plain`.
-    E, F, _ = sensitivities(B, B_js, times)
+    second = second_order and family.center_derivatives is not None
+    pairs = [(j, k) for j in range(d) for k in range(j, d)] if second else []
+    zero = IntervalMatrix(np.zeros((B.shape[0], B.shape[0])))
+    Z = [(family.second or {}).get(p) for p in pairs]
+    B_jks = [_modal(T, Ti, z) if z is not None else zero for z in Z]
+    E, F, S = sensitivities(B, B_js, times, B_jks if second else None)
     shared = T @ (E @ Ti_R)
     lo, hi = np.maximum(lo, shared.lo), np.minimum(hi, shared.hi)
     grads = [T @ (IntervalMatrix(F.lo[:, j], F.hi[:, j]) @ Ti_R) for j in range(d)]
@@ -290,10 +295,11 @@ def _enclose_once(
         return T @ (expm(_modal(T, Ti, M), ts) @ Ti_R)
 
     centre = point_response(A_c, times)
-    if second_order and family.center_derivatives is not None:
+    if S is not None:
         rows = np.flatnonzero(((g_lo < 0) & (g_hi > 0)).any(axis=(1, 2, 3)))
         if rows.size:
-            so = _second_order(family, T, Ti, Ti_R, B, B_js, A_c, times[rows])
+            S_rows = IntervalMatrix(S.lo[rows], S.hi[rows])
+            so = _second_order(family, T, Ti, Ti_R, S_rows, A_c, times[rows])
             if so is not None:
                 c_lo, c_hi, h_lo, h_hi = so
                 g_lo[rows] = np.maximum(g_lo[rows], c_lo)
@@ -340,12 +346,13 @@ def _second_order(
     T: IntervalMatrix,
     Ti: IntervalMatrix,
     Ti_R: IntervalMatrix,
-    B: IntervalMatrix,
-    B_js: Sequence[IntervalMatrix],
+    S: IntervalMatrix,
     A_c: IntervalMatrix,
     times: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
-    """Second-order enclosures at ``times``.
+    """Second-order enclosures at ``times``, from the second derivatives ``S``
+    of exp(B t) over the box in modal coordinates, (k, pairs, N, N) for the
+    pairs j <= l in order, as :func:`sensitivities` gives them.
 
     Returns bounds of the gradient over the box, g_j(c) + sum_l H_jl(box)
     [-r_l, r_l], shape (k, N, q, d), and of the Taylor form's increment
@@ -357,11 +364,8 @@ def _second_order(
     perturbations (and B_jl once).
     """
     assert family.center_derivatives is not None
-    N = B.shape[0]
     r = np.asarray(family.radius, dtype=np.float64)
     d = r.size
-    zero = IntervalMatrix(np.zeros((N, N)))
-    second = family.second or {}
     B_c = _modal(T, Ti, A_c)
 
     def back(M: IntervalMatrix) -> IntervalMatrix:
@@ -370,11 +374,6 @@ def _second_order(
     _, Fc, _ = sensitivities(B_c, [_modal(T, Ti, Ajc) for Ajc in family.center_derivatives], times)
     g_c = [back(IntervalMatrix(Fc.lo[:, j], Fc.hi[:, j])) for j in range(d)]
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
-    Z = [second.get(p) for p in pairs]
-    _, _, S = sensitivities(
-        B, B_js, times, [_modal(T, Ti, z) if z is not None else zero for z in Z]
-    )
-    assert S is not None
     H: dict[tuple[int, int], IntervalMatrix] = {
         p: back(IntervalMatrix(S.lo[:, u], S.hi[:, u])) for u, p in enumerate(pairs)
     }

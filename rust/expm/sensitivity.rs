@@ -127,28 +127,28 @@ pub(crate) fn enclose_sensitivities(
         return unbounded(e, f, h_out);
     };
 
-    // Horner, from the innermost level I + X/K (with G_j = Y_j/K, S = Z/K).
-    let divided = |m: &[Interval], k: usize| -> Vec<Interval> {
-        if k == 1 {
-            return m.to_vec();
+    // Horner, from the innermost level I + X/K (with G_j = Y_j/K, S = Z/K):
+    // S <- (X S + Y_j G_k + Y_k G_j + Z H)/k, G_j <- (X G_j + Y_j H)/k and
+    // H <- X H/k + I, each sum divided once.
+    let divided = |m: &mut [Interval], k: usize| {
+        if k > 1 {
+            for v in m.iter_mut() {
+                *v = Outward::div_positive(*v, k as f64);
+            }
         }
-        m.iter()
-            .map(|v| Outward::div_positive(*v, k as f64))
-            .collect()
     };
     let top = order.max(1);
-    let (mut h, mut g, mut s) = if order == 0 {
-        (
-            vec![Interval::ZERO; nn],
-            vec![Interval::ZERO; y.len()],
-            vec![Interval::ZERO; z.len()],
-        )
-    } else {
-        (divided(&x, top), divided(&y, top), divided(&z, top))
-    };
+    let (mut h, mut g, mut s) = (x.clone(), y.clone(), z.clone());
+    if order == 0 {
+        h.fill(Interval::ZERO);
+        g.fill(Interval::ZERO);
+        s.fill(Interval::ZERO);
+    }
+    divided(&mut h, top);
+    divided(&mut g, top);
+    divided(&mut s, top);
     add_identity(&mut h, n);
     let mut prod = vec![Interval::ZERO; nn];
-    let mut acc = vec![Interval::ZERO; nn];
     let accumulate =
         |acc: &mut [Interval], a: &[Interval], b: &[Interval], prod: &mut [Interval]| {
             mul_into_outward(a, b, prod, n);
@@ -156,27 +156,29 @@ pub(crate) fn enclose_sensitivities(
                 *o = Outward::add(*o, *p);
             }
         };
+    let mut next_s = vec![Interval::ZERO; s.len()];
+    let mut next_g = vec![Interval::ZERO; g.len()];
     for k in (1..order).rev() {
-        let (xk, yk, zk) = (divided(&x, k), divided(&y, k), divided(&z, k));
-        let mut next_s = vec![Interval::ZERO; s.len()];
         for (p, &(j, l)) in pairs.iter().enumerate() {
-            acc.fill(Interval::ZERO);
-            accumulate(&mut acc, &xk, &s[p * nn..][..nn], &mut prod);
-            accumulate(&mut acc, &yk[j * nn..][..nn], &g[l * nn..][..nn], &mut prod);
-            accumulate(&mut acc, &yk[l * nn..][..nn], &g[j * nn..][..nn], &mut prod);
-            accumulate(&mut acc, &zk[p * nn..][..nn], &h, &mut prod);
-            next_s[p * nn..][..nn].copy_from_slice(&acc);
+            let acc = &mut next_s[p * nn..][..nn];
+            mul_into_outward(&x, &s[p * nn..][..nn], acc, n);
+            accumulate(acc, &y[j * nn..][..nn], &g[l * nn..][..nn], &mut prod);
+            accumulate(acc, &y[l * nn..][..nn], &g[j * nn..][..nn], &mut prod);
+            accumulate(acc, &z[p * nn..][..nn], &h, &mut prod);
+            divided(acc, k);
         }
-        s = next_s;
         for j in 0..d {
-            acc.fill(Interval::ZERO);
-            accumulate(&mut acc, &xk, &g[j * nn..][..nn], &mut prod);
-            accumulate(&mut acc, &yk[j * nn..][..nn], &h, &mut prod);
-            g[j * nn..][..nn].copy_from_slice(&acc);
+            let acc = &mut next_g[j * nn..][..nn];
+            mul_into_outward(&x, &g[j * nn..][..nn], acc, n);
+            accumulate(acc, &y[j * nn..][..nn], &h, &mut prod);
+            divided(acc, k);
         }
-        mul_into_outward(&xk, &h, &mut prod, n);
+        mul_into_outward(&x, &h, &mut prod, n);
+        divided(&mut prod, k);
         add_identity(&mut prod, n);
         std::mem::swap(&mut h, &mut prod);
+        std::mem::swap(&mut s, &mut next_s);
+        std::mem::swap(&mut g, &mut next_g);
     }
     add_radius(&mut h, rho_e);
     for (gj, &r) in g.chunks_mut(nn).zip(&rho_f) {
@@ -186,8 +188,6 @@ pub(crate) fn enclose_sensitivities(
         add_radius(sp, r);
     }
 
-    let mut next_g = vec![Interval::ZERO; g.len()];
-    let mut next_s = vec![Interval::ZERO; s.len()];
     for _ in 0..squarings {
         for (p, &(j, l)) in pairs.iter().enumerate() {
             let cross = (&g[j * nn..][..nn], &g[l * nn..][..nn]);
