@@ -69,10 +69,10 @@ def ratios(env: ivexpm.Envelope, smp: ivexpm.sampling.Samples) -> np.ndarray:
 def suspension(samples: int, quick: bool) -> None:
     methods: list[tuple[str, dict]] = [
         ("scaling_squaring", {"method": "scaling_squaring"}),
-        ("tight", {"method": "tight"}),
+        ("tight (default)", {"method": "tight"}),
     ]
     if not quick:
-        methods.append(("tight, second order", {"method": "tight", "second_order": True}))
+        methods.append(("tight, first order", {"method": "tight", "second_order": False}))
     print("## Suspension envelopes: worst width / sampled hull over 1001 times, all states")
     print(f"(hull: vertices + {samples} random points, scipy)\n")
     print("| case | target | method | worst | share <= target | time |")
@@ -95,17 +95,19 @@ def suspension(samples: int, quick: bool) -> None:
 def speed() -> None:
     model = MacPherson.paper_uncertain()
     t0 = time.perf_counter()
-    simulate(model, x0=SNAP)
-    ours = time.perf_counter() - t0
-    t0 = time.perf_counter()
     sample(model, x0=SNAP, n_random=1000 - 32)
     mc = time.perf_counter() - t0
     print("## Speed: paper-box passive transient, 1001 times, one core")
-    print(f"tight envelope {ours * 1e3:.0f} ms (target <= 100 ms);")
-    print(
-        f"scipy Monte Carlo of 1000 samples {mc * 1e3:.0f} ms; ratio MC / ours = {mc / ours:.2f}x"
-        " (target >= 10x)\n"
-    )
+    print(f"scipy Monte Carlo of 1000 samples: {mc * 1e3:.0f} ms")
+    for label, kwargs in (("tight (default)", {}), ("tight, first order", {"second_order": False})):
+        t0 = time.perf_counter()
+        simulate(model, x0=SNAP, **kwargs)
+        ours = time.perf_counter() - t0
+        print(
+            f"{label}: {ours * 1e3:.0f} ms (target <= 100 ms); MC / ours = {mc / ours:.2f}x"
+            " (target >= 10x)"
+        )
+    print()
 
 
 def interval_matrices() -> None:
