@@ -10,7 +10,7 @@ import pytest
 from mpmath import mp, mpf
 
 from ivexpm import IntervalMatrix, expm
-from ivexpm.tight import modal_basis, verified_inverse
+from ivexpm.tight import modal_basis, sensitivities, verified_inverse
 from oracle import expm_mp
 
 PAPER = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
@@ -139,3 +139,61 @@ def test_affine_family_contains_samples_and_rejects_bad_boxes() -> None:
         affine_family(A0, terms, [0.0], [0.1])
     with pytest.raises(ValueError, match="shape of A0"):
         affine_family(A0, [np.eye(3)], [0.0], [0.1])
+
+
+def test_sensitivities_contain_30_digit_derivatives_of_sampled_points() -> None:
+    """exp(A t), its derivatives along D_j and its second derivatives (with the
+    second derivatives S of A): every sampled point matrix's exact values, from
+    the 2n x 2n and 3n x 3n block exponentials at 30 digits, lie inside."""
+    rng = np.random.default_rng(7)
+    n = 3
+    mid = rng.uniform(-1.0, 1.0, (n, n)) - 1.5 * np.eye(n)
+    A = IntervalMatrix.from_midrad(mid, 0.01 * np.abs(mid))
+    D = [IntervalMatrix.from_midrad(rng.uniform(-0.5, 0.5, (n, n)), 1e-3) for _ in range(2)]
+    S = [IntervalMatrix.from_midrad(rng.uniform(-0.2, 0.2, (n, n)), 1e-3) for _ in range(3)]
+    times = np.array([0.3, 2.0, 6.0])
+    E, F, H = sensitivities(A, D, times, S)
+    assert H is not None and F.shape == (3, 2, n, n) and H.shape == (3, 3, n, n)
+
+    def pick(M: IntervalMatrix, vertex: bool) -> np.ndarray:
+        u = rng.integers(0, 2, M.shape) if vertex else rng.uniform(size=M.shape)
+        return M.lo + u * (M.hi - M.lo)
+
+    def corner(blocks: list[list[np.ndarray]], t: float, i: int, j: int) -> np.ndarray:
+        big = np.block(blocks)
+        X = expm_mp(big.tolist(), t, digits=30)
+        return np.array([[float(X[i * n + r][j * n + c]) for c in range(n)] for r in range(n)])
+
+    z = np.zeros((n, n))
+    pairs = [(0, 0), (0, 1), (1, 1)]
+    for sample in range(4):
+        v = sample < 2  # two vertices, two interior points
+        a, d, s = pick(A, v), [pick(m, v) for m in D], [pick(m, v) for m in S]
+        for k, t in enumerate(times):
+            assert IntervalMatrix(E.lo[k], E.hi[k]).contains(corner([[a]], t, 0, 0))
+            for j in range(2):
+                exact = corner([[a, d[j]], [z, a]], t, 0, 1)
+                assert IntervalMatrix(F.lo[k, j], F.hi[k, j]).contains(exact)
+            for p, (j, q) in enumerate(pairs):
+                first = corner([[a, d[j], s[p]], [z, a, d[q]], [z, z, a]], t, 0, 2)
+                other = corner([[a, d[q], z], [z, a, d[j]], [z, z, a]], t, 0, 2)
+                assert IntervalMatrix(H.lo[k, p], H.hi[k, p]).contains(first + other)
+
+
+def test_sensitivities_name_bad_entries() -> None:
+    from ivexpm import _core
+
+    ok = np.zeros(4)
+    with pytest.raises(ValueError, match=r"D\[1\]"):
+        _core.expm_sensitivities(
+            ok,
+            ok,
+            np.array([0.0, 1.0, 0, 0]),
+            np.array([0.0, 0.0, 0, 0]),
+            ok[:0],
+            ok[:0],
+            2,
+            np.array([1.0]),
+        )
+    with pytest.raises(ValueError, match="t"):
+        _core.expm_sensitivities(ok, ok, ok[:0], ok[:0], ok[:0], ok[:0], 2, np.array([np.inf]))
