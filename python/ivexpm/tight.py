@@ -286,9 +286,9 @@ def _enclose_once(
     E, F, S = sensitivities(B, B_js, times, B_jks if second else None)
     shared = T @ (E @ Ti_R)
     lo, hi = np.maximum(lo, shared.lo), np.minimum(hi, shared.hi)
-    grads = [T @ (IntervalMatrix(F.lo[:, j], F.hi[:, j]) @ Ti_R) for j in range(d)]
-    g_lo = np.stack([g.lo for g in grads], axis=-1)  # (k, N, q, d)
-    g_hi = np.stack([g.hi for g in grads], axis=-1)
+    grads = T @ (F @ Ti_R)  # (k, d, N, q), all directions in two products
+    g_lo = np.moveaxis(grads.lo, 1, -1).copy()  # (k, N, q, d)
+    g_hi = np.moveaxis(grads.hi, 1, -1).copy()
 
     def point_response(M: IntervalMatrix, ts: FloatArray) -> IntervalMatrix:
         # In modal coordinates too: the same enclosure, several times faster.
@@ -372,10 +372,12 @@ def _second_order(
         return T @ (M @ Ti_R)
 
     _, Fc, _ = sensitivities(B_c, [_modal(T, Ti, Ajc) for Ajc in family.center_derivatives], times)
-    g_c = [back(IntervalMatrix(Fc.lo[:, j], Fc.hi[:, j])) for j in range(d)]
+    Gc = back(Fc)  # (k, d, N, q)
+    g_c = [IntervalMatrix._trusted(Gc.lo[:, j], Gc.hi[:, j]) for j in range(d)]
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    HS = back(S)  # (k, pairs, N, q)
     H: dict[tuple[int, int], IntervalMatrix] = {
-        p: back(IntervalMatrix(S.lo[:, u], S.hi[:, u])) for u, p in enumerate(pairs)
+        p: IntervalMatrix._trusted(HS.lo[:, u], HS.hi[:, u]) for u, p in enumerate(pairs)
     }
     if not all(h.is_bounded for h in H.values()):
         return None

@@ -372,25 +372,73 @@ pub fn expm_sensitivities_into(
             v.chunks_mut(size).collect()
         }
     }
-    type Job<'a> = (
-        ((&'a mut [Interval], &'a mut [Interval]), &'a mut [Interval]),
-        &'a f64,
-    );
-    let jobs: Vec<Job<'_>> = blocks(e, nn, k)
+    let mut slots: Vec<Option<sensitivity::Outputs<'_>>> = blocks(e, nn, k)
         .into_iter()
         .zip(blocks(f, dirs.len(), k))
         .zip(blocks(h, seconds.len(), k))
-        .zip(times)
+        .map(|((e, f), h)| Some(sensitivity::Outputs { e, f, h }))
         .collect();
-    let run = |(((e, f), h), &t): Job<'_>| {
-        sensitivity::enclose_sensitivities(a, dirs, seconds, n, t, sensitivity::Outputs { e, f, h })
+    type Job<'a> = (f64, Vec<usize>, Vec<sensitivity::Outputs<'a>>);
+    let jobs: Vec<Job<'_>> = doubling_chains(times)
+        .into_iter()
+        .map(|chain| {
+            let outs = chain
+                .iter()
+                .map(|&i| slots[i].take().expect("one chain per time"))
+                .collect();
+            (times[chain[0]], chain, outs)
+        })
+        .collect();
+    let run = |(t, chain, outs): Job<'_>| {
+        sensitivity::enclose_sensitivities(a, dirs, seconds, n, t, outs).map(|p| (chain, p))
     };
     let work = k * (1 + d + pairs) * n.pow(3);
-    if work < PARALLEL_WORK {
+    let done: Result<Vec<_>, Error> = if work < PARALLEL_WORK {
         jobs.into_iter().map(run).collect()
     } else {
-        jobs.into_par_iter().with_min_len(4).map(run).collect()
+        jobs.into_par_iter().map(run).collect()
+    };
+    let mut params = vec![ExpmParams::default(); k];
+    for (chain, ps) in done? {
+        for (i, p) in chain.into_iter().zip(ps) {
+            params[i] = p;
+        }
     }
+    Ok(params)
+}
+
+/// The times grouped into chains `t, 2t, 4t, ...` (indices into `times`):
+/// a result at `2t` is the square of the one at `t`, so each chain costs one
+/// exponential plus one squaring per further time. On a uniform grid
+/// `k h` (where `2 (k h) = (2k) h` holds exactly) half the times come almost
+/// free. Every time is in exactly one chain; zeros and repeats stand alone.
+fn doubling_chains(times: &[f64]) -> Vec<Vec<usize>> {
+    let mut first: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
+    for (i, &t) in times.iter().enumerate() {
+        first.entry(t.to_bits()).or_insert(i);
+    }
+    let mut next: Vec<Option<usize>> = vec![None; times.len()];
+    let mut has_parent = vec![false; times.len()];
+    for (i, &t) in times.iter().enumerate() {
+        let double = 2.0 * t;
+        if t == 0.0 || !double.is_finite() || first.get(&t.to_bits()) != Some(&i) {
+            continue;
+        }
+        if let Some(&j) = first.get(&double.to_bits()) {
+            next[i] = Some(j);
+            has_parent[j] = true;
+        }
+    }
+    (0..times.len())
+        .filter(|&i| !has_parent[i])
+        .map(|head| {
+            let mut chain = vec![head];
+            while let Some(j) = next[*chain.last().expect("nonempty")] {
+                chain.push(j);
+            }
+            chain
+        })
+        .collect()
 }
 
 /// Below this many multiply-adds (jobs times n^3) a batch runs on the calling thread.

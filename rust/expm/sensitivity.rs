@@ -52,14 +52,17 @@ pub(crate) struct Outputs<'a> {
 /// With `M = [[E, F, G], [0, E, F'], [0, 0, E]]`, the corner of `M^2` is
 /// `E G + G E + F F'`, so the sum of the two corners follows
 /// `S <- E S + S E + F_j F_k + F_k F_j`, and Horner likewise.
+///
+/// `outs[i]` receives the results at `t 2^i`: each is one more squaring of
+/// the previous one (see [`super::expm_sensitivities_into`]).
 pub(crate) fn enclose_sensitivities(
     a: &[Interval],
     dirs: &[Interval],
     seconds: &[Interval],
     n: usize,
     t: f64,
-    out: Outputs<'_>,
-) -> Result<ExpmParams, Error> {
+    outs: Vec<Outputs<'_>>,
+) -> Result<Vec<ExpmParams>, Error> {
     let nn = n * n;
     let d = dirs.len() / nn;
     let pairs: Vec<(usize, usize)> = if seconds.is_empty() {
@@ -98,20 +101,24 @@ pub(crate) fn enclose_sensitivities(
         norm = max(norm, ns[p].0);
         rad = max(rad, rows_rad(&[&x, &y[j * nn..][..nn], &z[p * nn..][..nn]]));
     }
-    let Outputs { e, f, h: h_out } = out;
-    let unbounded = |e: &mut [Interval], f: &mut [Interval], h: &mut [Interval]| {
-        e.fill(Interval::ENTIRE);
-        f.fill(Interval::ENTIRE);
-        h.fill(Interval::ENTIRE);
-        Ok(ExpmParams {
-            order: 0,
-            squarings: 0,
-            bounded: false,
-        })
+    let unbounded = |outs: Vec<Outputs<'_>>| {
+        Ok(outs
+            .into_iter()
+            .map(|o| {
+                o.e.fill(Interval::ENTIRE);
+                o.f.fill(Interval::ENTIRE);
+                o.h.fill(Interval::ENTIRE);
+                ExpmParams {
+                    order: 0,
+                    squarings: 0,
+                    bounded: false,
+                }
+            })
+            .collect())
     };
     let Some((order, squarings)) = choose(norm, rad, Method::ScalingSquaring, Options::default())?
     else {
-        return unbounded(e, f, h_out);
+        return unbounded(outs);
     };
     let c = exp2i(-(squarings as i32));
     let (x, y, z) = (scaled(&x, c), scaled(&y, c), scaled(&z, c));
@@ -124,7 +131,7 @@ pub(crate) fn enclose_sensitivities(
             .map(|&(v1, v2)| Some(crate::round::add_up(rho(v1)?, rho(v2)?)))
             .collect::<Option<Vec<f64>>>(),
     ) else {
-        return unbounded(e, f, h_out);
+        return unbounded(outs);
     };
 
     // Horner, from the innermost level I + X/K (with G_j = Y_j/K, S = Z/K):
@@ -188,11 +195,11 @@ pub(crate) fn enclose_sensitivities(
         add_radius(sp, r);
     }
 
-    for _ in 0..squarings {
+    let mut square = |h: &mut Vec<Interval>, g: &mut Vec<Interval>, s: &mut Vec<Interval>| {
         for (p, &(j, l)) in pairs.iter().enumerate() {
             let cross = (&g[j * nn..][..nn], &g[l * nn..][..nn]);
             upper_right_square(
-                &h,
+                h,
                 &s[p * nn..][..nn],
                 Some(cross),
                 &mut next_s[p * nn..][..nn],
@@ -200,21 +207,31 @@ pub(crate) fn enclose_sensitivities(
             );
         }
         for (gj, o) in g.chunks(nn).zip(next_g.chunks_mut(nn)) {
-            upper_right_square(&h, gj, None, o, n);
+            upper_right_square(h, gj, None, o, n);
         }
-        square_into_outward(&h, &mut prod, n);
-        std::mem::swap(&mut h, &mut prod);
-        std::mem::swap(&mut g, &mut next_g);
-        std::mem::swap(&mut s, &mut next_s);
+        square_into_outward(h, &mut prod, n);
+        std::mem::swap(h, &mut prod);
+        std::mem::swap(g, &mut next_g);
+        std::mem::swap(s, &mut next_s);
+    };
+    for _ in 0..squarings {
+        square(&mut h, &mut g, &mut s);
     }
-    e.copy_from_slice(&h);
-    f.copy_from_slice(&g);
-    h_out.copy_from_slice(&s);
-    Ok(ExpmParams {
-        order,
-        squarings,
-        bounded: h.iter().chain(&g).chain(&s).all(|v| v.is_bounded()),
-    })
+    let mut params = Vec::with_capacity(outs.len());
+    for (i, o) in outs.into_iter().enumerate() {
+        if i > 0 {
+            square(&mut h, &mut g, &mut s);
+        }
+        o.e.copy_from_slice(&h);
+        o.f.copy_from_slice(&g);
+        o.h.copy_from_slice(&s);
+        params.push(ExpmParams {
+            order,
+            squarings: squarings + i as u32,
+            bounded: h.iter().chain(&g).chain(&s).all(|v| v.is_bounded()),
+        });
+    }
+    Ok(params)
 }
 
 fn add_identity(m: &mut [Interval], n: usize) {
@@ -343,11 +360,11 @@ mod tests {
                 &[],
                 n,
                 t,
-                Outputs {
+                vec![Outputs {
                     e: &mut e,
                     f: &mut f,
                     h: &mut [],
-                },
+                }],
             )
             .unwrap();
             for j in 0..2 {
@@ -507,7 +524,7 @@ mod tests {
                 f: &mut f,
                 h: &mut h,
             };
-            enclose_sensitivities(&a, &dirs, &seconds, n, t, out).unwrap();
+            enclose_sensitivities(&a, &dirs, &seconds, n, t, vec![out]).unwrap();
             for (p, (j, k)) in [(0, 0), (0, 1), (1, 1)].into_iter().enumerate() {
                 let corner = |first: usize, z: Option<&[Interval]>, second: usize, zs: f64| {
                     let mut m = vec![Interval::ZERO; 9 * nn];
@@ -556,6 +573,44 @@ mod tests {
                         reference[q]
                     );
                 }
+            }
+        }
+    }
+
+    /// On a uniform grid the times 2t reuse t's enclosure (doubling chains);
+    /// the results match per-time computations, whose squarings differ by at
+    /// most the choice of s.
+    #[test]
+    fn doubling_chains_match_separate_times() {
+        use super::super::expm_sensitivities_into;
+        let n = 2;
+        let iv = |m: f64, r: f64| Interval::new(m - r, m + r).unwrap();
+        let a: Vec<Interval> = [-1.0, 3.0, -2.0, -0.4]
+            .iter()
+            .map(|&m| iv(m, 0.02))
+            .collect();
+        let dirs: Vec<Interval> = [0.2, 0.0, 0.1, -0.3].iter().map(|&m| iv(m, 1e-3)).collect();
+        let times: Vec<f64> = (0..=40).map(|k| k as f64 * 0.25).collect();
+        let mut e = vec![Interval::ZERO; times.len() * 4];
+        let mut f = vec![Interval::ZERO; times.len() * 4];
+        let params =
+            expm_sensitivities_into(&a, &dirs, &[], n, &times, &mut e, &mut f, &mut []).unwrap();
+        for (k, &t) in times.iter().enumerate() {
+            let (mut e1, mut f1) = (vec![Interval::ZERO; 4], vec![Interval::ZERO; 4]);
+            let one = Outputs {
+                e: &mut e1,
+                f: &mut f1,
+                h: &mut [],
+            };
+            let p1 = enclose_sensitivities(&a, &dirs, &[], n, t, vec![one]).unwrap()[0];
+            assert!(params[k].squarings.abs_diff(p1.squarings) <= 1, "t={t}");
+            for (x, y) in e[k * 4..][..4]
+                .iter()
+                .zip(&e1)
+                .chain(f[k * 4..][..4].iter().zip(&f1))
+            {
+                assert!(x.intersection(*y).is_ok(), "t={t}: {x:?} vs {y:?}");
+                assert!(x.wid() <= 1.01 * y.wid() + 1e-15, "t={t}: {x:?} vs {y:?}");
             }
         }
     }
