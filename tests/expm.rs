@@ -317,3 +317,55 @@ fn batch_into_matches_batch_and_refuses_bad_shapes() {
     )
     .is_err());
 }
+
+/// A batch over a uniform grid squares the result at t to get the one at 2t
+/// (doubling chains). Each result must still contain the exact exponential,
+/// here checked against the per-time enclosure it should nearly equal, and
+/// methods or overrides without automatic squarings must be unaffected.
+#[test]
+fn time_grids_reuse_doublings_without_changing_results() {
+    use ivexpm::expm_batch_into;
+    for n in [3usize, 9] {
+        let lo = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.9 - (i == j) as u8 as f64
+        });
+        let hi = lo.map(|x| x + 0.01);
+        let a = IntervalMatrix::new(&lo, &hi).unwrap();
+        let times: Vec<f64> = (0..=64).map(|k| k as f64 * 0.125).collect();
+        for (method, opts) in [
+            (Method::ScalingSquaring, Options::default()),
+            (Method::Horner, Options::default()),
+            (
+                Method::ScalingSquaring,
+                Options {
+                    order: None,
+                    squarings: Some(12),
+                },
+            ),
+        ] {
+            let mut out = vec![Interval::ZERO; times.len() * n * n];
+            let params = expm_batch_into(a.as_slice(), n, &times, method, opts, &mut out).unwrap();
+            for (k, &t) in times.iter().enumerate() {
+                let single = expm(&a, t, method, opts).unwrap();
+                let block = &out[k * n * n..][..n * n];
+                let chained = opts == Options::default() && method == Method::ScalingSquaring;
+                if !chained {
+                    assert_eq!(block, single.matrix.as_slice(), "n={n} t={t} {method:?}");
+                    assert_eq!(params[k].squarings, single.squarings);
+                    continue;
+                }
+                assert!(
+                    params[k].squarings.abs_diff(single.squarings) <= 1,
+                    "n={n} t={t}"
+                );
+                for (x, y) in block.iter().zip(single.matrix.as_slice()) {
+                    assert!(x.intersection(*y).is_ok(), "n={n} t={t}: {x:?} vs {y:?}");
+                    assert!(
+                        x.wid() <= 1.01 * y.wid() + 1e-300,
+                        "n={n} t={t}: {x:?} vs {y:?}"
+                    );
+                }
+            }
+        }
+    }
+}

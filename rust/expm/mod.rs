@@ -122,7 +122,7 @@ pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result
     check_time(t)?;
     let n = a.shape().0;
     let mut out = vec![Interval::ZERO; n * n];
-    let p = enclose_into(a.as_slice(), n, t, method, opts, &mut out)?;
+    let p = enclose_into(a.as_slice(), n, t, method, opts, &mut [&mut out[..]])?[0];
     Ok(Expm {
         matrix: IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, out)),
         order: p.order,
@@ -132,20 +132,28 @@ pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result
 }
 
 /// The enclosure of `exp(A t)` for a checked square `a` (column-major n x n)
-/// and a finite `t`, written to `out`: on the stack for small n, else by
-/// [`enclose_general`].
+/// and a finite `t`, written to `outs[0]`, and those at `t 2^i` (one more
+/// squaring each, for scaling_squaring with automatic parameters) to `outs[i]`:
+/// on the stack for small n, else by [`enclose_general`].
 fn enclose_into(
     a: &[Interval],
     n: usize,
     t: f64,
     method: Method,
     opts: Options,
-    out: &mut [Interval],
-) -> Result<ExpmParams, Error> {
-    match small::enclose(a, n, t, method, opts, out) {
+    outs: &mut [&mut [Interval]],
+) -> Result<Vec<ExpmParams>, Error> {
+    debug_assert!(outs.len() == 1 || chains_apply(method, opts));
+    match small::enclose(a, n, t, method, opts, outs) {
         Some(result) => result,
-        None => enclose_general(a, n, t, method, opts, out),
+        None => enclose_general(a, n, t, method, opts, outs),
     }
+}
+
+/// Doubling chains (see [`doubling_chains`]) need squarings, and automatic
+/// parameters: an override asks for one number of squarings at every time.
+fn chains_apply(method: Method, opts: Options) -> bool {
+    method == Method::ScalingSquaring && opts == Options::default()
 }
 
 cpu_dispatched! { "fma",
@@ -156,8 +164,8 @@ fn enclose_general(
     t: f64,
     method: Method,
     opts: Options,
-    out: &mut [Interval],
-) -> Result<ExpmParams, Error> {
+    outs: &mut [&mut [Interval]],
+) -> Result<Vec<ExpmParams>, Error> {
     let balance = if method == Method::ScalingSquaring {
         balance::balancing_exponents(a, n)
     } else {
@@ -165,17 +173,22 @@ fn enclose_general(
     };
     let b = balance::similarity(a, n, &balance);
     let (norm, rad) = scaled_norms(norm_inf_upper(&b, n, n), norm_rad(&b, n), t);
-    let unbounded = |out: &mut [Interval]| {
-        out.fill(Interval::ENTIRE);
-        Ok(ExpmParams {
-            order: opts.order.unwrap_or(0),
-            squarings: opts.squarings.unwrap_or(0),
-            bounded: false,
-        })
+    let unbounded = |outs: &mut [&mut [Interval]]| {
+        Ok(outs
+            .iter_mut()
+            .map(|out| {
+                out.fill(Interval::ENTIRE);
+                ExpmParams {
+                    order: opts.order.unwrap_or(0),
+                    squarings: opts.squarings.unwrap_or(0),
+                    bounded: false,
+                }
+            })
+            .collect())
     };
     let (order, squarings) = match choose(norm, rad, method, opts)? {
         Some(p) => p,
-        None => return unbounded(out),
+        None => return unbounded(outs),
     };
     let (t1, t2) = time_factors(t, squarings);
     let x: Vec<Interval> = b
@@ -187,7 +200,7 @@ fn enclose_general(
         .collect();
     let rho = match remainder_bound(norm_inf_upper(&x, n, n), order) {
         Some(r) => r,
-        None => return unbounded(out),
+        None => return unbounded(outs),
     };
     let mut e = match method {
         Method::Taylor => taylor::taylor_sum(&x, n, order),
@@ -200,14 +213,20 @@ fn enclose_general(
             *v = Outward::add(*v, r);
         }
     }
-    scaling_squaring::square_repeatedly(&mut e, n, squarings);
-    balance::unbalance(&mut e, n, &balance);
-    out.copy_from_slice(&e);
-    Ok(ExpmParams {
-        order,
-        squarings,
-        bounded: e.iter().all(|v| v.is_bounded()),
-    })
+    let mut params = Vec::with_capacity(outs.len());
+    for (i, out) in outs.iter_mut().enumerate() {
+        // outs[i] is the result at t 2^i: i more squarings.
+        scaling_squaring::square_repeatedly(&mut e, n, if i == 0 { squarings } else { 1 });
+        let mut y = e.clone();
+        balance::unbalance(&mut y, n, &balance);
+        out.copy_from_slice(&y);
+        params.push(ExpmParams {
+            order,
+            squarings: squarings + i as u32,
+            bounded: y.iter().all(|v| v.is_bounded()),
+        });
+    }
+    Ok(params)
 }
 }
 
@@ -277,25 +296,40 @@ pub fn expm_batch_into(
     }
     check_times(times)?;
     let count = a.len() / nn;
-    let run = |(idx, block): (usize, &mut [Interval])| {
-        enclose_into(
-            &a[(idx % count) * nn..][..nn],
-            n,
-            times[idx / count],
-            method,
-            opts,
-            block,
-        )
-    };
-    if times.len() * count * n.pow(3) < PARALLEL_WORK {
-        out.chunks_mut(nn).enumerate().map(run).collect()
+    let chains = if chains_apply(method, opts) {
+        doubling_chains(times)
     } else {
-        out.par_chunks_mut(nn)
-            .enumerate()
-            .with_min_len(8)
-            .map(run)
-            .collect()
+        (0..times.len()).map(|k| vec![k]).collect()
+    };
+    // Block k * count + j holds (t_k, A_j); each job is one matrix along one chain.
+    let mut slots: Vec<Option<&mut [Interval]>> = out.chunks_mut(nn).map(Some).collect();
+    type Job<'a> = (usize, Vec<usize>, Vec<&'a mut [Interval]>);
+    let mut jobs: Vec<Job<'_>> = Vec::new();
+    for j in 0..count {
+        for chain in &chains {
+            let outs = chain
+                .iter()
+                .map(|&k| slots[k * count + j].take().expect("one job per block"))
+                .collect();
+            jobs.push((j, chain.clone(), outs));
+        }
     }
+    let run = |(j, chain, mut outs): Job<'_>| {
+        let a_j = &a[j * nn..][..nn];
+        enclose_into(a_j, n, times[chain[0]], method, opts, &mut outs).map(|p| (j, chain, p))
+    };
+    let done: Result<Vec<_>, Error> = if times.len() * count * n.pow(3) < PARALLEL_WORK {
+        jobs.into_iter().map(run).collect()
+    } else {
+        jobs.into_par_iter().with_min_len(4).map(run).collect()
+    };
+    let mut params = vec![ExpmParams::default(); times.len() * count];
+    for (j, chain, ps) in done? {
+        for (k, p) in chain.into_iter().zip(ps) {
+            params[k * count + j] = p;
+        }
+    }
+    Ok(params)
 }
 
 /// `||A t||` and `||rad(A t)||` from the norms of `A` (the first an upper

@@ -383,7 +383,7 @@ mod tests {
                     t,
                     Method::ScalingSquaring,
                     Options::default(),
-                    &mut full,
+                    &mut [&mut full[..]],
                 )
                 .unwrap();
                 for c in 0..n {
@@ -543,7 +543,7 @@ mod tests {
                         t,
                         Method::ScalingSquaring,
                         Options::default(),
-                        &mut full,
+                        &mut [&mut full[..]],
                     )
                     .unwrap();
                     (0..nn)

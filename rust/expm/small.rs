@@ -23,7 +23,7 @@ use crate::round::exp2i;
 
 /// What the small path concluded: a result, an error of the options, or
 /// "run the general path".
-pub(super) type Outcome = Option<Result<ExpmParams, Error>>;
+pub(super) type Outcome = Option<Result<Vec<ExpmParams>, Error>>;
 
 #[inline(always)]
 fn enclose_n<const N: usize>(
@@ -31,7 +31,7 @@ fn enclose_n<const N: usize>(
     t: f64,
     method: Method,
     opts: Options,
-    out: &mut [Interval],
+    outs: &mut [&mut [Interval]],
 ) -> Outcome {
     debug_assert!(method != Method::Taylor);
     let a = &a[..N * N];
@@ -79,27 +79,34 @@ fn enclose_n<const N: usize>(
         }
     }
     // h is finite: the Horner sum of a finite x of norm below K + 2, plus rho.
-    for _ in 0..squarings {
-        let (sq, bounded) = h.square_tracked();
-        if !bounded {
-            return None;
+    // outs[i] is the result at t 2^i: i more squarings (see super::doubling_chains).
+    let mut params = Vec::with_capacity(outs.len());
+    for (i, out) in outs.iter_mut().enumerate() {
+        let more = if i == 0 { squarings } else { 1 };
+        for _ in 0..more {
+            let (sq, bounded) = h.square_tracked();
+            if !bounded {
+                return None;
+            }
+            h = sq;
         }
-        h = sq;
-    }
-    for c in 0..N {
-        for r in 0..N {
-            let k = e[r] - e[c];
-            if k != 0 {
-                h.set(r, c, h.get(r, c).scale(exp2i(k)));
+        let mut y = h;
+        for c in 0..N {
+            for r in 0..N {
+                let k = e[r] - e[c];
+                if k != 0 {
+                    y.set(r, c, y.get(r, c).scale(exp2i(k)));
+                }
             }
         }
+        y.store(out);
+        params.push(ExpmParams {
+            order,
+            squarings: squarings + i as u32,
+            bounded: y.is_bounded(), // unbalancing can still overflow
+        });
     }
-    h.store(out);
-    Some(Ok(ExpmParams {
-        order,
-        squarings,
-        bounded: h.is_bounded(), // unbalancing can still overflow
-    }))
+    Some(Ok(params))
 }
 
 /// [`super::horner::horner_sum`] on lanes; `None` if a bound became infinite.
@@ -170,8 +177,8 @@ macro_rules! small_sizes {
     ($($n:literal => $name:ident),*) => {
         $(
             cpu_dispatched! { "avx2",
-                fn $name(a: &[Interval], t: f64, method: Method, opts: Options, out: &mut [Interval]) -> Outcome {
-                    enclose_n::<$n>(a, t, method, opts, out)
+                fn $name(a: &[Interval], t: f64, method: Method, opts: Options, outs: &mut [&mut [Interval]]) -> Outcome {
+                    enclose_n::<$n>(a, t, method, opts, outs)
                 }
             }
         )*
@@ -185,13 +192,13 @@ macro_rules! small_sizes {
             t: f64,
             method: Method,
             opts: Options,
-            out: &mut [Interval],
+            outs: &mut [&mut [Interval]],
         ) -> Outcome {
             if method == Method::Taylor {
                 return None;
             }
             match n {
-                $($n => $name(a, t, method, opts, out),)*
+                $($n => $name(a, t, method, opts, outs),)*
                 _ => None,
             }
         }
@@ -243,8 +250,8 @@ mod tests {
             };
             let mut general = vec![Interval::ZERO; n * n];
             let mut stack = vec![Interval::ZERO; n * n];
-            let want = enclose_general(&a, n, t, method, opts, &mut general);
-            let Some(got) = enclose(&a, n, t, method, opts, &mut stack) else {
+            let want = enclose_general(&a, n, t, method, opts, &mut [&mut general[..]]);
+            let Some(got) = enclose(&a, n, t, method, opts, &mut [&mut stack[..]]) else {
                 continue;
             };
             handled += 1;
