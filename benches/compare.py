@@ -127,6 +127,15 @@ def main() -> None:
     else:
         print("python-flint not installed: pip install python-flint")
 
+    # --- a time grid: doubling chains ---------------------------------------------
+    A = ivexpm.MacPherson.paper_uncertain().state_space().A
+    grid = np.linspace(0.0, 10.0, 1001)
+    nudged = grid * (1.0 + 1e-15 * (np.arange(grid.size) % 3))  # no exact doubles
+    t_grid = median_time(lambda: ivexpm.expm(A, grid), repeat=5)
+    t_nudged = median_time(lambda: ivexpm.expm(A, nudged), repeat=5)
+    print(f"suspension A (4x4), 1001 times 0-10 s : {t_grid * 1e3:9.2f} ms")
+    print(f"  the same without exact doublings    : {t_nudged * 1e3:9.2f} ms")
+
     # --- tightness on closed-form hulls --------------------------------------
     print("\nwidth / exact hull, worst varying entry")
     paper = ivexpm.IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
