@@ -148,6 +148,17 @@ def sensitivities(
     of exp(A t_k), shape (k, pairs, N, N): the sums of the corner blocks of
     exp([[A, D_j, D_jk], [0, A, D_k], [0, 0, A]] t) and
     exp([[A, D_k, 0], [0, A, D_j], [0, 0, A]] t), found the same way.
+
+    Examples
+    --------
+    For scalar a and direction 1, d/da exp(a t) = t exp(a t):
+
+    >>> import math
+    >>> E, F, _ = sensitivities(IntervalMatrix([[-1.0]]), [IntervalMatrix([[1.0]])], [2.0])
+    >>> bool(F.lo[0, 0, 0, 0] <= 2 * math.exp(-2) <= F.hi[0, 0, 0, 0])
+    True
+    >>> float(F.hi[0, 0, 0, 0] - F.lo[0, 0, 0, 0]) < 1e-14
+    True
     """
     N = A.shape[-1]
     d = len(directions)
