@@ -4,8 +4,8 @@
 //! The steps, formulas and rounding are those of the general path in
 //! `mod.rs`, in the same order, so the two agree bit for bit (a test checks
 //! this). What differs is where the matrix lives: in a [`LaneMatrix`] from
-//! the scaled input to the unbalanced result, so there is no heap
-//! allocation, no conversion between kernels, and the whole computation is
+//! the scaled input to the unbalanced result, so there are no heap buffers
+//! for matrices, no conversion between kernels, and the whole computation is
 //! compiled for AVX2 and FMA when the CPU has them. Models of 2 to 8 states
 //! are the common case, and at these sizes that overhead was about a third of
 //! the time.
