@@ -398,7 +398,7 @@ pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::dmatrix;
     use num_rational::BigRational;
@@ -417,12 +417,13 @@ mod tests {
         assert_eq!(prod.get(0, 0), Interval::new(-1.0, 1.0).unwrap());
     }
 
-    fn q(x: f64) -> BigRational {
+    /// `x` as an exact rational (also used by the tests of `expm::sensitivity`).
+    pub(crate) fn q(x: f64) -> BigRational {
         BigRational::from_float(x).expect("finite")
     }
 
     /// The exact range of an interval product, as rationals.
-    fn exact_mul(a: Interval, b: Interval) -> (BigRational, BigRational) {
+    pub(crate) fn exact_mul(a: Interval, b: Interval) -> (BigRational, BigRational) {
         let c = [
             q(a.lo()) * q(b.lo()),
             q(a.lo()) * q(b.hi()),

@@ -408,17 +408,8 @@ fn expm<'py>(
             "expm: array sizes do not match the shapes",
         ));
     }
-    // Row-major input, validated and stored column-major in one pass.
+    let entries = column_major(lo, hi, n, "A")?;
     let nn = n * n;
-    let mut entries = Vec::with_capacity(lo.len());
-    for b in 0..batch {
-        for j in 0..n {
-            for i in 0..n {
-                let k = b * nn + i * n + j;
-                entries.push(Interval::checked_with(lo[k], hi[k], || format!("A[{k}]"))?);
-            }
-        }
-    }
     let opts = Options { order, squarings };
     let total = batch * times.len();
     let mut out = vec![Interval::ZERO; total * nn];
@@ -429,17 +420,7 @@ fn expm<'py>(
             "expm: shape does not match the results",
         ));
     }
-    // Column-major blocks back to row-major bounds.
-    let mut out_lo = Vec::with_capacity(total * nn);
-    let mut out_hi = Vec::with_capacity(total * nn);
-    for block in out.chunks(nn) {
-        for i in 0..n {
-            for j in 0..n {
-                out_lo.push(block[i + j * n].lo());
-                out_hi.push(block[i + j * n].hi());
-            }
-        }
-    }
+    let (out_lo, out_hi) = row_major(&out, n);
     let info: Vec<u64> = params
         .iter()
         .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])

@@ -284,19 +284,17 @@ def _enclose_once(
     # mean-value form B(c) + sum_j B_j(box) [-r_j, r_j], entry by entry.
     B_js = [_modal(T, Ti, Aj) for Aj in family.derivatives]
     B = _intersect(_modal(T, Ti, family.box), _mean_value(_modal(T, Ti, A_c), B_js, r))
-    plain = T @ (expm(B, times) @ Ti_R)  # (k, N, q)
-    lo, hi = plain.lo.copy(), plain.hi.copy()
 
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
-    # all directions in one pass that shares exp(B t), which also tightens `plain`.
+    # all directions in one pass that shares exp(B t), the plain modal enclosure.
     second = second_order and family.center_derivatives is not None
     pairs = [(j, k) for j in range(d) for k in range(j, d)] if second else []
     zero = IntervalMatrix(np.zeros((B.shape[0], B.shape[0])))
     Z = [(family.second or {}).get(p) for p in pairs]
     B_jks = [_modal(T, Ti, z) if z is not None else zero for z in Z]
     E, F, S = sensitivities(B, B_js, times, B_jks if second else None)
-    shared = T @ (E @ Ti_R)
-    lo, hi = np.maximum(lo, shared.lo), np.minimum(hi, shared.hi)
+    plain = T @ (E @ Ti_R)  # (k, N, q)
+    lo, hi = plain.lo.copy(), plain.hi.copy()
     grads = T @ (F @ Ti_R)  # (k, d, N, q), all directions in two products
     g_lo = np.moveaxis(grads.lo, 1, -1).copy()  # (k, N, q, d)
     g_hi = np.moveaxis(grads.hi, 1, -1).copy()

@@ -172,7 +172,7 @@ fn enclose_general(
         vec![0; n]
     };
     let b = balance::similarity(a, n, &balance);
-    let (norm, rad) = scaled_norms(norm_inf_upper(&b, n, n), norm_rad(&b, n), t);
+    let (norm, rad) = scaled_norms(norm_inf_upper(&b, n, n), norm_rad(&b, n, n), t);
     let unbounded = |outs: &mut [&mut [Interval]]| {
         Ok(outs
             .iter_mut()
@@ -532,11 +532,12 @@ fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
         .clamp(s_point, (s_point + 40).min(MAX_SQUARINGS))
 }
 
-/// A floating-point estimate of `max_i sum_j rad(x_ij)`, only for choosing parameters.
-fn norm_rad(x: &[Interval], n: usize) -> f64 {
+/// A floating-point estimate of `max_i sum_j rad(x_ij)` for a column-major
+/// n x p matrix, only for choosing parameters.
+fn norm_rad(x: &[Interval], n: usize, p: usize) -> f64 {
     (0..n)
         .map(|i| {
-            (0..n)
+            (0..p)
                 .map(|j| 0.5 * (x[i + j * n].hi() - x[i + j * n].lo()))
                 .sum::<f64>()
         })

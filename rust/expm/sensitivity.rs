@@ -75,7 +75,7 @@ pub(crate) fn enclose_sensitivities(
     let (x, y, z) = (scaled(a, t), scaled(dirs, t), scaled(seconds, t));
     // Row norms of the block matrices' rows: [X Y_j] and [X Y_j Z_jk].
     let rows_norm = |parts: &[&[Interval]]| norm_inf_upper(&parts.concat(), n, parts.len() * n);
-    let rows_rad = |parts: &[&[Interval]]| norm_rad_rect(&parts.concat(), n, parts.len() * n);
+    let rows_rad = |parts: &[&[Interval]]| norm_rad(&parts.concat(), n, parts.len() * n);
     let norms = |x: &[Interval], y: &[Interval], z: &[Interval]| {
         let first: Vec<f64> = (0..d)
             .map(|j| rows_norm(&[x, &y[j * nn..][..nn]]))
@@ -92,7 +92,7 @@ pub(crate) fn enclose_sensitivities(
     };
     let (nx, nf, ns) = norms(&x, &y, &z);
     let mut norm = nx;
-    let mut rad = norm_rad(&x, n);
+    let mut rad = norm_rad(&x, n, n);
     for j in 0..d {
         norm = max(norm, nf[j]);
         rad = max(rad, rows_rad(&[&x, &y[j * nn..][..nn]]));
@@ -249,17 +249,6 @@ fn add_radius(m: &mut [Interval], rho: f64) {
     }
 }
 
-/// A floating-point estimate of the largest row sum of radii of an n x p matrix.
-fn norm_rad_rect(x: &[Interval], n: usize, p: usize) -> f64 {
-    (0..n)
-        .map(|i| {
-            (0..p)
-                .map(|j| 0.5 * (x[i + j * n].hi() - x[i + j * n].lo()))
-                .sum::<f64>()
-        })
-        .fold(0.0, max)
-}
-
 type Cross<'a> = Option<(&'a [Interval], &'a [Interval])>;
 
 /// The upper right block of the exact square of `[[e, f], [0, e]]`, plus
@@ -338,6 +327,7 @@ fn upper_right_square_scalar(e: &[Interval], f: &[Interval], cross: Cross<'_>, o
 mod tests {
     use super::super::enclose_into;
     use super::*;
+    use crate::matrix::tests::{exact_mul, q};
 
     /// Against the full 2n x 2n block exponential: both are enclosures, the
     /// structured one is computed the same way, so they nearly coincide.
@@ -402,26 +392,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    fn q(x: f64) -> num_rational::BigRational {
-        num_rational::BigRational::from_float(x).unwrap()
-    }
-
-    fn exact_mul(
-        a: Interval,
-        b: Interval,
-    ) -> (num_rational::BigRational, num_rational::BigRational) {
-        let c = [
-            q(a.lo()) * q(b.lo()),
-            q(a.lo()) * q(b.hi()),
-            q(a.hi()) * q(b.lo()),
-            q(a.hi()) * q(b.hi()),
-        ];
-        (
-            c.iter().min().unwrap().clone(),
-            c.iter().max().unwrap().clone(),
-        )
     }
 
     /// The lane and scalar kernels of the upper right block both contain the

@@ -183,7 +183,7 @@ macro_rules! small_sizes {
             }
         )*
 
-        /// Encloses `exp(A t)` for a column-major n x n `a` into `out` when n
+        /// Encloses `exp(A t)` for a column-major n x n `a` into `outs` when n
         /// is one of the sizes handled here and the method is Horner or
         /// scaling_squaring; `None` means the general path must run.
         pub(super) fn enclose(
