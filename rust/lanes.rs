@@ -29,7 +29,7 @@
 //! Callers check that and fall back to the scalar kernels otherwise.
 
 use crate::interval::Interval;
-use crate::policy::{down, max, min, up, Outward, Policy};
+use crate::policy::{down, max, min, up};
 
 type Lanes<const N: usize> = [f64; N];
 
@@ -54,6 +54,22 @@ fn mul<const N: usize>(
         hi[i] = max(max(p1, p2), max(p3, p4));
     }
     (lo, hi)
+}
+
+/// The bounds of `x^2` lane by lane, rounded to nearest: like a corner
+/// product, each is the nearest float to an exact bound, so a [`Sum`] covers
+/// its error in the same way.
+#[inline(always)]
+fn sqr<const N: usize>(lo: &Lanes<N>, hi: &Lanes<N>) -> (Lanes<N>, Lanes<N>) {
+    let mut slo = [0.0; N];
+    let mut shi = [0.0; N];
+    for i in 0..N {
+        let (l, h) = (lo[i].abs(), hi[i].abs());
+        let (small, big) = (min(l, h), max(l, h));
+        slo[i] = select(lo[i] < 0.0 && hi[i] > 0.0, 0.0, small * small);
+        shi[i] = big * big;
+    }
+    (slo, shi)
 }
 
 /// Lane-wise interval sum, rounded outward, into `acc`.
@@ -268,14 +284,13 @@ impl<const N: usize> LaneMatrix<N> {
         let (lo, hi) = (&self.lo, &self.hi);
         let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
         let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
+        let (sq_lo, sq_hi) = sqr(&dlo, &dhi);
         let mut out = *self;
         for j in 0..N {
             let mut diag = (dlo, dhi);
             add_into(&mut diag, &[lo[j][j]; N], &[hi[j][j]; N]);
             let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &diag.0, &diag.1);
-            // x_jj^2 is already rounded outward: as a term it only adds to the bound.
-            let sq = Outward::sqr(self.get(j, j));
-            (tlo[j], thi[j]) = (sq.lo(), sq.hi());
+            (tlo[j], thi[j]) = (sq_lo[j], sq_hi[j]);
             let mut acc = Sum::first(tlo, thi);
             for l in 0..N {
                 if l != j {

@@ -247,18 +247,18 @@ pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
 }
 }
 
-/// Lane kernels for the sizes that matter most, compiled with AVX2 when the CPU has it:
+/// Lane kernels for the sizes that matter most, compiled with AVX2 and FMA when the CPU has them:
 /// 2 to 8 for models, and 10 to 18 for the block matrices of the sensitivities
 /// (`[[A, dA], [0, A]]` of 4- to 9-state systems, used by python/ivexpm/tight.py).
 macro_rules! lane_kernels {
     ($($n:literal => $mul:ident, $sq:ident;)*) => {
         $(
-            cpu_dispatched! { "avx2",
+            cpu_dispatched! { ["avx2", "fma"],
                 fn $mul(a: &[Interval], b: &[Interval], out: &mut [Interval]) {
                     lanes::mul_into::<$n>(a, b, out)
                 }
             }
-            cpu_dispatched! { "avx2",
+            cpu_dispatched! { ["avx2", "fma"],
                 fn $sq(x: &[Interval], out: &mut [Interval]) {
                     lanes::square_into::<$n>(x, out)
                 }

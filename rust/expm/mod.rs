@@ -296,11 +296,25 @@ pub fn expm_batch_into(
     }
     check_times(times)?;
     let count = a.len() / nn;
+    let parallel = times.len() * count * n.pow(3) >= PARALLEL_WORK;
     let chains = if chains_apply(method, opts) {
         doubling_chains(times)
     } else {
         (0..times.len()).map(|k| vec![k]).collect()
     };
+    if chains.iter().all(|chain| chain.len() == 1) {
+        // One result per job, in the order of the chains: block `k * count + j`
+        // is (t_k, A_j) and needs no bookkeeping (nor an allocation per job).
+        let run = |(idx, block): (usize, &mut [Interval])| {
+            let (k, j) = (idx / count, idx % count);
+            enclose_into(&a[j * nn..][..nn], n, times[k], method, opts, &mut [block]).map(|p| p[0])
+        };
+        return if parallel {
+            out.par_chunks_mut(nn).with_min_len(4).enumerate().map(run).collect()
+        } else {
+            out.chunks_mut(nn).enumerate().map(run).collect()
+        };
+    }
     // Block k * count + j holds (t_k, A_j); each job is one matrix along one chain.
     let mut slots: Vec<Option<&mut [Interval]>> = out.chunks_mut(nn).map(Some).collect();
     type Job<'a> = (usize, Vec<usize>, Vec<&'a mut [Interval]>);
@@ -318,10 +332,10 @@ pub fn expm_batch_into(
         let a_j = &a[j * nn..][..nn];
         enclose_into(a_j, n, times[chain[0]], method, opts, &mut outs).map(|p| (j, chain, p))
     };
-    let done: Result<Vec<_>, Error> = if times.len() * count * n.pow(3) < PARALLEL_WORK {
-        jobs.into_iter().map(run).collect()
-    } else {
+    let done: Result<Vec<_>, Error> = if parallel {
         jobs.into_par_iter().with_min_len(4).map(run).collect()
+    } else {
+        jobs.into_iter().map(run).collect()
     };
     let mut params = vec![ExpmParams::default(); times.len() * count];
     for (j, chain, ps) in done? {
@@ -519,6 +533,7 @@ fn check_time(t: f64) -> Result<(), Error> {
 /// the §4 example). We square until the excess is below [`EXCESS`] or the
 /// rounding balance is reached, whichever comes first; a point matrix needs
 /// only `||X|| <= 1`. `squarings=` overrides this for the last digits.
+#[inline]
 fn auto_squarings(norm: f64, rad_norm: f64) -> u32 {
     let s_point = squarings_for(norm, SCALED_NORM);
     let wide = norm * rad_norm / (256.0 * f64::EPSILON);
@@ -545,6 +560,7 @@ fn norm_rad(x: &[Interval], n: usize, p: usize) -> f64 {
 }
 
 /// The smallest s with `norm / 2^s <= target`.
+#[inline]
 fn squarings_for(norm: f64, target: f64) -> u32 {
     let mut s = 0;
     let mut v = norm;
@@ -556,6 +572,7 @@ fn squarings_for(norm: f64, target: f64) -> u32 {
 }
 
 /// The smallest order whose remainder estimate meets the tolerance at the scaled norm.
+#[inline]
 fn order_for(scaled_norm: f64) -> Option<usize> {
     let mut k = (scaled_norm.ceil() as usize).saturating_sub(1);
     while k <= MAX_ORDER {
@@ -570,6 +587,7 @@ fn order_for(scaled_norm: f64) -> Option<usize> {
 /// Chooses (order, squarings) from `norm = ||A t||`, honouring overrides.
 /// `Ok(None)` means no finite bound exists (an infinite norm, or a scheme
 /// without scaling whose needed order exceeds [`MAX_ORDER`]).
+#[inline]
 fn choose(
     norm: f64,
     rad_norm: f64,

@@ -17,6 +17,8 @@ use crate::round;
 /// assert!(r > 0.5f64.powi(11) / 39916800.0 && r < 1e-10);
 /// assert!(remainder_bound(12.0, 10).is_none());
 /// ```
+// Inlined so that the FMA-compiled kernels use the hardware FMA in its steps.
+#[inline(always)]
 pub fn remainder_bound(n: f64, order: usize) -> Option<f64> {
     if n.is_nan() || n < 0.0 || !n.is_finite() {
         return None;
@@ -39,6 +41,7 @@ pub fn remainder_bound(n: f64, order: usize) -> Option<f64> {
 }
 
 /// The same bound in plain floating point, only for choosing parameters.
+#[inline(always)]
 pub(crate) fn remainder_estimate(n: f64, order: usize) -> f64 {
     let k2 = (order + 2) as f64;
     if n >= k2 {

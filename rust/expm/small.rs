@@ -176,7 +176,7 @@ fn norm_rad<const N: usize>(x: &LaneMatrix<N>) -> f64 {
 macro_rules! small_sizes {
     ($($n:literal => $name:ident),*) => {
         $(
-            cpu_dispatched! { "avx2",
+            cpu_dispatched! { ["avx2", "fma"],
                 fn $name(a: &[Interval], t: f64, method: Method, opts: Options, outs: &mut [&mut [Interval]]) -> Outcome {
                     enclose_n::<$n>(a, t, method, opts, outs)
                 }
