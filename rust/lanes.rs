@@ -10,7 +10,9 @@
 //! at the end, by an a-priori bound of all the errors. For the `m` terms
 //! `t_l` of a bound (each the nearest-rounded minimum or maximum of four
 //! corner products), the computed sum `S` and the computed sum `A` of the
-//! `|t_l|` satisfy
+//! `|t_l|` satisfy the bound below. The kernels sum `max(|lo_l|, |hi_l|)`
+//! instead, one sum for both bounds; rounded addition is monotone, so that
+//! sum is at least `A` for either bound and the bound still holds with it.
 //!
 //! ```text
 //! |sum_l exact_l - S| <= (gamma_{m-1} + u / (1 - u)) sum |t_l| + m eta / 2
@@ -104,16 +106,16 @@ const LIMIT: f64 = 1.0715086071862673e301;
 struct Sum<const N: usize> {
     lo: Lanes<N>,
     hi: Lanes<N>,
-    abs_lo: Lanes<N>,
-    abs_hi: Lanes<N>,
+    /// The sum of `max(|lo|, |hi|)` over the terms: one magnitude bounds the
+    /// errors of both bounds, for one operation per term fewer than two sums.
+    mag: Lanes<N>,
 }
 
 impl<const N: usize> Sum<N> {
     #[inline(always)]
     fn first(lo: Lanes<N>, hi: Lanes<N>) -> Self {
         Sum {
-            abs_lo: lo.map(f64::abs),
-            abs_hi: hi.map(f64::abs),
+            mag: std::array::from_fn(|i| max(lo[i].abs(), hi[i].abs())),
             lo,
             hi,
         }
@@ -124,8 +126,7 @@ impl<const N: usize> Sum<N> {
         for i in 0..N {
             self.lo[i] += lo[i];
             self.hi[i] += hi[i];
-            self.abs_lo[i] += lo[i].abs();
-            self.abs_hi[i] += hi[i].abs();
+            self.mag[i] += max(lo[i].abs(), hi[i].abs());
         }
     }
 
@@ -145,15 +146,11 @@ impl<const N: usize> Sum<N> {
         let mut lo = [0.0; N];
         let mut hi = [0.0; N];
         for i in 0..N {
-            let elo = c * self.abs_lo[i] + tiny;
-            let ehi = c * self.abs_hi[i] + tiny;
-            lo[i] = select(
-                self.abs_lo[i] <= LIMIT,
-                down(self.lo[i] - elo),
-                f64::NEG_INFINITY,
-            );
-            hi[i] = select(self.abs_hi[i] <= LIMIT, up(self.hi[i] + ehi), f64::INFINITY);
-            worst[i] = max(worst[i], max(self.abs_lo[i], self.abs_hi[i]));
+            let err = c * self.mag[i] + tiny;
+            let finite = self.mag[i] <= LIMIT;
+            lo[i] = select(finite, down(self.lo[i] - err), f64::NEG_INFINITY);
+            hi[i] = select(finite, up(self.hi[i] + err), f64::INFINITY);
+            worst[i] = max(worst[i], self.mag[i]);
         }
         (lo, hi)
     }

@@ -310,7 +310,11 @@ pub fn expm_batch_into(
             enclose_into(&a[j * nn..][..nn], n, times[k], method, opts, &mut [block]).map(|p| p[0])
         };
         return if parallel {
-            out.par_chunks_mut(nn).with_min_len(4).enumerate().map(run).collect()
+            out.par_chunks_mut(nn)
+                .with_min_len(4)
+                .enumerate()
+                .map(run)
+                .collect()
         } else {
             out.chunks_mut(nn).enumerate().map(run).collect()
         };
@@ -574,12 +578,29 @@ fn squarings_for(norm: f64, target: f64) -> u32 {
 /// The smallest order whose remainder estimate meets the tolerance at the scaled norm.
 #[inline]
 fn order_for(scaled_norm: f64) -> Option<usize> {
-    let mut k = (scaled_norm.ceil() as usize).saturating_sub(1);
-    while k <= MAX_ORDER {
-        if remainder_estimate(scaled_norm, k) <= TOLERANCE {
+    let first = (scaled_norm.ceil() as usize).saturating_sub(1);
+    if first > MAX_ORDER {
+        return None;
+    }
+    // remainder_estimate(n, k) = n^(k+1)/(k+1)! / (1 - n/(k+2)): the power
+    // term is carried from one k to the next, by the same products.
+    let mut power = 1.0;
+    for j in 1..=first + 1 {
+        power *= scaled_norm / j as f64;
+    }
+    for k in first..=MAX_ORDER {
+        if k > first {
+            power *= scaled_norm / (k + 1) as f64;
+        }
+        let k2 = (k + 2) as f64;
+        let estimate = if scaled_norm >= k2 {
+            f64::INFINITY
+        } else {
+            power / (1.0 - scaled_norm / k2)
+        };
+        if estimate <= TOLERANCE {
             return Some(k);
         }
-        k += 1;
     }
     None
 }
