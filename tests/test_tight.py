@@ -197,3 +197,71 @@ def test_sensitivities_name_bad_entries() -> None:
         )
     with pytest.raises(ValueError, match="t"):
         _core.expm_sensitivities(ok, ok, ok[:0], ok[:0], ok[:0], ok[:0], 2, np.array([np.inf]))
+
+
+def test_quadratic_min_bounds_the_exact_minimum() -> None:
+    """min of a x + b x^2 over |x| <= r, against the exact rational minimum."""
+    from fractions import Fraction
+
+    from ivexpm.tight import _quadratic_min
+
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=2000) * 10.0 ** rng.integers(-6, 6, 2000)
+    b = rng.normal(size=2000) * 10.0 ** rng.integers(-6, 6, 2000)
+    a[:50], b[50:100] = 0.0, 0.0
+    for r in (1e-3, 0.5, 3.0):
+        got = _quadratic_min(a, b, r)
+        for ak, bk, gk in zip(a, b, got):
+            A, B, R = Fraction(float(ak)), Fraction(float(bk)), Fraction(r)
+            candidates = [A * R + B * R * R, -A * R + B * R * R]
+            if B > 0 and abs(A) < 2 * B * R:
+                candidates.append(-A * A / (4 * B))
+            exact = min(candidates)
+            # The float result is within a few roundings of the exact minimum
+            # (the caller adds that margin), and never above it by more.
+            scale = abs(A) * R + abs(B) * R * R
+            assert abs(Fraction(float(gk)) - exact) <= Fraction(8 * 2**-53) * scale
+
+
+def test_face_quadratic_contains_sampled_increments() -> None:
+    """Every g . x + 1/2 x^T H x with g, H inside their enclosures and |x_j| <= r_j
+    lies inside the bounds, including at the vertices of the box."""
+    from fractions import Fraction
+
+    from ivexpm.tight import _face_quadratic, _pair_index
+
+    rng = np.random.default_rng(3)
+    d, k = 3, 40
+    free = np.array([0, 2])
+    r = np.array([0.3, 0.7, 1.5])
+    pairs = d * (d + 1) // 2
+    g_mid = rng.normal(size=(k, free.size, 1, 1))
+    g_rad = 0.1 * np.abs(rng.normal(size=g_mid.shape))
+    h_mid = rng.normal(size=(k, pairs, 1, 1))
+    h_rad = 0.5 * np.abs(rng.normal(size=h_mid.shape))
+    G = IntervalMatrix(g_mid - g_rad, g_mid + g_rad)
+    lower, upper = _face_quadratic(G, (h_mid - h_rad, h_mid + h_rad), free, r, d)
+    corners = list(itertools.product((-1.0, 1.0), repeat=free.size))
+    for _ in range(300):
+        x = np.zeros(d)
+        if rng.random() < 0.3:
+            x[free] = np.array(corners[rng.integers(len(corners))]) * r[free]
+        else:
+            x[free] = rng.uniform(-1, 1, free.size) * r[free]
+        g = g_mid + g_rad * rng.uniform(-1, 1, g_mid.shape)
+        h = h_mid + h_rad * rng.uniform(-1, 1, h_mid.shape)
+        for row in range(k):
+            # The increment in exact rational arithmetic, from the float samples.
+            X = {j: Fraction(float(x[j])) for j in free}
+            value = sum(Fraction(float(g[row, a, 0, 0])) * X[j] for a, j in enumerate(free))
+            for j in free:
+                for m in free:
+                    hjm = Fraction(float(h[row, _pair_index(j, m, d), 0, 0]))
+                    value += hjm * X[j] * X[m] / 2
+            assert Fraction(float(lower[row, 0, 0])) <= value <= Fraction(float(upper[row, 0, 0]))
+    # Never wider than the plain interval evaluation of the same form (up to its margin).
+    g_mag = np.abs(g_mid) + g_rad
+    h_mag = np.abs(h_mid) + h_rad
+    naive = sum(2 * g_mag[:, a] * r[j] for a, j in enumerate(free))
+    naive = naive + sum(h_mag[:, _pair_index(j, m, d)] * r[j] * r[m] for j in free for m in free)
+    assert (upper - lower <= naive * (1 + 1e-12)).all()

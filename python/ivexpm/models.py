@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ivexpm import _exact
 from ivexpm._core import Interval
-from ivexpm._monotone import Dual2, enclose
+from ivexpm._monotone import Dual, Dual2, enclose
 from ivexpm.matrix import IntervalMatrix
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
@@ -57,6 +57,21 @@ DEFAULTS: dict[str, float] = {
 
 # §6.1.2: relative half-widths of the uncertain box.
 PAPER_UNCERTAINTY = {"ks": 0.002, "kt": 0.004, "ms": 0.003, "mu": 0.001, "cp": 0.005}
+
+
+def _pick(
+    cells: Mapping[str, Any], part: Callable[[Any], Interval]
+) -> tuple[IntervalMatrix, IntervalMatrix]:
+    """(dA, dB2) from one part (a gradient or Hessian entry) of each model cell."""
+    dA = (np.zeros((4, 4)), np.zeros((4, 4)))
+    dB = (np.zeros((4, 1)), np.zeros((4, 1)))
+    for (i, j), key in _A_LAYOUT.items():
+        g = part(cells[key])
+        dA[0][i, j], dA[1][i, j] = g.lo, g.hi
+    for row, key in ((1, "b2_2"), (3, "b2_4")):
+        g = part(cells[key])
+        dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
+    return IntervalMatrix(*dA), IntervalMatrix(*dB)
 
 
 @dataclass(frozen=True)
@@ -266,6 +281,30 @@ class MacPherson:
 
         return StateSpace(IntervalMatrix(lo, hi), column("b1"), column("b2"), column("b3"))
 
+    def derivatives(
+        self, names: Sequence[str] | None = None
+    ) -> dict[str, tuple[IntervalMatrix, IntervalMatrix]]:
+        """First partial derivatives of (A, B2) over the box, by dual numbers:
+        the first part of :meth:`second_derivatives`, several times cheaper.
+
+        >>> d = MacPherson.paper_uncertain().derivatives(["ks"])
+        >>> dA, dB2 = d["ks"]
+        >>> bool(dA.lo[1, 2] > 0 > dA.hi[3, 2])   # column 2: the coupling entries move apart
+        True
+        """
+        names = list(self.uncertain) if names is None else list(names)
+        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        zero = Interval(0.0)
+        for k, name in enumerate(names):
+            unit = tuple(Interval(1.0) if j == k else zero for j in range(len(names)))
+            p[name] = Dual(p[name], unit)
+        cells = _entries(p, self._geometry)
+
+        def grad(k: int) -> Callable[[Any], Interval]:
+            return lambda x: x.grad[k] if isinstance(x, Dual) else zero
+
+        return {n: _pick(cells, grad(k)) for k, n in enumerate(names)}
+
     def second_derivatives(
         self, names: Sequence[str] | None = None
     ) -> tuple[
@@ -285,15 +324,7 @@ class MacPherson:
         cells = _entries(p, self._geometry)
 
         def pick(part: Callable[[Any], Interval]) -> tuple[IntervalMatrix, IntervalMatrix]:
-            dA = (np.zeros((4, 4)), np.zeros((4, 4)))
-            dB = (np.zeros((4, 1)), np.zeros((4, 1)))
-            for (i, j), key in _A_LAYOUT.items():
-                g = part(cells[key])
-                dA[0][i, j], dA[1][i, j] = g.lo, g.hi
-            for row, key in ((1, "b2_2"), (3, "b2_4")):
-                g = part(cells[key])
-                dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
-            return IntervalMatrix(*dA), IntervalMatrix(*dB)
+            return _pick(cells, part)
 
         zero = Interval(0.0)
 

@@ -224,6 +224,28 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
             mats.append(cache[k])
         return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
 
+    slope_cache: dict[tuple[float, ...], list[IntervalMatrix]] = {}
+
+    def derivatives_at(keys: NDArray[np.float64]) -> list[IntervalMatrix]:
+        per_key = []
+        for key in keys:
+            k = tuple(float(v) for v in key)
+            if k not in slope_cache:
+                values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
+                point = model.replace(**{n: float(v) for n, v in zip(names, values)})
+                slopes = point.derivatives(names)
+                slope_cache[k] = [
+                    augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
+                    for dA, dB in slopes.values()
+                ]
+            per_key.append(slope_cache[k])
+        return [
+            IntervalMatrix(
+                np.stack([m[j].lo for m in per_key]), np.stack([m[j].hi for m in per_key])
+            )
+            for j in range(len(names))
+        ]
+
     def split(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
         name = names[k]
         a, b, m = lows[k], highs[k], centre[k]
@@ -234,7 +256,14 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
 
     box_matrix = augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True)
     return tight.ParametricMatrix(
-        box_matrix, derivatives, radius, at, split, centre_derivatives, second_matrices
+        box_matrix,
+        derivatives,
+        radius,
+        at,
+        split,
+        centre_derivatives,
+        second_matrices,
+        derivatives_at,
     )
 
 

@@ -19,7 +19,10 @@ the envelope of plain scaling and squaring is 10^12 times the true hull after
    exponential at the face centre, plus a mean-value term
    sum_j g_j(box) [-r_j, r_j] over the parameters whose sign is not fixed.
    Where every sign is fixed, the bound is the vertex value: the exact hull,
-   up to rounding.
+   up to rounding. With second order, each face bound is also a Taylor
+   form about the face centre in its free parameters, with the gradient at
+   that centre (a point pass) and the Hessian over the box: each free
+   parameter's quadratic is bounded exactly, the cross terms by magnitude.
 
 4. **Second order** (optional): the Hessian over the box, from 3x3-block
    exponentials, tightens the gradients and gives a second Taylor bound.
@@ -73,6 +76,10 @@ class ParametricMatrix:
     # d2A/dp_j dp_l over the box for j <= l (missing pairs are zero).
     center_derivatives: Sequence[IntervalMatrix] | None = None
     second: dict[tuple[int, int], IntervalMatrix] | None = None
+    # dA/dp_j at the points coded as in ``at`` (optional): d thin enclosures,
+    # each (P, N, N). With the second derivatives, each face bound becomes a
+    # second-order form around the face centre (see _face_quadratic).
+    derivatives_at: Callable[[FloatArray], Sequence[IntervalMatrix]] | None = None
 
 
 def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
@@ -212,8 +219,14 @@ SECOND_ORDER_MAX = 6
 
 
 def default_splits(d: int) -> int:
-    """Bisection levels used when none are given: 6 for d <= 2, 1 up to d = 6, else 0."""
-    return 6 if d <= 2 else (1 if d <= 6 else 0)
+    """Bisection levels used when none are given: 6 for d <= 2, else 0.
+
+    With the face quadratics, one level on the paper's five-parameter box
+    moves the share of points within 1 % from 44 % to 46 % (transient) and
+    from 80 % to 83 % (harmonic), for 2.8x the time; benches/tightness.py
+    measures both.
+    """
+    return 6 if d <= 2 else 0
 
 
 def enclose(
@@ -304,13 +317,19 @@ def _enclose_once(
         return T @ (expm(_modal(T, Ti, M), ts) @ Ti_R)
 
     centre = point_response(A_c, times)
+    # The output's Hessian over the box where it was computed, (k, pairs, N, q);
+    # unbounded elsewhere, which makes the face quadratics there vacuous.
+    hess: tuple[FloatArray, FloatArray] | None = None
     if S is not None:
         rows = np.flatnonzero(((g_lo < 0) & (g_hi > 0)).any(axis=(1, 2, 3)))
         if rows.size:
             S_rows = IntervalMatrix(S.lo[rows], S.hi[rows])
             so = _second_order(family, T, Ti, Ti_R, S_rows, A_c, times[rows])
             if so is not None:
-                c_lo, c_hi, h_lo, h_hi = so
+                c_lo, c_hi, h_lo, h_hi, HS = so
+                shape = (times.size, len(pairs), *lo.shape[1:])
+                hess = (np.full(shape, -np.inf), np.full(shape, np.inf))
+                hess[0][rows], hess[1][rows] = HS.lo, HS.hi
                 g_lo[rows] = np.maximum(g_lo[rows], c_lo)
                 g_hi[rows] = np.minimum(g_hi[rows], c_hi)
                 lo[rows] = np.maximum(lo[rows], _down(centre.lo[rows] + h_lo))
@@ -333,11 +352,30 @@ def _enclose_once(
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
         mats = family.at(keys)  # (P, N, N)
+        slopes_at = family.derivatives_at
+        slopes = slopes_at(keys) if hess is not None and slopes_at is not None else None
         for u in range(keys.shape[0]):
             where = inverse == u
             rows = np.flatnonzero(where.any(axis=(1, 2)))
-            Y = point_response(mats[u], times[rows])  # (rows, N, q)
+            free_u = np.flatnonzero(keys[u] == 0)
             sel = where[rows]
+            if slopes is not None and hess is not None and free_u.size:
+                # The point exponential and its gradients at the face centre, in one pass.
+                M = _modal(T, Ti, mats[u])
+                Ds = [_modal(T, Ti, IntervalMatrix._trusted(s.lo[u], s.hi[u])) for s in slopes]
+                E_u, F_u, _ = sensitivities(M, [Ds[j] for j in free_u], times[rows])
+                Y = T @ (E_u @ Ti_R)
+                G = T @ (F_u @ Ti_R)  # (rows, free, N, q)
+                H = (hess[0][rows], hess[1][rows])
+                q_lo, q_hi = _face_quadratic(G, H, free_u, r, d)
+                if side == "lo":
+                    quad = _down(Y.lo + q_lo)
+                    lo[rows] = np.where(sel, np.maximum(lo[rows], quad), lo[rows])
+                else:
+                    quad = _up(Y.hi + q_hi)
+                    hi[rows] = np.where(sel, np.minimum(hi[rows], quad), hi[rows])
+            else:
+                Y = point_response(mats[u], times[rows])  # (rows, N, q)
             if side == "lo":
                 bound = _down(Y.lo - free_spread[rows])
                 cur = lo[rows]
@@ -358,14 +396,15 @@ def _second_order(
     S: IntervalMatrix,
     A_c: IntervalMatrix,
     times: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntervalMatrix] | None:
     """Second-order enclosures at ``times``, from the second derivatives ``S``
     of exp(B t) over the box in modal coordinates, (k, pairs, N, N) for the
     pairs j <= l in order, as :func:`sensitivities` gives them.
 
     Returns bounds of the gradient over the box, g_j(c) + sum_l H_jl(box)
-    [-r_l, r_l], shape (k, N, q, d), and of the Taylor form's increment
-    x(p) - x(c) in g(c) . delta + 1/2 delta^T H(box) delta, shape (k, N, q).
+    [-r_l, r_l], shape (k, N, q, d), of the Taylor form's increment
+    x(p) - x(c) in g(c) . delta + 1/2 delta^T H(box) delta, shape (k, N, q),
+    and the Hessian of the output over the box, (k, pairs, N, q).
 
     The mixed derivative d2/dp_j dp_l exp(B t) is the corner block of
     exp([[B, B_j, B_jl], [0, B, B_l], [0, 0, B]] t) plus that of
@@ -407,7 +446,67 @@ def _second_order(
             inc = inc + H[j, k] * Interval(-rr, rr)
     c_lo = np.stack([g.lo for g in grads], axis=-1)
     c_hi = np.stack([g.hi for g in grads], axis=-1)
-    return c_lo, c_hi, inc.lo, inc.hi
+    return c_lo, c_hi, inc.lo, inc.hi, HS
+
+
+def _pair_index(j: int, k: int, d: int) -> int:
+    """Where the pair (min(j, k), max(j, k)) sits in the order (0, 0), (0, 1), ..., (1, 1), ..."""
+    a, b = min(j, k), max(j, k)
+    return a * d - a * (a - 1) // 2 + (b - a)
+
+
+def _quadratic_min(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
+    """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding margin)."""
+    rr = r * r
+    ends = np.minimum(-a * r, a * r) + b * rr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
+        vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
+    return np.minimum(ends, vertex)
+
+
+def _face_quadratic(
+    G: IntervalMatrix,
+    H: tuple[FloatArray, FloatArray],
+    free: NDArray[np.intp],
+    r: FloatArray,
+    d: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Bounds of x(c_f + delta) - x(c_f) over the free parameters of a face.
+
+    By Taylor's theorem about the face centre c_f, the increment is
+    g . delta + 1/2 delta^T H(xi) delta with g the gradient at c_f (``G``,
+    (k, free, N, q)) and xi in the box, so H(xi) lies in the Hessian over the
+    box ``H`` ((k, pairs, N, q) bounds). Each free parameter's own terms
+    g_j x + 1/2 H_jj x^2 are bounded exactly over |x| <= r_j (a quadratic in
+    one variable, with the extreme g_j and H_jj), the cross terms by
+    |H_jl| r_j r_l. The float evaluation is widened by a margin that covers
+    its roundings. Returns (lower, upper), each (k, N, q).
+    """
+    h_lo, h_hi = H
+    u = np.finfo(float).eps
+    lower = np.zeros(G.lo.shape[:1] + G.lo.shape[2:])
+    upper = np.zeros_like(lower)
+    size = np.zeros_like(lower)
+    for a, j in enumerate(free):
+        rj = float(r[j])
+        jj = _pair_index(j, j, d)
+        b_lo, b_hi = 0.5 * h_lo[:, jj], 0.5 * h_hi[:, jj]
+        g_lo, g_hi = G.lo[:, a], G.hi[:, a]
+        lower += np.minimum(_quadratic_min(g_lo, b_lo, rj), _quadratic_min(g_hi, b_lo, rj))
+        upper -= np.minimum(_quadratic_min(-g_lo, -b_hi, rj), _quadratic_min(-g_hi, -b_hi, rj))
+        g_mag = np.maximum(np.abs(g_lo), np.abs(g_hi))
+        size += g_mag * rj + np.maximum(np.abs(b_lo), np.abs(b_hi)) * rj * rj
+        for m in free[a + 1 :]:
+            jm = _pair_index(j, int(m), d)
+            cross = np.maximum(np.abs(h_lo[:, jm]), np.abs(h_hi[:, jm])) * rj * float(r[m])
+            lower -= cross
+            upper += cross
+            size += cross
+    # Each term is a few roundings of numbers below `size`, and so is each sum
+    # (at most 3 d^2 terms): 8 u (1 + 3 d^2) size covers them all.
+    margin = 8.0 * u * (1.0 + 3.0 * d * d) * size + np.finfo(float).tiny
+    return lower - margin, upper + margin
 
 
 def _mean_value(
@@ -445,6 +544,23 @@ def _spread(
     return _up(total * (1.0 + 2.0 * d * np.finfo(float).eps))
 
 
+def _constant(
+    derivatives: Sequence[IntervalMatrix],
+) -> Callable[[FloatArray], Sequence[IntervalMatrix]]:
+    """``derivatives_at`` for a family that is affine in p: the same matrices everywhere."""
+
+    def derivatives_at(keys: FloatArray) -> Sequence[IntervalMatrix]:
+        P = len(keys)
+        return [
+            IntervalMatrix._trusted(
+                np.broadcast_to(D.lo, (P, *D.shape)), np.broadcast_to(D.hi, (P, *D.shape))
+            )
+            for D in derivatives
+        ]
+
+    return derivatives_at
+
+
 def entry_family(M: IntervalMatrix) -> ParametricMatrix:
     """An interval matrix as a family whose parameters are its entries of nonzero width."""
     lo, hi = M.lo, M.hi
@@ -474,7 +590,9 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
         return halves[0], halves[1]
 
     # Affine in its entries: the derivatives are constant, the second ones zero.
-    return ParametricMatrix(M, derivatives, radius, at, split, derivatives, {})
+    return ParametricMatrix(
+        M, derivatives, radius, at, split, derivatives, {}, _constant(derivatives)
+    )
 
 
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -539,4 +657,4 @@ def affine_family(
         left_hi[k], right_lo[k] = m, m
         return affine_family(a0, mats, a, left_hi), affine_family(a0, mats, right_lo, b)
 
-    return ParametricMatrix(box, terms_I, radius, at, split, terms_I, {})
+    return ParametricMatrix(box, terms_I, radius, at, split, terms_I, {}, _constant(terms_I))
