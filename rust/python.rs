@@ -11,7 +11,7 @@ use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
@@ -393,7 +393,7 @@ fn expm<'py>(
     hi: PyReadonlyArray1<'py, f64>,
     batch: usize,
     n: usize,
-    times: PyReadonlyArray1<'py, f64>,
+    times: Times<'py>,
     method: &str,
     shape: Vec<usize>,
     order: Option<usize>,
@@ -402,7 +402,10 @@ fn expm<'py>(
     let method: Method = method.parse()?;
     let lo = read(&lo, "lo")?;
     let hi = read(&hi, "hi")?;
-    let times = read(&times, "times")?.to_vec();
+    let times = match &times {
+        Times::One(t) => vec![t.value()],
+        Times::Many(a) => read(a, "times")?.to_vec(),
+    };
     if lo.len() != batch * n * n || hi.len() != lo.len() {
         return Err(PyValueError::new_err(
             "expm: array sizes do not match the shapes",
@@ -430,10 +433,25 @@ fn expm<'py>(
             .map_err(|e| PyValueError::new_err(format!("expm: {e}")))
     };
     Ok((
-        shaped(out_lo)?.into_pyarray(py),
-        shaped(out_hi)?.into_pyarray(py),
+        frozen(shaped(out_lo)?.into_pyarray(py)),
+        frozen(shaped(out_hi)?.into_pyarray(py)),
         info.into_pyarray(py),
     ))
+}
+
+/// The times of a call: one float (the common call, without building an
+/// array for it) or a 1-D float64 array.
+#[derive(FromPyObject)]
+enum Times<'py> {
+    One(Bound<'py, PyFloat>),
+    Many(PyReadonlyArray1<'py, f64>),
+}
+
+/// A new result array, made read-only as IntervalMatrix keeps its bounds,
+/// here rather than by a second call from Python.
+fn frozen<'py>(a: Bound<'py, PyArrayDyn<f64>>) -> Bound<'py, PyArrayDyn<f64>> {
+    let ro = a.readwrite().make_nonwriteable();
+    (*ro).clone()
 }
 
 /// Row-major (count, n, n) bounds to column-major intervals, named `what[k]` on error.

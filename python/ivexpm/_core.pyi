@@ -93,14 +93,14 @@ def expm(
     hi: NDArray[np.float64],
     batch: int,
     n: int,
-    times: NDArray[np.float64],
+    times: float | NDArray[np.float64],
     method: str,
     shape: list[int],
     order: int | None = None,
     squarings: int | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
-    """Lower and upper bounds shaped ``shape``, and flat (order, squarings,
-    bounded) per result."""
+    """Lower and upper bounds shaped ``shape`` (read-only arrays), and flat
+    (order, squarings, bounded) per result."""
 
 def expm_sensitivities(
     lo: NDArray[np.float64],

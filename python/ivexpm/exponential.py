@@ -142,10 +142,8 @@ def expm(
         lo = A._lo
         if lo.ndim == 2 and lo.shape[0] == lo.shape[1] != 0 and math.isfinite(t):
             n = lo.shape[0]
-            rlo, rhi, _ = _core.expm(
-                lo.ravel(), A._hi.ravel(), 1, n, np.array([t]), method, [n, n], None, None
-            )
-            return IntervalMatrix._trusted(rlo, rhi)
+            rlo, rhi, _ = _core.expm(lo.ravel(), A._hi.ravel(), 1, n, t, method, [n, n])
+            return IntervalMatrix._frozen(rlo, rhi)
     if not isinstance(method, str):
         raise TypeError(f"method must be a string, got {type(method).__name__}")
     if method not in METHODS and method != TIGHT:

@@ -73,6 +73,14 @@ class IntervalMatrix:
         return obj
 
     @classmethod
+    def _frozen(cls, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> IntervalMatrix:
+        """:meth:`_trusted` for arrays the core has already made read-only."""
+        obj = cls.__new__(cls)
+        obj._lo = lo
+        obj._hi = hi
+        return obj
+
+    @classmethod
     def from_midrad(cls, mid: ArrayLike, rad: ArrayLike) -> IntervalMatrix:
         """The enclosure ``[mid - rad, mid + rad]``, rounded outward.
 

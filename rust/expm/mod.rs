@@ -465,6 +465,9 @@ pub fn expm_sensitivities_into(
 /// `k h` (where `2 (k h) = (2k) h` holds exactly) half the times come almost
 /// free. Every time is in exactly one chain; zeros and repeats stand alone.
 fn doubling_chains(times: &[f64]) -> Vec<Vec<usize>> {
+    if times.len() <= 1 {
+        return (0..times.len()).map(|k| vec![k]).collect();
+    }
     let mut first: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
     for (i, &t) in times.iter().enumerate() {
         first.entry(t.to_bits()).or_insert(i);
