@@ -265,3 +265,36 @@ def test_face_quadratic_contains_sampled_increments() -> None:
     naive = sum(2 * g_mag[:, a] * r[j] for a, j in enumerate(free))
     naive = naive + sum(h_mag[:, _pair_index(j, m, d)] * r[j] * r[m] for j in free for m in free)
     assert (upper - lower <= naive * (1 + 1e-12)).all()
+
+
+def test_function_family_contains_30_digit_samples_and_names_bad_functions() -> None:
+    """A nonlinear user family, A(k, m) = [[0, 1], [-k/m, -1/m]], over a box."""
+    from ivexpm.tight import enclose, function_family
+
+    def f(p: list) -> list:
+        k, m = p
+        return [[0.0, 1.0], [-k / m, -1.0 / m]]
+
+    lo_p, hi_p = [3.8, 0.9], [4.2, 1.1]
+    fam = function_family(f, lo_p, hi_p)
+    times = np.array([0.5, 2.0, 6.0])
+    lo, hi = enclose(fam, times, np.eye(2))
+    rng = np.random.default_rng(8)
+    corners = list(itertools.product(*zip(lo_p, hi_p)))
+    for p in corners + [tuple(rng.uniform(lo_p, hi_p)) for _ in range(12)]:
+        k, m = (mpf(float(v)) for v in p)
+        with mp.workdps(40):
+            M = [[mpf(0), mpf(1)], [-k / m, -1 / m]]
+        for s, t in enumerate(times):
+            exact = expm_mp(M, float(t), digits=30)
+            for i, j in itertools.product(range(2), range(2)):
+                assert mpf(lo[s, i, j]) <= exact[i][j] <= mpf(hi[s, i, j])
+    # Loosely tight: no wider than the plain interval-matrix enclosure.
+    plain = expm(fam.box, times)
+    assert ((hi - lo) <= plain.wid * (1 + 1e-9)).all()
+    with pytest.raises(ValueError, match="square"):
+        function_family(lambda p: [[p[0], 1.0]], [0.0], [1.0])
+    with pytest.raises(TypeError, match="nested sequence"):
+        function_family(lambda p: p[0], [0.0], [1.0])
+    with pytest.raises(ValueError, match="lo <= hi"):
+        function_family(f, [4.2, 0.9], [3.8, 1.1])

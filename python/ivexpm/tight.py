@@ -38,12 +38,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core
 from ivexpm._core import Interval
+from ivexpm._monotone import Dual, Dual2
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 
@@ -599,6 +601,123 @@ def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatA
     """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
     n = M.shape[-1]
     return enclose(entry_family(M), times, np.eye(n))
+
+
+def function_family(
+    f: Callable[[Sequence[Any]], Any], lo: ArrayLike, hi: ArrayLike
+) -> ParametricMatrix:
+    """The family A(p) = f(p) for p in the box [lo, hi], from a user function.
+
+    ``f`` takes the d parameters and returns an (n, n) nested sequence (or
+    array) of entries. It may use ``+ - * /`` and constants only, so that it
+    runs on intervals and on the dual numbers that give its derivatives: the
+    box enclosure, the first and second derivatives over the box, and the
+    matrices and slopes at the box's vertices and face centres all come from
+    evaluating ``f`` itself, rigorously.
+
+    The damped oscillator with uncertain stiffness k and damping c:
+
+    >>> f = lambda p: [[0.0, 1.0], [-p[0], -p[1]]]
+    >>> fam = function_family(f, [3.9, 0.9], [4.1, 1.1])
+    >>> lo, hi = enclose(fam, np.array([1.0]), np.eye(2))
+    >>> E = expm(np.array([[0.0, 1.0], [-4.0, -1.0]]), 1.0).mid
+    >>> bool((lo[0] <= E).all() and (E <= hi[0]).all())
+    True
+    """
+    plo = np.asarray(lo, dtype=np.float64).reshape(-1)
+    phi = np.asarray(hi, dtype=np.float64).reshape(-1)
+    if plo.shape != phi.shape or plo.size == 0:
+        raise ValueError(
+            f"lo and hi need the same number of entries (> 0), got {plo.size} and {phi.size}"
+        )
+    if not (np.isfinite(plo).all() and np.isfinite(phi).all()) or (plo > phi).any():
+        raise ValueError("the box must be finite with lo <= hi")
+    d = plo.size
+    centre = 0.5 * (plo + phi)
+    radius = _up(np.maximum(phi - centre, centre - plo))
+    box_args = [Interval(float(a), float(b)) for a, b in zip(plo, phi)]
+    cells = _cells(f, box_args, "f(box)")
+    n = len(cells)
+
+    def as_matrix(values: list[list[Any]], part: Callable[[Any], Interval]) -> IntervalMatrix:
+        lo_m = np.empty((n, n))
+        hi_m = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                v = part(values[i][j])
+                lo_m[i, j], hi_m[i, j] = v.lo, v.hi
+        return IntervalMatrix(lo_m, hi_m)
+
+    zero = Interval(0.0)
+
+    def value(x: Any) -> Interval:
+        if isinstance(x, (Dual, Dual2)):
+            return x.value
+        return x if isinstance(x, Interval) else Interval(float(x))
+
+    def grad(k: int) -> Callable[[Any], Interval]:
+        return lambda x: x.grad[k] if isinstance(x, (Dual, Dual2)) else zero
+
+    def hess(j: int, k: int) -> Callable[[Any], Interval]:
+        return lambda x: x.hess[j][k] if isinstance(x, Dual2) else zero
+
+    # Derivatives over the box: hyper-dual numbers on f.
+    dual2 = _cells(f, [Dual2.variable(v, k, d) for k, v in enumerate(box_args)], "f")
+    box = as_matrix(cells, value)
+    derivatives = [as_matrix(dual2, grad(k)) for k in range(d)]
+    second = {(j, k): as_matrix(dual2, hess(j, k)) for j in range(d) for k in range(j, d)}
+    choices = np.stack([plo, centre, phi])
+
+    def points(key: FloatArray) -> list[Interval]:
+        return [Interval(float(choices[int(c) + 1, j])) for j, c in enumerate(key)]
+
+    def first_at(key: FloatArray) -> list[IntervalMatrix]:
+        unit = [tuple(Interval(1.0) if m == k else zero for m in range(d)) for k in range(d)]
+        duals = [Dual(v, unit[k]) for k, v in enumerate(points(key))]
+        values = _cells(f, duals, "f")
+        return [as_matrix(values, grad(k)) for k in range(d)]
+
+    def at(keys: FloatArray) -> IntervalMatrix:
+        mats = [as_matrix(_cells(f, points(key), "f"), value) for key in keys]
+        return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
+
+    def derivatives_at(keys: FloatArray) -> Sequence[IntervalMatrix]:
+        per_key = [first_at(key) for key in keys]
+        return [
+            IntervalMatrix(
+                np.stack([m[k].lo for m in per_key]), np.stack([m[k].hi for m in per_key])
+            )
+            for k in range(d)
+        ]
+
+    def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
+        left_hi, right_lo = phi.copy(), plo.copy()
+        left_hi[k] = right_lo[k] = centre[k]
+        return function_family(f, plo, left_hi), function_family(f, right_lo, phi)
+
+    return ParametricMatrix(
+        box,
+        derivatives,
+        radius,
+        at,
+        split,
+        first_at(np.zeros(d)),
+        second,
+        derivatives_at,
+    )
+
+
+def _cells(f: Callable[[Sequence[Any]], Any], args: Sequence[Any], what: str) -> list[list[Any]]:
+    """f(args) as a square list of lists, with a clear error otherwise."""
+    out = f(list(args))
+    try:
+        rows = [list(row) for row in out]
+    except TypeError:
+        raise TypeError(f"{what} must return an (n, n) nested sequence") from None
+    n = len(rows)
+    if n == 0 or any(len(row) != n for row in rows):
+        raise ValueError(f"{what} must return a square (n, n) matrix, got {n} rows")
+    return rows
 
 
 def affine_family(
