@@ -42,3 +42,11 @@ def test_overlay_and_width_ratio() -> None:
     envs = {k: simulate(m, T, x0=SNAP, method=k) for k in ("horner", "scaling_squaring")}
     fig = plot_width_ratio(envs, sample(m, T, x0=SNAP, n_random=3))
     assert len(fig.axes[0].lines) == 3  # two schemes and the 10x line
+
+
+def test_tube_is_drawn_as_a_second_band() -> None:
+    env = simulate(MacPherson.paper_uncertain(), T, x0=SNAP, tube=True)
+    fig = plot_envelope(env, states=["z_s"])
+    ax = [a for a in fig.axes if a.get_visible()]
+    assert len(ax[0].collections) == 2  # the envelope and the tube
+    assert "tube (between grid points)" in [t.get_text() for t in ax[0].get_legend().get_texts()]

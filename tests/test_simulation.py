@@ -290,3 +290,61 @@ def test_second_order_tight_envelope_contains_samples_and_is_tighter() -> None:
     smp = sample(m, t, x0=SNAP, n_random=100)
     assert first.contains(smp.trajectories) and second.contains(smp.trajectories)
     assert second.width[1:].sum() < 0.8 * first.width[1:].sum()
+
+
+# --- tubes: bounds between grid points ------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["tight", "scaling_squaring"])
+def test_tube_contains_30_digit_states_between_coarse_grid_points(method: str) -> None:
+    """An oscillator sampled 4 times per period: its peaks fall between grid points,
+    outside the point envelope, and inside the tube."""
+    A = IntervalMatrix([[0.0, 1.0], [-4.1, -0.22]], [[0.0, 1.0], [-3.9, -0.18]])
+    B = IntervalMatrix([[0.0], [0.0]])
+    t = np.linspace(0.0, 6.0, 13)  # steps of 0.5 s, a quarter of the period pi
+    env = simulate((A, B), t, x0=[1.0, 0.0], method=method, tube=True)
+    assert env.tube and env.segment_lo is not None and env.segment_hi is not None
+    assert env.segment_lo.shape == (12, 2)
+    rng = np.random.default_rng(4)
+    ks = [-4.1, -3.9, *rng.uniform(-4.1, -3.9, 2)]
+    cs = [-0.22, -0.18, *rng.uniform(-0.22, -0.18, 2)]
+    dense = np.sort(rng.uniform(0.0, 6.0, 40))
+    lo, hi = env.bounds_at(dense)
+    escaped = False
+    for k, c in zip(ks, cs):
+        M = [[0.0, 1.0], [float(k), float(c)]]
+        for s, tau in enumerate(dense):
+            x = expm_mp(M, float(tau), digits=30)
+            for i in range(2):
+                assert mpf(lo[s, i]) <= x[i][0] <= mpf(hi[s, i])
+                # The chord's envelope alone would miss some of these (a peak between points):
+                j = int(np.searchsorted(t, tau)) - 1
+                chord_lo = min(env.lo[j, i], env.lo[j + 1, i])
+                chord_hi = max(env.hi[j, i], env.hi[j + 1, i])
+                escaped |= not (mpf(chord_lo) <= x[i][0] <= mpf(chord_hi))
+    assert escaped  # the test exercises the correction
+    # Loosely tight: beyond the chord's hull, each side adds at most 1.6 times the
+    # interpolation bound (w h)^2 / 8 = 1/8 of the amplitude (1 for x, 2.05 for x').
+    chord = np.maximum(env.hi[:-1], env.hi[1:]) - np.minimum(env.lo[:-1], env.lo[1:])
+    ideal = 2 * 0.125 * np.array([1.0, 2.05])
+    assert ((env.segment_hi - env.segment_lo) - chord <= 1.6 * ideal).all()
+
+
+def test_tube_csv_and_bounds_at_errors(tmp_path: object) -> None:
+    A, B = IntervalMatrix([[-2.0]], [[-1.0]]), IntervalMatrix([[0.0]])
+    env = simulate((A, B), [0.0, 0.5, 1.0], x0=[1.0], tube=True)
+    path = f"{tmp_path}/tube.csv"
+    env.to_csv(path)
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["t", "x0_lo", "x0_hi", "x0_nominal", "x0_step_lo", "x0_step_hi"]
+    assert float(rows[1][4]) == env.segment_lo[0, 0] and rows[3][4:] == ["", ""]
+    # exp(-a t) on [0, 0.5] for a in [1, 2] lies in [e^-1, 1]
+    assert env.segment_lo[0, 0] <= math.exp(-1.0) and env.segment_hi[0, 0] >= 1.0
+    with pytest.raises(ValueError, match="must lie in"):
+        env.bounds_at([1.5])
+    points = simulate((A, B), [0.0, 0.5, 1.0], x0=[1.0])
+    assert not points.tube
+    points.bounds_at([0.5])  # grid times need no tube
+    with pytest.raises(ValueError, match="need a tube"):
+        points.bounds_at([0.25])

@@ -27,8 +27,11 @@ class Envelope:
     method : str
         The exponential scheme used.
     tube : bool
-        False: the bounds hold at the listed times only. (Bounds valid over
-        whole time intervals between grid points are not computed yet.)
+        True when the envelope also bounds every time between the grid
+        points (``simulate(..., tube=True)``); False when its bounds hold at
+        the listed times only.
+    segment_lo, segment_hi : ndarray, shape (k - 1, n), or None
+        For a tube: bounds of x_i(t) for all t in [t_k, t_k+1], row k.
     """
 
     times: NDArray[np.float64]
@@ -38,6 +41,8 @@ class Envelope:
     states: tuple[str, ...]
     method: str
     tube: bool = False
+    segment_lo: NDArray[np.float64] | None = None
+    segment_hi: NDArray[np.float64] | None = None
 
     @property
     def width(self) -> NDArray[np.float64]:
@@ -55,6 +60,37 @@ class Envelope:
             raise ValueError(f"unknown state {name!r}; expected one of {', '.join(self.states)}")
         i = self.states.index(name)
         return self.lo[:, i], self.hi[:, i]
+
+    def bounds_at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Bounds (lo, hi), shape (..., n), valid at any times ``t`` in the grid's
+        range: the point bounds at grid times, else the bounds of the step
+        that holds ``t``. Only a tube has bounds between grid points.
+
+        >>> import numpy as np
+        >>> env = Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.ones((2, 1)),
+        ...                np.full((2, 1), 0.5), ("x",), "tight", True,
+        ...                np.array([[-0.1]]), np.array([[1.1]]))
+        >>> lo, hi = env.bounds_at([0.0, 0.5])
+        >>> lo[:, 0].tolist(), hi[:, 0].tolist()
+        ([0.0, -0.1], [1.0, 1.1])
+        """
+        ts = np.asarray(t, dtype=np.float64)
+        if not ((ts >= self.times[0]) & (ts <= self.times[-1])).all():
+            raise ValueError(
+                f"t must lie in [{self.times[0]:g}, {self.times[-1]:g}], the envelope's range"
+            )
+        k = np.clip(np.searchsorted(self.times, ts, side="right") - 1, 0, len(self.times) - 1)
+        on_grid = self.times[k] == ts
+        if not on_grid.all() and (self.segment_lo is None or self.segment_hi is None):
+            raise ValueError("bounds between grid times need a tube: simulate(..., tube=True)")
+        lo = self.lo[k].copy()
+        hi = self.hi[k].copy()
+        if not on_grid.all():
+            assert self.segment_lo is not None and self.segment_hi is not None
+            step = np.minimum(k, len(self.times) - 2)
+            lo[~on_grid] = self.segment_lo[step[~on_grid]]
+            hi[~on_grid] = self.segment_hi[step[~on_grid]]
+        return lo, hi
 
     def outside(self, trajectories: ArrayLike) -> NDArray[np.bool_]:
         """Where trajectories of shape (..., k, n) leave the envelope, elementwise."""
@@ -78,22 +114,37 @@ class Envelope:
         return not bool(self.outside(trajectories).any())
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
-        """Writes one row per time: t, then lo, hi and nominal for each state."""
+        """Writes one row per time: t, then lo, hi and nominal for each state.
+
+        A tube adds ``<state>_step_lo`` and ``<state>_step_hi``: the bounds
+        from this row's time to the next (empty on the last row).
+        """
+        seg = (
+            (self.segment_lo, self.segment_hi)
+            if self.segment_lo is not None and self.segment_hi is not None
+            else None
+        )
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             header = ["t"]
             for s in self.states:
                 header += [f"{s}_lo", f"{s}_hi", f"{s}_nominal"]
+                if seg is not None:
+                    header += [f"{s}_step_lo", f"{s}_step_hi"]
             w.writerow(header)
             for k, t in enumerate(self.times):
                 row: list[Any] = [repr(float(t))]
                 for i in range(len(self.states)):
                     row += [repr(float(v)) for v in (self.lo[k, i], self.hi[k, i])]
                     row.append(repr(float(self.nominal[k, i])))
+                    if seg is not None:
+                        last = k == len(self.times) - 1
+                        row += ["", ""] if last else [repr(float(b[k, i])) for b in seg]
                 w.writerow(row)
 
     def __repr__(self) -> str:
         return (
             f"Envelope({len(self.times)} times in [{self.times[0]:g}, {self.times[-1]:g}],"
-            f" states={self.states}, method={self.method!r}, bounded={self.bounded})"
+            f" states={self.states}, method={self.method!r}, bounded={self.bounded},"
+            f" tube={self.tube})"
         )

@@ -92,6 +92,18 @@ def plot_envelope(
             linewidth=0,
             label=label or f"envelope ({envelope.method})",
         )
+        if envelope.segment_lo is not None and envelope.segment_hi is not None:
+            # A tube: each step's bounds as a flat band over that step.
+            edges = np.repeat(envelope.times, 2)[1:-1]
+            ax.fill_between(
+                edges,
+                np.clip(np.repeat(envelope.segment_lo[:, i], 2), ylo - _CLIP * span, yhi),
+                np.clip(np.repeat(envelope.segment_hi[:, i], 2), ylo, yhi + _CLIP * span),
+                color=color,
+                alpha=0.12,
+                linewidth=0,
+                label="tube (between grid points)",
+            )
         if samples is not None:
             for k, traj in enumerate(samples.trajectories[:max_samples, :, i]):
                 ax.plot(

@@ -22,6 +22,7 @@ from ivexpm.exponential import METHODS, Method, expm
 from ivexpm.inputs import Input, augment
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
+from ivexpm.tube import segments
 
 System = Union[MacPherson, tuple[Any, Any]]
 
@@ -89,6 +90,7 @@ def simulate(
     road: Input | None = None,
     method: str | None = None,
     second_order: bool | None = None,
+    tube: bool = False,
     progress: bool = False,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
@@ -115,6 +117,9 @@ def simulate(
         envelope where monotonicity cannot be certified, at d(d+1)/2 more
         block kernels per squaring for d uncertain parameters. Default: on
         for d <= 6 (see the README for the measured trade-off).
+    tube : bool
+        Also bound every time between grid points (see :mod:`ivexpm.tube`):
+        the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -152,18 +157,24 @@ def simulate(
     def response(M: IntervalMatrix, ts: NDArray[np.float64], how: str) -> IntervalMatrix:
         return expm(M, ts, method=cast(Method, how)) @ x_aug
 
-    lo = np.empty((t.size, n))
-    hi = np.empty((t.size, n))
+    N = x_aug.size
+    lo = np.empty((t.size, N))  # every augmented state: a tube needs the inputs' too
+    hi = np.empty((t.size, N))
     family = parametric_family(system, road) if method == "tight" else None
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:
             ylo, yhi = tight.enclose(family, t[sl], x_aug[:, None], second_order=second_order)
-            lo[sl], hi[sl] = ylo[:, :n, 0], yhi[:, :n, 0]
+            lo[sl], hi[sl] = ylo[:, :, 0], yhi[:, :, 0]
         else:
             X = response(A_aug, t[sl], method)
-            lo[sl], hi[sl] = X.lo[:, :n], X.hi[:, :n]
+            lo[sl], hi[sl] = X.lo, X.hi
     nominal = response(A_nom_aug, t, "scaling_squaring").mid[:, :n]
-    return Envelope(t, lo, hi, nominal, states, method)
+    if not tube:
+        return Envelope(t, lo[:, :n], hi[:, :n], nominal, states, method)
+    seg_lo, seg_hi = segments(A_aug, t, lo, hi)
+    return Envelope(
+        t, lo[:, :n], hi[:, :n], nominal, states, method, True, seg_lo[:, :n], seg_hi[:, :n]
+    )
 
 
 def parametric_family(system: System, road: Input | None) -> tight.ParametricMatrix:
