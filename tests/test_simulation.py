@@ -255,6 +255,7 @@ def test_default_grid_and_progress_bar() -> None:
         ({"x0": [0.1, 0.0]}, "x0 must have shape \\(4,\\)"),
         ({"x0": [0.1, 0.0, math.nan, 0.0]}, "x0\\[2\\] is not finite"),
         ({"method": "pade"}, "unknown method 'pade'"),
+        ({"splits": -1}, "splits must be non-negative"),
     ],
 )
 def test_bad_simulation_arguments(kwargs: dict, match: str) -> None:
@@ -271,6 +272,8 @@ def test_bad_systems() -> None:
         simulate((np.ones((2, 3)), np.ones((2, 1))))
     with pytest.raises(TypeError, match="method must be"):
         simulate(MacPherson.paper(), method=3)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="splits must be"):
+        simulate(MacPherson.paper(), splits=1.5)  # type: ignore[arg-type]
 
 
 def test_bad_inputs() -> None:

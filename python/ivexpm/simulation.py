@@ -90,6 +90,7 @@ def simulate(
     road: Input | None = None,
     method: str | None = None,
     second_order: bool | None = None,
+    splits: int | None = None,
     tube: bool = False,
     progress: bool = False,
 ) -> Envelope:
@@ -117,6 +118,10 @@ def simulate(
         envelope where monotonicity cannot be certified, at d(d+1)/2 more
         block kernels per squaring for d uncertain parameters. Default: on
         for d <= 6 (see the README for the measured trade-off).
+    splits : int, optional
+        For ``method="tight"``: levels of bisection of the parameter box where
+        parameters of unknown sign still weigh on a bound. Default:
+        :func:`ivexpm.tight.default_splits` (6 for up to 2 parameters, else 0).
     tube : bool
         Also bound every time between grid points (see :mod:`ivexpm.tube`):
         the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
@@ -141,6 +146,12 @@ def simulate(
         known = ", ".join(SIMULATION_METHODS)
         raise ValueError(f"unknown method {method!r}; expected one of {known}")
     t = check_times(times)
+    if splits is not None and (isinstance(splits, bool) or not isinstance(splits, int)):
+        raise TypeError(
+            f"splits must be a non-negative integer or None, got {type(splits).__name__}"
+        )
+    if splits is not None and splits < 0:
+        raise ValueError(f"splits must be non-negative, got {splits}")
     A, B, A_nom, B_nom, states = system_matrices(system)
     n = A.shape[0]
     x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
@@ -163,7 +174,9 @@ def simulate(
     family = parametric_family(system, road) if method == "tight" else None
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:
-            ylo, yhi = tight.enclose(family, t[sl], x_aug[:, None], second_order=second_order)
+            ylo, yhi = tight.enclose(
+                family, t[sl], x_aug[:, None], splits=splits, second_order=second_order
+            )
             lo[sl], hi[sl] = ylo[:, :, 0], yhi[:, :, 0]
         else:
             X = response(A_aug, t[sl], method)
