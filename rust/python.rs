@@ -11,10 +11,11 @@ use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
+use rayon::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 impl From<Error> for PyErr {
@@ -411,19 +412,23 @@ fn expm<'py>(
             "expm: array sizes do not match the shapes",
         ));
     }
-    let entries = column_major(lo, hi, n, "A")?;
     let nn = n * n;
     let opts = Options { order, squarings };
     let total = batch * times.len();
-    let mut out = vec![Interval::ZERO; total * nn];
-    let params =
-        py.detach(|| guarded(|| expm_batch_into(&entries, n, &times, method, opts, &mut out)))?;
     if shape.iter().product::<usize>() != total * nn {
         return Err(PyValueError::new_err(
             "expm: shape does not match the results",
         ));
     }
-    let (out_lo, out_hi) = row_major(&out, n);
+    // The layout conversions run without the GIL too: for a large batch they
+    // are a fifth of the work.
+    let (out_lo, out_hi, params) = py.detach(|| -> PyResult<_> {
+        let entries = column_major(lo, hi, n, "A")?;
+        let mut out = vec![Interval::ZERO; total * nn];
+        let params = guarded(|| expm_batch_into(&entries, n, &times, method, opts, &mut out))?;
+        let (out_lo, out_hi) = row_major(&out, n);
+        Ok((out_lo, out_hi, params))
+    })?;
     let info: Vec<u64> = params
         .iter()
         .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])
@@ -450,11 +455,23 @@ enum Times<'py> {
 /// A new result array, made read-only as IntervalMatrix keeps its bounds,
 /// here rather than by a second call from Python.
 fn frozen<'py>(a: Bound<'py, PyArrayDyn<f64>>) -> Bound<'py, PyArrayDyn<f64>> {
-    let ro = a.readwrite().make_nonwriteable();
-    (*ro).clone()
+    // SAFETY: `a` was created by the caller a moment ago and nothing borrows
+    // it, so clearing its WRITEABLE flag is what `ndarray.setflags(write=False)`
+    // would do. (`readwrite().make_nonwriteable()` does the same through the
+    // borrow checker, at a microsecond per array.)
+    unsafe {
+        (*numpy::npyffi::_PyArray_GET_ITEM_DATA(a.as_array_ptr())).flags &=
+            !numpy::npyffi::NPY_ARRAY_WRITEABLE;
+    }
+    a
 }
 
-/// Row-major (count, n, n) bounds to column-major intervals, named `what[k]` on error.
+/// Above this many entries the layout conversions run in parallel (about
+/// 0.4 us per 4 x 4 matrix on one thread, a fifth of its exponential).
+const PARALLEL_ENTRIES: usize = 1 << 14;
+
+/// Row-major (count, n, n) bounds to column-major intervals, named `what[k]` on error
+/// (the first bad entry, scanning each matrix by columns).
 fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<Interval>> {
     let nn = n * n;
     if n == 0 || lo.len() != hi.len() || !lo.len().is_multiple_of(nn) {
@@ -464,30 +481,50 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
             hi.len()
         )));
     }
-    let mut out = Vec::with_capacity(lo.len());
-    for b in 0..lo.len() / nn {
+    let mut out = vec![Interval::ZERO; lo.len()];
+    let convert = |(b, block): (usize, &mut [Interval])| -> PyResult<()> {
         for j in 0..n {
             for i in 0..n {
                 let k = b * nn + i * n + j;
-                out.push(Interval::checked_with(lo[k], hi[k], || {
-                    format!("{what}[{k}]")
-                })?);
+                block[i + j * n] = Interval::checked_with(lo[k], hi[k], || format!("{what}[{k}]"))?;
             }
         }
+        Ok(())
+    };
+    if lo.len() >= PARALLEL_ENTRIES {
+        let checked: Vec<PyResult<()>> = out.par_chunks_mut(nn).enumerate().map(convert).collect();
+        checked.into_iter().collect::<PyResult<()>>()?; // the first error, in matrix order
+    } else {
+        out.chunks_mut(nn).enumerate().try_for_each(convert)?;
     }
     Ok(out)
 }
 
 /// Column-major n x n blocks back to row-major bounds.
 fn row_major(v: &[Interval], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let (mut lo, mut hi) = (Vec::with_capacity(v.len()), Vec::with_capacity(v.len()));
-    for block in v.chunks(n * n) {
+    let nn = n * n;
+    let (mut lo, mut hi) = (vec![0.0; v.len()], vec![0.0; v.len()]);
+    let convert = |((lo_b, hi_b), block): ((&mut [f64], &mut [f64]), &[Interval])| {
         for i in 0..n {
             for j in 0..n {
-                lo.push(block[i + j * n].lo());
-                hi.push(block[i + j * n].hi());
+                lo_b[i * n + j] = block[i + j * n].lo();
+                hi_b[i * n + j] = block[i + j * n].hi();
             }
         }
+    };
+    if nn == 0 {
+        return (lo, hi);
+    }
+    if v.len() >= PARALLEL_ENTRIES {
+        lo.par_chunks_mut(nn)
+            .zip(hi.par_chunks_mut(nn))
+            .zip(v.par_chunks(nn))
+            .for_each(convert);
+    } else {
+        lo.chunks_mut(nn)
+            .zip(hi.chunks_mut(nn))
+            .zip(v.chunks(nn))
+            .for_each(convert);
     }
     (lo, hi)
 }
