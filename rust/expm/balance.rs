@@ -50,7 +50,13 @@ pub(crate) fn balance_into(mag: impl Fn(usize, usize) -> f64, e: &mut [i32]) {
                 continue;
             }
             // Scaling d_i by 2^k multiplies the column by 2^k and divides the row.
-            let k = ((r / c).log2() / 2.0).round() as i32;
+            // k = round(log2(r / c) / 2) is 0 exactly when 1/2 < r / c < 2, the
+            // common case, which needs no logarithm.
+            let ratio = r / c;
+            if ratio > 0.5 && ratio < 2.0 {
+                continue;
+            }
+            let k = (ratio.log2() / 2.0).round() as i32;
             if k != 0 && (r * exp2i(-k) + c * exp2i(k)) < 0.95 * (r + c) {
                 e[i] += k;
                 changed = true;
