@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 
 import numpy as np
@@ -351,3 +352,44 @@ def test_tube_csv_and_bounds_at_errors(tmp_path: object) -> None:
     points.bounds_at([0.5])  # grid times need no tube
     with pytest.raises(ValueError, match="need a tube"):
         points.bounds_at([0.25])
+
+
+def test_user_family_simulates_with_and_without_a_road() -> None:
+    """simulate(family) and simulate((family, B), road=...) for A(k, m) = [[0, 1], [-k/m, -1/m]]:
+    30-digit states at sampled parameters lie inside, and the tight envelope is no wider
+    than scaling and squaring on the hull of A."""
+    from ivexpm.inputs import augment
+    from ivexpm.tight import function_family
+
+    def f(p: list) -> list:
+        k, m = p
+        return [[0.0, 1.0], [-k / m, -1.0 / m]]
+
+    lo_p, hi_p = [3.8, 0.9], [4.2, 1.1]
+    fam = function_family(f, lo_p, hi_p)
+    t = np.array([0.0, 0.7, 2.5, 6.0])
+    B = [0.0, 1.0]
+    rng = np.random.default_rng(12)
+    params = list(itertools.product(*zip(lo_p, hi_p))) + [tuple(rng.uniform(lo_p, hi_p))]
+    for road, x0 in ((None, [1.0, -0.5]), (Step(0.8), [0.0, 0.0]), (Sine(0.5, 2.0), [0.1, 0.0])):
+        system = fam if road is None else (fam, B)
+        env = simulate(system, t, x0=x0, road=road)
+        plain = simulate(system, t, x0=x0, road=road, method="scaling_squaring")
+        assert env.states == ("x0", "x1")
+        assert (env.width <= plain.width * (1 + 1e-9)).all()
+        for k, m in params:
+            # The augmented structure (B, the road's W) from floats, then the exact
+            # A(k, m) block in 40-digit arithmetic: the oracle is the family itself.
+            A0 = np.zeros((2, 2))
+            b = np.array([[0.0], [1.0]])
+            lo, _, xa = augment(A0, A0, b, b, np.array(x0), road)
+            with mp.workdps(40):
+                M = [[mpf(float(v)) for v in row] for row in np.asarray(lo)]
+                M[0][1] = mpf(1)
+                M[1][0] = -mpf(float(k)) / mpf(float(m))
+                M[1][1] = -1 / mpf(float(m))
+            for s, tau in enumerate(t):
+                E = expm_mp(M, float(tau), digits=30)
+                for i in range(2):
+                    x = sum(E[i][j] * mpf(float(xa[j])) for j in range(len(xa)))
+                    assert mpf(env.lo[s, i]) <= x <= mpf(env.hi[s, i])

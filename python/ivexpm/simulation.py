@@ -24,7 +24,7 @@ from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
 from ivexpm.tube import segments
 
-System = Union[MacPherson, tuple[Any, Any]]
+System = Union[MacPherson, tight.ParametricMatrix, tuple[Any, Any]]
 
 # `method=None` uses the dependency-aware method (ivexpm.tight); the paper's
 # schemes stay selectable by name.
@@ -60,11 +60,18 @@ def check_times(times: ArrayLike | None) -> NDArray[np.float64]:
 def system_matrices(
     system: System,
 ) -> tuple[IntervalMatrix, IntervalMatrix, IntervalMatrix, IntervalMatrix, tuple[str, ...]]:
-    """(A, B, nominal A, nominal B, state names) of a model or an (A, B) pair."""
+    """(A, B, nominal A, nominal B, state names) of a model, a family or an (A, B) pair."""
     if isinstance(system, MacPherson):
         ss = system.state_space()
         nom = system.nominal.state_space()
         return ss.A, ss.B2, nom.A, nom.B2, ss.states
+    family, B_in = _family_and_input(system)
+    if family is not None:
+        n = family.box.shape[-1]
+        B = IntervalMatrix(np.zeros((n, 1))) if B_in is None else _input_matrix(B_in, n)
+        A_c = family.at(np.zeros((1, np.size(family.radius))))[0]
+        states = tuple(f"x{i}" for i in range(n))
+        return family.box, B, IntervalMatrix(A_c.mid), IntervalMatrix(B.mid), states
     if isinstance(system, tuple) and len(system) == 2:
         A = _as_matrix(system[0], "A")
         B = _as_matrix(system[1], "B")
@@ -78,8 +85,28 @@ def system_matrices(
         states = tuple(f"x{i}" for i in range(n))
         return A, B, IntervalMatrix(A.mid), IntervalMatrix(B.mid), states
     raise TypeError(
-        f"system must be a MacPherson model or an (A, B) pair, got {type(system).__name__}"
+        "system must be a MacPherson model, an (A, B) pair, or a tight.ParametricMatrix"
+        f" (optionally with B), got {type(system).__name__}"
     )
+
+
+def _family_and_input(system: Any) -> tuple[tight.ParametricMatrix | None, Any]:
+    """(family, B or None) when ``system`` is a family A(p) or a (family, B) pair."""
+    if isinstance(system, tight.ParametricMatrix):
+        return system, None
+    if isinstance(system, tuple) and len(system) == 2:
+        if isinstance(system[0], tight.ParametricMatrix):
+            return system[0], system[1]
+    return None, None
+
+
+def _input_matrix(B_in: Any, n: int) -> IntervalMatrix:
+    B = _as_matrix(B_in, "B")
+    if B.ndim == 1:
+        B = IntervalMatrix(B.lo[:, None], B.hi[:, None])
+    if B.shape != (n, 1):
+        raise ValueError(f"B must have shape ({n}, 1), got {B.shape}")
+    return B
 
 
 def simulate(
@@ -98,9 +125,11 @@ def simulate(
 
     Parameters
     ----------
-    system : MacPherson or (A, B)
-        A model, or interval matrices A (n, n) and B (n, 1) of x' = A x + B u.
-        For a MacPherson model the input is the road z_r (B2).
+    system : MacPherson, (A, B), ParametricMatrix or (ParametricMatrix, B)
+        A model, or interval matrices A (n, n) and B (n, 1) of x' = A x + B u,
+        or a family A(p) such as :func:`ivexpm.tight.function_family` builds
+        (with a constant B when there is a road). For a MacPherson model the
+        input is the road z_r (B2).
     times : 1-D array_like, optional
         Non-negative, strictly increasing. Default: 0 to 10 s, 1001 points.
     x0 : array_like, shape (n,), optional
@@ -198,9 +227,55 @@ def parametric_family(system: System, road: Input | None) -> tight.ParametricMat
     """
     if isinstance(system, MacPherson):
         return _model_family(system, road)
+    family, _ = _family_and_input(system)
+    if family is not None:
+        _, B, _, _, _ = system_matrices(system)
+        return family if road is None else _augmented_family(family, B, road)
     A, B, _, _, _ = system_matrices(system)
     lo, hi, _ = augment(A.lo, A.hi, B.lo, B.hi, np.zeros(A.shape[0]), road)
     return tight.entry_family(IntervalMatrix(lo, hi))
+
+
+def _augmented_family(
+    family: tight.ParametricMatrix, B: IntervalMatrix, road: Input
+) -> tight.ParametricMatrix:
+    """A user family with the road's states appended: [[A(p), B w], [0, W]].
+
+    B and the road's dynamics W do not depend on p, so every derivative gets
+    zero blocks there.
+    """
+    n = family.box.shape[-1]
+    zero_b = np.zeros((n, 1))
+
+    def pad(M: IntervalMatrix, constant: bool) -> IntervalMatrix:
+        b_lo, b_hi = (B.lo, B.hi) if constant else (zero_b, zero_b)
+        lo, hi, _ = augment(M.lo, M.hi, b_lo, b_hi, np.zeros(n), road)
+        lo, hi = np.array(lo), np.array(hi)
+        if not constant:
+            lo[..., n:, n:] = 0.0
+            hi[..., n:, n:] = 0.0
+        return IntervalMatrix(lo, hi)
+
+    slopes_at = family.derivatives_at
+    split = family.split
+
+    def halves(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
+        assert split is not None
+        left, right = split(k)
+        return _augmented_family(left, B, road), _augmented_family(right, B, road)
+
+    return tight.ParametricMatrix(
+        pad(family.box, True),
+        [pad(D, False) for D in family.derivatives],
+        family.radius,
+        lambda keys: pad(family.at(keys), True),
+        None if split is None else halves,
+        None
+        if family.center_derivatives is None
+        else [pad(D, False) for D in family.center_derivatives],
+        None if family.second is None else {k: pad(v, False) for k, v in family.second.items()},
+        None if slopes_at is None else lambda keys: [pad(D, False) for D in slopes_at(keys)],
+    )
 
 
 def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatrix:
