@@ -298,3 +298,70 @@ def test_function_family_contains_30_digit_samples_and_names_bad_functions() -> 
         function_family(lambda p: p[0], [0.0], [1.0])
     with pytest.raises(ValueError, match="lo <= hi"):
         function_family(f, [4.2, 0.9], [3.8, 1.1])
+
+
+def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
+    """exp(A(p) t) X0 - Q(p - c) lies within R for sampled p (the oracle at 30 digits),
+    and the face bounds hold at the faces' points."""
+    from ivexpm import taylor_model
+    from ivexpm.tight import function_family
+
+    def f(p: list) -> list:
+        k, m = p
+        return [[0.0, 1.0], [-k / m, -1.0 / m]]
+
+    lo_p, hi_p = np.array([3.8, 0.9]), np.array([4.2, 1.1])
+    fam = function_family(f, lo_p, hi_p)
+    assert fam.center_derivatives is not None and fam.second is not None and fam.ends
+    A_c = fam.at(np.zeros((1, 2)))[0]
+    times = np.array([0.3, 0.6, 1.2, 3.0, 3.1])
+    X0 = np.array([[1.0, 0.0], [-0.5, 1.0]])
+    resp = taylor_model.response(
+        (A_c.lo, A_c.hi),
+        [(D.lo, D.hi) for D in fam.center_derivatives],
+        {k: (v.lo, v.hi) for k, v in fam.second.items()},
+        np.asarray(fam.radius),
+        times,
+        X0,
+    )
+    assert resp is not None
+    c = fam.ends[1]
+    pairs = [(0, 0), (0, 1), (1, 1)]
+    rng = np.random.default_rng(21)
+    points = list(itertools.product(*zip(lo_p, hi_p))) + [
+        tuple(rng.uniform(lo_p, hi_p)) for _ in range(6)
+    ]
+    for p in points:
+        with mp.workdps(40):
+            k, m = (mpf(float(v)) for v in p)
+            M = [[mpf(0), mpf(1)], [-k / m, -1 / m]]
+            dlt = [mpf(float(p[j])) - mpf(float(c[j])) for j in range(2)]
+        for s, t in enumerate(times):
+            E = expm_mp(M, float(t), digits=30)
+            for i, q in itertools.product(range(2), range(2)):
+                exact = sum(E[i][j] * mpf(float(X0[j, q])) for j in range(2))
+                model = mpf(float(resp.q0[s, i, q]))
+                model += sum(mpf(float(resp.g[s, j, i, q])) * dlt[j] for j in range(2))
+                model += sum(
+                    mpf(float(resp.c[s, u, i, q])) * dlt[a] * dlt[b]
+                    for u, (a, b) in enumerate(pairs)
+                )
+                assert abs(exact - model) <= mpf(float(resp.R[s, i, q]))
+    # Faces: p_0 at its lower end and p_1 free; the bound holds along that face.
+    r = np.asarray(fam.radius)
+    tau = (np.full(2, 1e-12), np.full(2, 1e-12))
+    pattern = np.zeros((len(times), 2, 2, 2))
+    pattern[..., 0] = -1.0
+    low = taylor_model.face_bounds(resp, pattern, r, tau, lower=True)
+    high = taylor_model.face_bounds(resp, pattern, r, tau, lower=False)
+    for m_val in np.linspace(lo_p[1], hi_p[1], 5):
+        with mp.workdps(40):
+            M = [
+                [mpf(0), mpf(1)],
+                [-mpf(float(lo_p[0])) / mpf(float(m_val)), -1 / mpf(float(m_val))],
+            ]
+        for s, t in enumerate(times):
+            E = expm_mp(M, float(t), digits=30)
+            for i, q in itertools.product(range(2), range(2)):
+                exact = sum(E[i][j] * mpf(float(X0[j, q])) for j in range(2))
+                assert mpf(float(low[s, i, q])) <= exact <= mpf(float(high[s, i, q]))

@@ -275,6 +275,7 @@ def _augmented_family(
         else [pad(D, False) for D in family.center_derivatives],
         None if family.second is None else {k: pad(v, False) for k, v in family.second.items()},
         None if slopes_at is None else lambda keys: [pad(D, False) for D in slopes_at(keys)],
+        family.ends,
     )
 
 
@@ -363,6 +364,7 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         centre_derivatives,
         second_matrices,
         derivatives_at,
+        (lows, centre, highs),
     )
 
 

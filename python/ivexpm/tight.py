@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _core
+from ivexpm import _core, taylor_model
 from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2
 from ivexpm.exponential import expm
@@ -82,6 +82,9 @@ class ParametricMatrix:
     # each (P, N, N). With the second derivatives, each face bound becomes a
     # second-order form around the face centre (see _face_quadratic).
     derivatives_at: Callable[[FloatArray], Sequence[IntervalMatrix]] | None = None
+    # The box as (lo, centre, hi) floats, the centre being the one ``at`` uses
+    # (optional): the Taylor-model bounds need the exact offsets of the faces.
+    ends: tuple[FloatArray, FloatArray, FloatArray] | None = None
 
 
 def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
@@ -237,6 +240,7 @@ def enclose(
     R: FloatArray,
     splits: int | None = None,
     second_order: bool | None = None,
+    taylor: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     """Bounds (lo, hi) of exp(A(p) t_k) R for all p in the box, shape (k, N, q).
 
@@ -247,7 +251,10 @@ def enclose(
 
     ``second_order`` adds the Hessian terms (d(d+1)/2 more block kernels per
     squaring, in the same pass as the gradients); by default it is on for
-    d <= :data:`SECOND_ORDER_MAX`.
+    d <= :data:`SECOND_ORDER_MAX`. With it, ``taylor`` adds the bounds of
+    order-2 Taylor models in p (:mod:`ivexpm.taylor_model`) on the whole box;
+    the halves of a bisection skip them, whose time steps are no longer
+    uniform and would each need their own exponential.
     """
     times = np.asarray(times, dtype=np.float64)
     zero = times == 0.0
@@ -256,14 +263,14 @@ def enclose(
         hi = np.empty_like(lo)
         lo[zero] = hi[zero] = R
         if not zero.all():
-            lo[~zero], hi[~zero] = enclose(family, times[~zero], R, splits, second_order)
+            lo[~zero], hi[~zero] = enclose(family, times[~zero], R, splits, second_order, taylor)
         return lo, hi
     d = int(np.size(family.radius))
     if splits is None:
         splits = default_splits(d)
     if second_order is None:
         second_order = d <= SECOND_ORDER_MAX
-    lo, hi, free_spread = _enclose_once(family, times, R, second_order)
+    lo, hi, free_spread = _enclose_once(family, times, R, second_order, taylor)
     if splits <= 0 or family.split is None or free_spread is None:
         return lo, hi
     width = hi - lo
@@ -273,14 +280,18 @@ def enclose(
         return lo, hi
     j = int(np.argmax(free_spread[rows].sum(axis=(0, 1, 2))))
     halves = family.split(j)
-    parts = [enclose(h, times[rows], R, splits - 1, second_order) for h in halves]
+    parts = [enclose(h, times[rows], R, splits - 1, second_order, False) for h in halves]
     lo[rows] = np.maximum(lo[rows], np.minimum(parts[0][0], parts[1][0]))
     hi[rows] = np.minimum(hi[rows], np.maximum(parts[0][1], parts[1][1]))
     return lo, hi
 
 
 def _enclose_once(
-    family: ParametricMatrix, times: FloatArray, R: FloatArray, second_order: bool
+    family: ParametricMatrix,
+    times: FloatArray,
+    R: FloatArray,
+    second_order: bool,
+    taylor: bool = True,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
     times = np.asarray(times, dtype=np.float64)
@@ -347,9 +358,18 @@ def _enclose_once(
 
     # Faces: fix each monotone parameter at its minimising (maximising) end.
     free_spread = _spread(g_lo, g_hi, r, free)
+    model = _taylor_models(family, A_c, times, R) if second and taylor else None
     for side, sign in (("lo", -1.0), ("hi", 1.0)):
         # +1: the parameter sits at its upper end, -1: lower, 0: centre.
         pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
+        if model is not None:
+            # The Taylor models' quadratic on the same faces (see taylor_model.py).
+            resp, tau = model
+            bound = taylor_model.face_bounds(resp, pattern, r, tau, side == "lo")
+            if side == "lo":
+                lo = np.maximum(lo, bound)
+            else:
+                hi = np.minimum(hi, bound)
         flat = pattern.reshape(-1, d)
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
@@ -388,6 +408,25 @@ def _enclose_once(
                 hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
     shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
     return lo, hi, shares
+
+
+def _taylor_models(
+    family: ParametricMatrix, A_c: IntervalMatrix, times: FloatArray, R: FloatArray
+) -> tuple[taylor_model.Response, tuple[FloatArray, FloatArray]] | None:
+    """Order-2 Taylor models of exp(A(p) t) R, and the faces' offset slack, or None."""
+    if family.ends is None or family.second is None or family.center_derivatives is None:
+        return None
+    lo_p, c, hi_p = (np.asarray(v, dtype=np.float64) for v in family.ends)
+    r = np.asarray(family.radius, dtype=np.float64)
+    slopes = [(D.lo, D.hi) for D in family.center_derivatives]
+    second = {k: (v.lo, v.hi) for k, v in family.second.items()}
+    resp = taylor_model.response((A_c.lo, A_c.hi), slopes, second, r, times, np.asarray(R))
+    if resp is None:
+        return None
+    # r_j minus the exact offsets of the two ends, rounded up.
+    tau_lo = _up(np.maximum(0.0, r - _down(c - lo_p)))
+    tau_hi = _up(np.maximum(0.0, r - _down(hi_p - c)))
+    return resp, (tau_lo, tau_hi)
 
 
 def _second_order(
@@ -592,8 +631,17 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
         return halves[0], halves[1]
 
     # Affine in its entries: the derivatives are constant, the second ones zero.
+    sel = lo < hi
     return ParametricMatrix(
-        M, derivatives, radius, at, split, derivatives, {}, _constant(derivatives)
+        M,
+        derivatives,
+        radius,
+        at,
+        split,
+        derivatives,
+        {},
+        _constant(derivatives),
+        (lo[sel], mid[sel], hi[sel]),
     )
 
 
@@ -704,6 +752,7 @@ def function_family(
         first_at(np.zeros(d)),
         second,
         derivatives_at,
+        (plo, centre, phi),
     )
 
 
@@ -776,4 +825,6 @@ def affine_family(
         left_hi[k], right_lo[k] = m, m
         return affine_family(a0, mats, a, left_hi), affine_family(a0, mats, right_lo, b)
 
-    return ParametricMatrix(box, terms_I, radius, at, split, terms_I, {}, _constant(terms_I))
+    return ParametricMatrix(
+        box, terms_I, radius, at, split, terms_I, {}, _constant(terms_I), (plo, centre, phi)
+    )

@@ -1,0 +1,367 @@
+"""Order-2 Taylor models in the parameters, in the complex eigenbasis of A(c).
+
+A Taylor model of a matrix function M(p) over the box |p - c| <= r is
+
+    c0 + sum_j c1[j] d_j + sum_{j<=k} c2[jk] d_j d_k   plus an error E(p), |E(p)| <= R,
+
+with d = p - c, complex float coefficients and a real entrywise bound R. The
+interval matrix of the whole box forgets that its entries move together with
+p; a Taylor model keeps that link through products and squarings, and only
+the dropped terms of degree 3 and 4, bounded by magnitudes over the box, and
+the roundings go into R.
+
+The basis matters. In the complex eigenbasis V of A(c), the centre term of
+exp(B t) is diagonal, so multiplying the remainder by its magnitude does not
+wrap rotations: on the paper's suspension R stays below 3 % of the hull's
+width over 10 s (benches/taylor_models.py measured it in plain floats first).
+
+Rounding: every float matrix product X @ Y of inner size n is within
+4 (n + 4) u |X| |Y| of the exact one (complex products included, with room
+to spare), and every computed bound is inflated by a relative 2^-40, far
+above the rounding of the few operations it took. Each error goes into R.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+_U = 2.0**-53
+# Relative inflation of every magnitude bound computed in floats (sums and
+# products of a few dozen non-negative terms lose far less than this).
+_INFLATE = 1.0 + 2.0**-40
+_TINY = 1e-300
+
+
+def _gamma(n: int) -> float:
+    return 4.0 * (n + 4) * _U
+
+
+def _up(x: FloatArray) -> FloatArray:
+    return np.asarray(x * _INFLATE + _TINY, dtype=np.float64)
+
+
+def _prod(X: ComplexArray, Y: ComplexArray) -> tuple[ComplexArray, FloatArray]:
+    """X @ Y (batched) and a bound of its rounding error."""
+    n = X.shape[-1]
+    err = _up(_gamma(n) * (np.abs(X) @ np.abs(Y)))
+    return X @ Y, err
+
+
+class TaylorModel:
+    """See the module documentation; ``pairs`` lists (j, k), j <= k, in order."""
+
+    __slots__ = ("R", "c0", "c1", "c2", "pairs", "r", "rr")
+
+    def __init__(
+        self,
+        c0: ComplexArray,
+        c1: ComplexArray,
+        c2: ComplexArray,
+        R: FloatArray,
+        r: FloatArray,
+        pairs: Sequence[tuple[int, int]],
+    ) -> None:
+        self.c0, self.c1, self.c2, self.R = c0, c1, c2, R
+        self.r = r
+        self.pairs = list(pairs)
+        self.rr = np.array([r[j] * r[k] for j, k in self.pairs]) * _INFLATE
+
+    def _like(
+        self, c0: ComplexArray, c1: ComplexArray, c2: ComplexArray, R: FloatArray
+    ) -> TaylorModel:
+        return TaylorModel(c0, c1, c2, R, self.r, self.pairs)
+
+    def first(self) -> FloatArray:
+        """>= |sum_j c1[j] d_j| over the box, entrywise."""
+        return _up(np.tensordot(self.r, np.abs(self.c1), 1))
+
+    def second(self) -> FloatArray:
+        return _up(np.tensordot(self.rr, np.abs(self.c2), 1))
+
+    def magnitude(self) -> FloatArray:
+        """>= |M(p)| over the box, entrywise (the remainder included)."""
+        return _up(np.abs(self.c0) + self.first() + self.second() + self.R)
+
+    def _coefficient_error(self, e0: FloatArray, e1: FloatArray, e2: FloatArray) -> FloatArray:
+        """The bound, over the box, of coefficient errors e0 + sum e1_j d_j + sum e2_p d d."""
+        return _up(e0 + np.tensordot(self.r, e1, 1) + np.tensordot(self.rr, e2, 1))
+
+    def scale(self, a: float) -> TaylorModel:
+        c0, c1, c2 = self.c0 * a, self.c1 * a, self.c2 * a
+        err = self._coefficient_error(
+            _U * np.abs(c0), _U * np.abs(c1), _U * np.abs(c2)
+        )  # one rounding per coefficient
+        return self._like(c0, c1, c2, _up(self.R * abs(a) + err))
+
+    def plus_identity(self) -> TaylorModel:
+        c0 = self.c0 + np.eye(self.c0.shape[0])
+        return self._like(c0, self.c1, self.c2, _up(self.R + _U * np.abs(c0)))
+
+    def __matmul__(self, o: TaylorModel) -> TaylorModel:
+        p0, e0 = _prod(self.c0, o.c0)
+        a, ea = _prod(self.c0[None], o.c1)
+        b, eb = _prod(self.c1, o.c0[None])
+        c1 = a + b
+        e1 = ea + eb + _U * (np.abs(a) + np.abs(b))  # the sum's rounding
+        a, ea = _prod(self.c0[None], o.c2)
+        b, eb = _prod(self.c2, o.c0[None])
+        c2 = a + b
+        e2 = ea + eb
+        terms = np.abs(a) + np.abs(b)  # magnitudes of the summed terms, for their rounding
+        for q, (j, k) in enumerate(self.pairs):
+            x, ex = _prod(self.c1[j], o.c1[k])
+            c2[q] += x
+            e2[q] += ex
+            terms[q] += np.abs(x)
+            if j != k:
+                y, ey = _prod(self.c1[k], o.c1[j])
+                c2[q] += y
+                e2[q] += ey
+                terms[q] += np.abs(y)
+        e2 = e2 + 4 * _U * terms  # at most four terms a sum: three roundings
+        # Dropped: the degree 3 and 4 products of the polynomial parts, over the box.
+        s1, s2 = self.first(), self.second()
+        o1, o2 = o.first(), o.second()
+        dropped = s1 @ o2 + s2 @ o1 + s2 @ o2
+        poly_s = np.abs(self.c0) + s1 + s2
+        poly_o = np.abs(o.c0) + o1 + o2
+        R = poly_s @ o.R + self.R @ poly_o + self.R @ o.R + dropped
+        R = _up(R) + self._coefficient_error(e0, e1, e2)
+        return self._like(p0, c1, c2, _up(R))
+
+
+def expm(X: TaylorModel, t: float, order: int = 12) -> TaylorModel:
+    """A Taylor model of exp(M(p) t) from one of M(p): Taylor series of ``order``
+    in Taylor-model arithmetic after scaling by 2^-s, its series remainder, and
+    s squarings."""
+    norm = float(np.max(X.magnitude().sum(axis=1))) * abs(t)
+    s = max(0, math.ceil(math.log2(max(norm, _TINY) / 0.5)))
+    Y = X.scale(t / 2.0**s)
+    H = Y.scale(1.0 / order).plus_identity()
+    for k in range(order - 1, 0, -1):
+        H = (Y @ H).scale(1.0 / k).plus_identity()
+    ny = float(np.max(Y.magnitude().sum(axis=1))) * _INFLATE
+    if not ny < order + 2:
+        raise ValueError("the scaled norm is too large for the series remainder")
+    # ||exp(Y) - sum_{k<=K} Y^k/k!|| <= ny^(K+1) / ((K+1)! (1 - ny/(K+2))), entrywise too.
+    rho = ny ** (order + 1) / math.factorial(order + 1) / (1.0 - ny / (order + 2))
+    H = H._like(H.c0, H.c1, H.c2, _up(H.R + rho * (1.0 + 2.0**-30)))
+    for _ in range(s):
+        H = H @ H
+    return H
+
+
+def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None:
+    """(W, eps) with |V^-1 - W| <= eps entrywise, or None.
+
+    With C = I - W V, if ||C|| < 1 then V^-1 = (I - C)^-1 W and
+    ||V^-1 - W|| <= ||C|| ||W|| / (1 - ||C||) (infinity norms), which bounds
+    every entry.
+    """
+    n = V.shape[0]
+    try:
+        W: ComplexArray = np.linalg.inv(V).astype(np.complex128)
+    except np.linalg.LinAlgError:
+        return None
+    P, e = _prod(W, V)
+    c = float(np.max((np.abs(np.eye(n) - P) + e).sum(axis=1))) * _INFLATE
+    if not c < 0.5:
+        return None
+    w = float(np.max(np.abs(W).sum(axis=1))) * _INFLATE
+    return W, c * w / (1.0 - c) * _INFLATE
+
+
+class Response:
+    """Taylor models of x(t_k; p) = exp(A(p) t_k) X0, real, for each time:
+    ``q0`` (k, N, q), ``g`` (k, d, N, q), ``c`` (k, pairs, N, q), ``R`` (k, N, q)."""
+
+    def __init__(self, q0: FloatArray, g: FloatArray, c: FloatArray, R: FloatArray) -> None:
+        self.q0, self.g, self.c, self.R = q0, g, c, R
+
+
+def response(
+    A_c: tuple[FloatArray, FloatArray],
+    slopes: Sequence[tuple[FloatArray, FloatArray]],
+    second: dict[tuple[int, int], tuple[FloatArray, FloatArray]],
+    r: FloatArray,
+    times: FloatArray,
+    X0: FloatArray,
+) -> Response | None:
+    """Taylor models of exp(A(p) t) X0 over the box |p - c| <= r.
+
+    ``A_c`` and each of ``slopes`` are (lo, hi) bounds of A(c) and dA/dp_j(c);
+    ``second[(j, k)]`` bounds d2A/dp_j dp_k over the whole box (missing pairs are
+    zero). By Taylor's theorem with the Lagrange remainder, entry by entry,
+    A(c + d) = A(c) + sum_j A_j(c) d_j + 1/2 d^T A''(xi) d with xi in the box.
+    Returns None where the basis cannot be verified.
+    """
+    d = r.size
+    n = A_c[0].shape[0]
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+
+    def mid(b: tuple[FloatArray, FloatArray]) -> FloatArray:
+        return np.asarray(0.5 * (b[0] + b[1]), dtype=np.float64)
+
+    def rad(b: tuple[FloatArray, FloatArray]) -> FloatArray:
+        # Half the width, plus the rounding of the float midpoint.
+        return _up(0.5 * (b[1] - b[0]) + 2 * _U * np.abs(mid(b)))
+
+    a0 = mid(A_c)
+    if not np.isfinite(a0).all():
+        return None
+    try:
+        _, V = np.linalg.eig(a0)
+    except np.linalg.LinAlgError:
+        return None
+    V = V.astype(np.complex128)
+    inv = verified_inverse_bound(V)
+    if inv is None:
+        return None
+    W, eps = inv
+    zero = (np.zeros((n, n)), np.zeros((n, n)))
+    # A(p) as a Taylor model in the original coordinates.
+    c2_bounds = []
+    for j, k in pairs:
+        lo, hi = second.get((j, k), zero)
+        f = 0.5 if j == k else 1.0
+        c2_bounds.append((f * lo, f * hi))
+    c0 = a0.astype(np.complex128)
+    c1 = np.array([mid(s) for s in slopes], dtype=np.complex128)
+    c2 = np.array([mid(b) for b in c2_bounds], dtype=np.complex128)
+    rr = np.array([r[j] * r[k] for j, k in pairs]) * _INFLATE
+    R = rad(A_c) + np.tensordot(r, np.array([rad(s) for s in slopes]), 1)
+    R = R + np.tensordot(rr, np.array([rad(b) for b in c2_bounds]), 1)
+    A = TaylorModel(c0, c1, c2, _up(R), r, pairs)
+    # B(p) = V^-1 A(p) V, with V^-1 = W + Delta, |Delta| <= eps.
+    Vm = TaylorModel(
+        V,
+        np.zeros((d, n, n), complex),
+        np.zeros((len(pairs), n, n), complex),
+        np.zeros((n, n)),
+        r,
+        pairs,
+    )
+    Wm = TaylorModel(W, Vm.c1, Vm.c2, np.full((n, n), eps), r, pairs)
+    B = Wm @ (A @ Vm)
+    # exp(B t_k) by stepping: t_k - t_(k-1) is exact in floats (Sterbenz), so
+    # exp(B t_k) = exp(B t_(k-1)) exp(B h_k) holds exactly; the steps' models
+    # are cached by their length.
+    times = np.asarray(times, dtype=np.float64)
+    X0 = np.asarray(X0, dtype=np.float64)
+    w, ew = _prod(W.astype(np.complex128), X0.astype(np.complex128))
+    ew = _up(ew + eps * np.abs(X0).sum(axis=0)[None, :])  # |V^-1 X0 - w| <= ew
+    out_q0, out_g, out_c, out_R = [], [], [], []
+    steps: dict[float, TaylorModel] = {}
+    E: TaylorModel | None = None
+    previous = 0.0
+    for t in times:
+        t = float(t)
+        if t < previous:
+            return None
+        # Sterbenz: t - previous is exact when previous/2 <= t <= 2 previous.
+        if E is not None and previous > 0.0 and t <= 2.0 * previous:
+            h = t - previous
+            if h not in steps:
+                steps[h] = expm(B, h)
+            E = E @ steps[h]
+        else:
+            E = expm(B, t)
+        previous = t
+        # y = E(p) (w + err), then x = V y: coefficients and their errors.
+        y0, e0 = _prod(E.c0, w)
+        y1, e1 = _prod(E.c1, w[None])
+        y2, e2 = _prod(E.c2, w[None])
+        Ry = _up(E.R @ np.abs(w) + E.magnitude() @ ew)
+        Ry = _up(Ry + e0 + np.tensordot(r, e1, 1) + np.tensordot(rr, e2, 1))
+        x0, f0 = _prod(V, y0)
+        x1, f1 = _prod(V[None], y1)
+        x2, f2 = _prod(V[None], y2)
+        Rx = _up(np.abs(V) @ Ry + f0 + np.tensordot(r, f1, 1) + np.tensordot(rr, f2, 1))
+        out_q0.append(x0.real)
+        out_g.append(x1.real)
+        out_c.append(x2.real)
+        out_R.append(Rx)
+    if not all(np.isfinite(R).all() for R in out_R):
+        return None
+    return Response(np.array(out_q0), np.array(out_g), np.array(out_c), np.array(out_R))
+
+
+def face_bounds(
+    model: Response,
+    pattern: FloatArray,
+    r: FloatArray,
+    tau: tuple[FloatArray, FloatArray],
+    lower: bool,
+) -> FloatArray:
+    """A lower (or upper) bound of x over the face given by ``pattern`` (k, N, q, d):
+    -1 or +1 puts p_j at its lower or upper end, 0 leaves it free.
+
+    The end's offset from the centre is -r_j or +r_j up to ``tau`` = (for -1,
+    for +1), the distance between r_j and the exact offset; the model's change
+    over that distance is at most tau_j times its slope bound L_j in d_j. On the
+    face the quadratic has fixed terms, free linear terms (the cross terms of
+    fixed parameters folded in), free squares, bounded exactly, and free cross
+    terms, bounded by magnitudes; R bounds the rest.
+    """
+    d = r.size
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    sign = 1.0 if lower else -1.0
+    # Work on the lower bound of s x, s = +1 or -1.
+    q0 = sign * model.q0
+    g = sign * np.moveaxis(model.g, 1, -1)  # (k, N, q, d)
+    c = sign * np.moveaxis(model.c, 1, -1)  # (k, N, q, pairs)
+    fixed = pattern != 0
+    delta = pattern * r  # the fixed values (0 where free)
+    value = q0 + (g * delta).sum(axis=-1)
+    lin = np.where(fixed, 0.0, g)
+    size = np.abs(q0) + (np.abs(g) * r).sum(axis=-1)
+    cross = np.zeros_like(value)
+    squares = []
+    for p, (j, k) in enumerate(pairs):
+        cp = c[..., p]
+        size = size + np.abs(cp) * r[j] * r[k]
+        fj, fk = fixed[..., j], fixed[..., k]
+        if j == k:
+            value = value + np.where(fj, cp * delta[..., j] ** 2, 0.0)
+            squares.append((j, np.where(fj, 0.0, cp)))
+            continue
+        both = fj & fk
+        value = value + np.where(both, cp * delta[..., j] * delta[..., k], 0.0)
+        # One fixed: a linear term in the other.
+        lin[..., k] = lin[..., k] + np.where(fj & ~fk, cp * delta[..., j], 0.0)
+        lin[..., j] = lin[..., j] + np.where(fk & ~fj, cp * delta[..., k], 0.0)
+        cross = cross + np.where(~fj & ~fk, np.abs(cp) * r[j] * r[k], 0.0)
+    for j, cjj in squares:
+        a = lin[..., j]
+        rj = float(r[j])
+        ends = np.minimum(-a * rj, a * rj) + cjj * rj * rj
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside = (cjj > 0) & (np.abs(a) < 2.0 * cjj * rj)
+            vertex = np.where(inside, -(a * a) / (4.0 * cjj), np.inf)
+        free_j = ~fixed[..., j]
+        value = value + np.where(free_j, np.minimum(ends, vertex), 0.0)
+    # Moving a fixed d_j from +-r_j to the exact end changes the quadratic by at
+    # most tau_j L_j, L_j = |g_j| + 2 |c_jj| r_j + sum_k |c_jk| r_k over the box.
+    slack = np.zeros_like(value)
+    for j in range(d):
+        L = np.abs(g[..., j])
+        for p, (u, v) in enumerate(pairs):
+            if j in (u, v):
+                other = v if u == j else u
+                L = L + np.abs(c[..., p]) * (2.0 if u == v else 1.0) * r[other]
+        t_j = np.where(
+            pattern[..., j] < 0, tau[0][j], np.where(pattern[..., j] > 0, tau[1][j], 0.0)
+        )
+        slack = slack + _up(L * t_j)
+    # A few dozen roundings of numbers below `size` each: 64 (d + 2)^2 u covers them.
+    margin = 64.0 * (d + 2) ** 2 * _U * size + _TINY
+    bound = value - cross - model.R - margin - _up(slack)
+    bound = np.asarray(np.nextafter(bound, -np.inf), dtype=np.float64)
+    return bound if lower else -bound
