@@ -178,6 +178,10 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None
     return W, c * w / (1.0 - c) * _INFLATE
 
 
+# A fresh exponential every this many times (see response()).
+RESTART = 25
+
+
 class Response:
     """Taylor models of x(t_k; p) = exp(A(p) t_k) X0, real, for each time:
     ``q0`` (k, N, q), ``g`` (k, d, N, q), ``c`` (k, pairs, N, q), ``R`` (k, N, q)."""
@@ -261,12 +265,15 @@ def response(
     steps: dict[float, TaylorModel] = {}
     E: TaylorModel | None = None
     previous = 0.0
-    for t in times:
+    for index, t in enumerate(times):
         t = float(t)
         if t < previous:
             return None
         # Sterbenz: t - previous is exact when previous/2 <= t <= 2 previous.
-        if E is not None and previous > 0.0 and t <= 2.0 * previous:
+        # Every RESTART times a fresh exponential stops the remainders of the
+        # steps from accumulating (each step multiplies R by about |exp(B h)|).
+        stepping = index % RESTART != 0
+        if stepping and E is not None and previous > 0.0 and t <= 2.0 * previous:
             h = t - previous
             if h not in steps:
                 steps[h] = expm(B, h)
@@ -291,6 +298,79 @@ def response(
     if not all(np.isfinite(R).all() for R in out_R):
         return None
     return Response(np.array(out_q0), np.array(out_g), np.array(out_c), np.array(out_R))
+
+
+# Bisections of the free parameters' box when bounding a model's quadratic:
+# 2^this sub-boxes, each bounded per parameter, no exponential needed.
+QUADRATIC_SPLITS = 4
+
+
+def _free_quadratic_min(
+    lin: FloatArray,
+    quad: FloatArray,
+    r: FloatArray,
+    pairs: Sequence[tuple[int, int]],
+    splits: int,
+) -> FloatArray:
+    """A lower bound (in floats; the caller adds the rounding margin) of
+    sum_j lin_j d_j + sum_p quad_p d_j d_k over |d_j| <= r_j.
+
+    On a sub-box m + [-rho, rho] the quadratic is re-centred at m; each
+    parameter's own terms are then bounded exactly (a quadratic in one
+    variable), the cross terms by magnitudes. The box is halved ``splits``
+    times, each time along the parameter whose cross terms weigh most, and the
+    smallest bound over the sub-boxes is taken.
+    """
+    d = r.size
+    boxes = [(np.zeros(d), np.asarray(r, dtype=np.float64).copy())]
+    for _ in range(splits):
+        halved = []
+        for m, rho in boxes:
+            weight = np.zeros(d)
+            for p, (j, k) in enumerate(pairs):
+                if j != k:
+                    w = float(np.abs(quad[..., p]).sum()) * rho[j] * rho[k]
+                    weight[j] += w
+                    weight[k] += w
+            if not weight.any():
+                halved.append((m, rho))
+                continue
+            j = int(np.argmax(weight))
+            for side in (-0.5, 0.5):
+                m2, rho2 = m.copy(), rho.copy()
+                m2[j] = m[j] + side * rho[j]
+                # A little more than half, so that the halves still cover the
+                # box although the new centre may be rounded (by u |m| <= u r_j).
+                rho2[j] = 0.5 * rho[j] * (1.0 + 2.0**-40) + _TINY
+                halved.append((m2, rho2))
+        boxes = halved
+    best = None
+    for m, rho in boxes:
+        # Re-centre: the value at m and the slopes there.
+        value = (lin * m).sum(axis=-1)
+        slope = lin.copy()
+        for p, (j, k) in enumerate(pairs):
+            qp = quad[..., p]
+            value = value + qp * m[j] * m[k]
+            if j == k:
+                slope[..., j] = slope[..., j] + 2.0 * qp * m[j]
+            else:
+                slope[..., j] = slope[..., j] + qp * m[k]
+                slope[..., k] = slope[..., k] + qp * m[j]
+        for p, (j, k) in enumerate(pairs):
+            qp = quad[..., p]
+            if j == k:
+                a, rj = slope[..., j], rho[j]
+                ends = np.minimum(-a * rj, a * rj) + qp * rj * rj
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    inside = (qp > 0) & (np.abs(a) < 2.0 * qp * rj)
+                    vertex = np.where(inside, -(a * a) / (4.0 * qp), np.inf)
+                value = value + np.minimum(ends, vertex)
+            else:
+                value = value - np.abs(qp) * rho[j] * rho[k]
+        best = value if best is None else np.minimum(best, value)
+    assert best is not None
+    return np.asarray(best, dtype=np.float64)
 
 
 def face_bounds(
@@ -322,31 +402,18 @@ def face_bounds(
     value = q0 + (g * delta).sum(axis=-1)
     lin = np.where(fixed, 0.0, g)
     size = np.abs(q0) + (np.abs(g) * r).sum(axis=-1)
-    cross = np.zeros_like(value)
-    squares = []
+    free_c = np.zeros_like(c)  # the quadratic's coefficients among free parameters
     for p, (j, k) in enumerate(pairs):
         cp = c[..., p]
         size = size + np.abs(cp) * r[j] * r[k]
         fj, fk = fixed[..., j], fixed[..., k]
-        if j == k:
-            value = value + np.where(fj, cp * delta[..., j] ** 2, 0.0)
-            squares.append((j, np.where(fj, 0.0, cp)))
-            continue
-        both = fj & fk
-        value = value + np.where(both, cp * delta[..., j] * delta[..., k], 0.0)
-        # One fixed: a linear term in the other.
-        lin[..., k] = lin[..., k] + np.where(fj & ~fk, cp * delta[..., j], 0.0)
-        lin[..., j] = lin[..., j] + np.where(fk & ~fj, cp * delta[..., k], 0.0)
-        cross = cross + np.where(~fj & ~fk, np.abs(cp) * r[j] * r[k], 0.0)
-    for j, cjj in squares:
-        a = lin[..., j]
-        rj = float(r[j])
-        ends = np.minimum(-a * rj, a * rj) + cjj * rj * rj
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inside = (cjj > 0) & (np.abs(a) < 2.0 * cjj * rj)
-            vertex = np.where(inside, -(a * a) / (4.0 * cjj), np.inf)
-        free_j = ~fixed[..., j]
-        value = value + np.where(free_j, np.minimum(ends, vertex), 0.0)
+        value = value + np.where(fj & fk, cp * delta[..., j] * delta[..., k], 0.0)
+        if j != k:
+            # One fixed: a linear term in the other.
+            lin[..., k] = lin[..., k] + np.where(fj & ~fk, cp * delta[..., j], 0.0)
+            lin[..., j] = lin[..., j] + np.where(fk & ~fj, cp * delta[..., k], 0.0)
+        free_c[..., p] = np.where(~fj & ~fk, cp, 0.0)
+    value = value + _free_quadratic_min(lin, free_c, r, pairs, QUADRATIC_SPLITS)
     # Moving a fixed d_j from +-r_j to the exact end changes the quadratic by at
     # most tau_j L_j, L_j = |g_j| + 2 |c_jj| r_j + sum_k |c_jk| r_k over the box.
     slack = np.zeros_like(value)
@@ -360,8 +427,9 @@ def face_bounds(
             pattern[..., j] < 0, tau[0][j], np.where(pattern[..., j] > 0, tau[1][j], 0.0)
         )
         slack = slack + _up(L * t_j)
-    # A few dozen roundings of numbers below `size` each: 64 (d + 2)^2 u covers them.
-    margin = 64.0 * (d + 2) ** 2 * _U * size + _TINY
-    bound = value - cross - model.R - margin - _up(slack)
+    # A few dozen roundings of numbers below `size` each, once more per split of the
+    # quadratic's box: 64 (d + 2)^2 (splits + 1) u covers them.
+    margin = 64.0 * (d + 2) ** 2 * (QUADRATIC_SPLITS + 1) * _U * size + _TINY
+    bound = value - model.R - margin - _up(slack)
     bound = np.asarray(np.nextafter(bound, -np.inf), dtype=np.float64)
     return bound if lower else -bound
