@@ -365,3 +365,40 @@ def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
             for i, q in itertools.product(range(2), range(2)):
                 exact = sum(E[i][j] * mpf(float(X0[j, q])) for j in range(2))
                 assert mpf(float(low[s, i, q])) <= exact <= mpf(float(high[s, i, q]))
+
+
+def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
+    """The split per-parameter bound of sum lin d + sum quad d d over |d| <= r is at
+    most the quadratic's value at every sampled point and vertex (exact rationals)."""
+    from fractions import Fraction
+
+    from ivexpm.taylor_model import _free_quadratic_min
+
+    rng = np.random.default_rng(13)
+    d = 3
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    r = np.array([0.3, 1.0, 2.5])
+    count = 50
+    lin = rng.normal(size=(count, d))
+    quad = rng.normal(size=(count, len(pairs))) * 3.0
+    for splits in (0, 2, 4):
+        bound = _free_quadratic_min(lin, quad, r, pairs, splits)
+        corners = list(itertools.product((-1.0, 1.0), repeat=d))
+        rr = np.array([r[j] * r[k] for j, k in pairs])
+        size = (np.abs(lin) * r).sum(axis=1) + (np.abs(quad) * rr).sum(axis=1)
+        # The margin face_bounds adds for these roundings.
+        margin = 64.0 * (d + 2) ** 2 * (splits + 1) * 2.0**-53 * size
+        for e in range(count):
+            points = [np.array(c) * r for c in corners] + [rng.uniform(-r, r) for _ in range(200)]
+            for x in points:
+                X = [Fraction(float(v)) for v in x]
+                value = sum(Fraction(float(lin[e, j])) * X[j] for j in range(d))
+                value += sum(
+                    Fraction(float(quad[e, p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)
+                )
+                assert Fraction(float(bound[e])) - Fraction(float(margin[e])) <= value
+    # Splitting tightens: the bound with 4 splits is at least the unsplit one (up to
+    # the halves' overlap of 2^-40, which only makes them wider).
+    split, whole = (_free_quadratic_min(lin, quad, r, pairs, s) for s in (4, 0))
+    assert (split >= whole - 1e-9 * np.abs(whole)).all()
+    assert (split > whole + 1e-3).mean() > 0.5  # and usually by much
