@@ -78,6 +78,11 @@ class TaylorModel:
     ) -> TaylorModel:
         return TaylorModel(c0, c1, c2, R, self.r, self.pairs)
 
+    def _pair_index(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        js = np.array([j for j, _ in self.pairs], dtype=np.intp)
+        ks = np.array([k for _, k in self.pairs], dtype=np.intp)
+        return js, ks
+
     def first(self) -> FloatArray:
         """>= |sum_j c1[j] d_j| over the box, entrywise."""
         return _up(np.tensordot(self.r, np.abs(self.c1), 1))
@@ -115,16 +120,16 @@ class TaylorModel:
         c2 = a + b
         e2 = ea + eb
         terms = np.abs(a) + np.abs(b)  # magnitudes of the summed terms, for their rounding
-        for q, (j, k) in enumerate(self.pairs):
-            x, ex = _prod(self.c1[j], o.c1[k])
-            c2[q] += x
-            e2[q] += ex
-            terms[q] += np.abs(x)
-            if j != k:
-                y, ey = _prod(self.c1[k], o.c1[j])
-                c2[q] += y
-                e2[q] += ey
-                terms[q] += np.abs(y)
+        # All products c1[j] o.c1[k] at once, (d, d, N, N), and their rounding bounds.
+        n = self.c0.shape[-1]
+        cross = np.einsum("jab,kbc->jkac", self.c1, o.c1)
+        cross_e = _up(_gamma(n) * np.einsum("jab,kbc->jkac", np.abs(self.c1), np.abs(o.c1)))
+        js, ks = self._pair_index()
+        x = cross[js, ks]
+        y = np.where((js != ks)[:, None, None], cross[ks, js], 0.0)
+        c2 = c2 + x + y
+        e2 = e2 + cross_e[js, ks] + np.where((js != ks)[:, None, None], cross_e[ks, js], 0.0)
+        terms = terms + np.abs(x) + np.abs(y)
         e2 = e2 + 4 * _U * terms  # at most four terms a sum: three roundings
         # Dropped: the degree 3 and 4 products of the polynomial parts, over the box.
         s1, s2 = self.first(), self.second()
