@@ -363,13 +363,16 @@ def _enclose_once(
         # +1: the parameter sits at its upper end, -1: lower, 0: centre.
         pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
         if model is not None:
-            # The Taylor models' quadratic on the same faces (see taylor_model.py).
+            # The Taylor models' quadratic on the same faces, and on the whole box
+            # (whose sub-boxes are chosen for all entries at once, so either can
+            # be the tighter); see taylor_model.py.
             resp, tau = model
-            bound = taylor_model.face_bounds(resp, pattern, r, tau, side == "lo")
-            if side == "lo":
-                lo = np.maximum(lo, bound)
-            else:
-                hi = np.minimum(hi, bound)
+            for faces in (pattern, np.zeros_like(pattern)):
+                bound = taylor_model.face_bounds(resp, faces, r, tau, side == "lo")
+                if side == "lo":
+                    lo = np.maximum(lo, bound)
+                else:
+                    hi = np.minimum(hi, bound)
         flat = pattern.reshape(-1, d)
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
