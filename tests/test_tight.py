@@ -203,14 +203,14 @@ def test_quadratic_min_bounds_the_exact_minimum() -> None:
     """min of a x + b x^2 over |x| <= r, against the exact rational minimum."""
     from fractions import Fraction
 
-    from ivexpm.tight import _quadratic_min
+    from ivexpm.taylor_model import quadratic_min
 
     rng = np.random.default_rng(11)
     a = rng.normal(size=2000) * 10.0 ** rng.integers(-6, 6, 2000)
     b = rng.normal(size=2000) * 10.0 ** rng.integers(-6, 6, 2000)
     a[:50], b[50:100] = 0.0, 0.0
     for r in (1e-3, 0.5, 3.0):
-        got = _quadratic_min(a, b, r)
+        got = quadratic_min(a, b, r)
         for ak, bk, gk in zip(a, b, got):
             A, B, R = Fraction(float(ak)), Fraction(float(bk)), Fraction(r)
             candidates = [A * R + B * R * R, -A * R + B * R * R]

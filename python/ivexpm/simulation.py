@@ -310,41 +310,32 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         (index[a], index[b]): augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
         for (a, b), (dA, dB) in second.items()
     }
+
+    def point(key: NDArray[np.float64]) -> MacPherson:
+        """The model at a key's point: -1 the lower end, 0 the centre, +1 the upper end."""
+        values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
+        return model.replace(**{n: float(v) for n, v in zip(names, values)})
+
     cache: dict[tuple[float, ...], IntervalMatrix] = {}
+    slope_cache: dict[tuple[float, ...], list[IntervalMatrix]] = {}
 
     def at(keys: NDArray[np.float64]) -> IntervalMatrix:
-        mats = []
         for key in keys:
             k = tuple(float(v) for v in key)
             if k not in cache:
-                values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
-                point = model.replace(**{n: float(v) for n, v in zip(names, values)})
-                s = point.state_space()
+                s = point(key).state_space()
                 cache[k] = augmented(s.A.lo, s.A.hi, s.B2.lo, s.B2.hi, constant=True)
-            mats.append(cache[k])
-        return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
-
-    slope_cache: dict[tuple[float, ...], list[IntervalMatrix]] = {}
+        return tight.stack([cache[tuple(float(v) for v in key)] for key in keys])
 
     def derivatives_at(keys: NDArray[np.float64]) -> list[IntervalMatrix]:
-        per_key = []
         for key in keys:
             k = tuple(float(v) for v in key)
             if k not in slope_cache:
-                values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
-                point = model.replace(**{n: float(v) for n, v in zip(names, values)})
-                slopes = point.derivatives(names)
                 slope_cache[k] = [
                     augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
-                    for dA, dB in slopes.values()
+                    for dA, dB in point(key).derivatives(names).values()
                 ]
-            per_key.append(slope_cache[k])
-        return [
-            IntervalMatrix(
-                np.stack([m[j].lo for m in per_key]), np.stack([m[j].hi for m in per_key])
-            )
-            for j in range(len(names))
-        ]
+        return tight.stack_slopes([slope_cache[tuple(float(v) for v in key)] for key in keys])
 
     def split(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
         name = names[k]

@@ -305,6 +305,17 @@ def response(
     return Response(np.array(out_q0), np.array(out_g), np.array(out_c), np.array(out_R))
 
 
+def quadratic_min(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
+    """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding margin):
+    at an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside."""
+    rr = r * r
+    ends = np.minimum(-a * r, a * r) + b * rr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
+        vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
+    return np.asarray(np.minimum(ends, vertex), dtype=np.float64)
+
+
 # Bisections of the free parameters' box when bounding a model's quadratic:
 # 2^this sub-boxes, each bounded per parameter, no exponential needed.
 QUADRATIC_SPLITS = 4
@@ -365,12 +376,7 @@ def _free_quadratic_min(
         for p, (j, k) in enumerate(pairs):
             qp = quad[..., p]
             if j == k:
-                a, rj = slope[..., j], rho[j]
-                ends = np.minimum(-a * rj, a * rj) + qp * rj * rj
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    inside = (qp > 0) & (np.abs(a) < 2.0 * qp * rj)
-                    vertex = np.where(inside, -(a * a) / (4.0 * qp), np.inf)
-                value = value + np.minimum(ends, vertex)
+                value = value + quadratic_min(slope[..., j], qp, float(rho[j]))
             else:
                 value = value - np.abs(qp) * rho[j] * rho[k]
         best = value if best is None else np.minimum(best, value)

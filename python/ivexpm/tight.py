@@ -48,6 +48,7 @@ from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
+from ivexpm.taylor_model import quadratic_min
 
 FloatArray = NDArray[np.float64]
 
@@ -499,16 +500,6 @@ def _pair_index(j: int, k: int, d: int) -> int:
     return a * d - a * (a - 1) // 2 + (b - a)
 
 
-def _quadratic_min(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
-    """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding margin)."""
-    rr = r * r
-    ends = np.minimum(-a * r, a * r) + b * rr
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
-        vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
-    return np.minimum(ends, vertex)
-
-
 def _face_quadratic(
     G: IntervalMatrix,
     H: tuple[FloatArray, FloatArray],
@@ -537,8 +528,8 @@ def _face_quadratic(
         jj = _pair_index(j, j, d)
         b_lo, b_hi = 0.5 * h_lo[:, jj], 0.5 * h_hi[:, jj]
         g_lo, g_hi = G.lo[:, a], G.hi[:, a]
-        lower += np.minimum(_quadratic_min(g_lo, b_lo, rj), _quadratic_min(g_hi, b_lo, rj))
-        upper -= np.minimum(_quadratic_min(-g_lo, -b_hi, rj), _quadratic_min(-g_hi, -b_hi, rj))
+        lower += np.minimum(quadratic_min(g_lo, b_lo, rj), quadratic_min(g_hi, b_lo, rj))
+        upper -= np.minimum(quadratic_min(-g_lo, -b_hi, rj), quadratic_min(-g_hi, -b_hi, rj))
         g_mag = np.maximum(np.abs(g_lo), np.abs(g_hi))
         size += g_mag * rj + np.maximum(np.abs(b_lo), np.abs(b_hi)) * rj * rj
         for m in free[a + 1 :]:
@@ -586,6 +577,16 @@ def _spread(
     d = r.size
     # Float sums of non-negative terms: relative error below d * eps.
     return _up(total * (1.0 + 2.0 * d * np.finfo(float).eps))
+
+
+def stack(mats: Sequence[IntervalMatrix]) -> IntervalMatrix:
+    """Interval matrices of one shape, stacked along a new first axis."""
+    return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
+
+
+def stack_slopes(per_key: Sequence[Sequence[IntervalMatrix]]) -> list[IntervalMatrix]:
+    """``derivatives_at``'s layout from the d slopes at each key: one (P, N, N) per slope."""
+    return [stack([slopes[j] for slopes in per_key]) for j in range(len(per_key[0]))]
 
 
 def _constant(
@@ -729,17 +730,10 @@ def function_family(
         return [as_matrix(values, grad(k)) for k in range(d)]
 
     def at(keys: FloatArray) -> IntervalMatrix:
-        mats = [as_matrix(_cells(f, points(key), "f"), value) for key in keys]
-        return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
+        return stack([as_matrix(_cells(f, points(key), "f"), value) for key in keys])
 
     def derivatives_at(keys: FloatArray) -> Sequence[IntervalMatrix]:
-        per_key = [first_at(key) for key in keys]
-        return [
-            IntervalMatrix(
-                np.stack([m[k].lo for m in per_key]), np.stack([m[k].hi for m in per_key])
-            )
-            for k in range(d)
-        ]
+        return stack_slopes([first_at(key) for key in keys])
 
     def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
         left_hi, right_lo = phi.copy(), plo.copy()
@@ -816,11 +810,12 @@ def affine_family(
     choices = np.stack([plo, centre, phi])
 
     def at(keys: FloatArray) -> IntervalMatrix:
-        rows = []
-        for key in keys:
-            vals = [Interval(float(choices[int(k) + 1, j])) for j, k in enumerate(key)]
-            rows.append(combine(vals))
-        return IntervalMatrix(np.stack([m.lo for m in rows]), np.stack([m.hi for m in rows]))
+        return stack(
+            [
+                combine([Interval(float(choices[int(k) + 1, j])) for j, k in enumerate(key)])
+                for key in keys
+            ]
+        )
 
     def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
         a, b, m = plo.copy(), phi.copy(), centre[k]

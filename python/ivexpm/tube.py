@@ -24,17 +24,9 @@ from numpy.typing import NDArray
 
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
-from ivexpm.tight import modal_basis
+from ivexpm.tight import _down, _up, modal_basis
 
 FloatArray = NDArray[np.float64]
-
-
-def _down(x: FloatArray) -> FloatArray:
-    return np.asarray(np.nextafter(x, -np.inf), dtype=np.float64)
-
-
-def _up(x: FloatArray) -> FloatArray:
-    return np.asarray(np.nextafter(x, np.inf), dtype=np.float64)
 
 
 def _magnitude(M: IntervalMatrix) -> IntervalMatrix:
