@@ -167,6 +167,12 @@ pub(crate) struct LaneMatrix<const N: usize> {
 }
 
 impl<const N: usize> LaneMatrix<N> {
+    /// All bounds zero: a start for results that overwrite every entry.
+    const ZERO: Self = LaneMatrix {
+        lo: [[0.0; N]; N],
+        hi: [[0.0; N]; N],
+    };
+
     /// The bounds of a column-major N x N matrix.
     #[inline(always)]
     pub(crate) fn load(x: &[Interval]) -> Self {
@@ -221,6 +227,42 @@ impl<const N: usize> LaneMatrix<N> {
         acc.iter().sum::<f64>() == 0.0
     }
 
+    /// Every entry `(r, c)` times `factor[c][r]`, each a power of two, where
+    /// all those products are exact: then the result is what
+    /// [`Interval::scale`] gives, bit for bit (the exact product, and +0 for
+    /// a zero bound). Returns `false` and leaves `self` as it was otherwise
+    /// (a product below 2^-900, the scalar rounding's fast range, or above
+    /// the largest float), and the caller scales entry by entry.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
+    pub(crate) fn scale_exact(&mut self, factor: &[Lanes<N>; N]) -> bool {
+        // 2^-900: at and above it, and below the largest float, a product by
+        // a power of two is exact and the scalar rounding takes it as it is.
+        const FLOOR: f64 = f64::from_bits(((1023 - 900) as u64) << 52);
+        let mut out = *self;
+        let mut bad = [0.0f64; N];
+        for c in 0..N {
+            for r in 0..N {
+                let f = factor[c][r];
+                let (a, b) = (self.lo[c][r] * f, self.hi[c][r] * f);
+                let (lo, hi) = if f > 0.0 { (a, b) } else { (b, a) };
+                let fits = |p: f64, x: f64| (p.abs() >= FLOOR && p.abs() <= f64::MAX) || x == 0.0;
+                let ok = fits(a, self.lo[c][r]) && fits(b, self.hi[c][r]);
+                bad[r] += select(ok, 0.0, 1.0);
+                // -0 becomes +0, as the scalar rounding gives; a factor 1
+                // leaves the entry as it is, as the callers' loops do.
+                let one = f == 1.0;
+                out.lo[c][r] = select(one, self.lo[c][r], lo + 0.0);
+                out.hi[c][r] = select(one, self.hi[c][r], hi + 0.0);
+            }
+        }
+        if bad.iter().sum::<f64>() != 0.0 {
+            return false;
+        }
+        *self = out;
+        true
+    }
+
     /// Every entry divided by a positive float, rounded outward; by 1, exactly.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)]
@@ -248,7 +290,7 @@ impl<const N: usize> LaneMatrix<N> {
     #[inline(always)]
     pub(crate) fn mul_tracked(&self, b: &Self) -> (Self, bool) {
         let mut worst = [0.0; N];
-        let mut out = *b;
+        let mut out = Self::ZERO;
         for j in 0..N {
             let (blo, bhi) = ([b.lo[j][0]; N], [b.hi[j][0]; N]);
             let (tlo, thi) = mul(&self.lo[0], &self.hi[0], &blo, &bhi);
@@ -282,12 +324,19 @@ impl<const N: usize> LaneMatrix<N> {
         let dlo: Lanes<N> = std::array::from_fn(|i| lo[i][i]);
         let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
         let (sq_lo, sq_hi) = sqr(&dlo, &dhi);
-        let mut out = *self;
+        let mut out = Self::ZERO;
         for j in 0..N {
             let mut diag = (dlo, dhi);
             add_into(&mut diag, &[lo[j][j]; N], &[hi[j][j]; N]);
             let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &diag.0, &diag.1);
-            (tlo[j], thi[j]) = (sq_lo[j], sq_hi[j]);
+            // Lane j takes x_jj^2, by a lane mask: storing into one lane of a
+            // vector that is then read back whole stalls the pipeline.
+            let jf = j as f64;
+            for i in 0..N {
+                let here = i as f64 == jf;
+                tlo[i] = if here { sq_lo[i] } else { tlo[i] };
+                thi[i] = if here { sq_hi[i] } else { thi[i] };
+            }
             let mut acc = Sum::first(tlo, thi);
             for l in 0..N {
                 if l != j {
@@ -359,4 +408,78 @@ pub(crate) fn mul_into<const N: usize>(a: &[Interval], b: &[Interval], out: &mut
 #[inline(always)]
 pub(crate) fn square_into<const N: usize>(x: &[Interval], out: &mut [Interval]) {
     LaneMatrix::<N>::load(x).square().store(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::round::exp2i;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+
+    /// `scale_exact` is `Interval::scale` entry by entry, bit for bit, where
+    /// it accepts, and leaves the matrix alone where it refuses.
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn exact_scaling_is_the_scalar_scaling() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let specials = [
+            0.0,
+            -0.0,
+            1e-310,
+            -3e-300,
+            1e300,
+            f64::MAX,
+            2.0f64.powi(-900),
+        ];
+        let (mut accepted, mut refused) = (0, 0);
+        for case in 0..4000 {
+            let x: Vec<Interval> = (0..16)
+                .map(|_| {
+                    let mut v = [rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)];
+                    if rng.random_range(0..40) == 0 {
+                        v[0] = specials[rng.random_range(0..specials.len())];
+                    }
+                    if rng.random_range(0..40) == 0 {
+                        v[1] = specials[rng.random_range(0..specials.len())];
+                    }
+                    Interval::new(v[0].min(v[1]), v[0].max(v[1])).unwrap()
+                })
+                .collect();
+            let e: [i32; 4] = std::array::from_fn(|_| rng.random_range(-3..4) * (case % 5 * 300));
+            let sign = if case % 2 == 0 { 1.0 } else { -1.0 };
+            let factor: [[f64; 4]; 4] =
+                std::array::from_fn(|c| std::array::from_fn(|r| sign * exp2i(e[c] - e[r])));
+            let before = LaneMatrix::<4>::load(&x);
+            let mut m = before;
+            if m.scale_exact(&factor) {
+                accepted += 1;
+                for c in 0..4 {
+                    for r in 0..4 {
+                        let f = factor[c][r];
+                        let want = if f == 1.0 {
+                            before.get(r, c)
+                        } else {
+                            before.get(r, c).scale(f)
+                        };
+                        let got = m.get(r, c);
+                        assert_eq!(
+                            got.lo().to_bits(),
+                            want.lo().to_bits(),
+                            "case {case} ({r}, {c})"
+                        );
+                        assert_eq!(
+                            got.hi().to_bits(),
+                            want.hi().to_bits(),
+                            "case {case} ({r}, {c})"
+                        );
+                    }
+                }
+            } else {
+                refused += 1;
+                assert_eq!(m, before);
+            }
+        }
+        assert!(accepted > 500 && refused > 500, "{accepted} {refused}");
+    }
 }

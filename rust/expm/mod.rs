@@ -102,6 +102,11 @@ const SCALED_NORM: f64 = 1.0;
 const EXCESS: f64 = 1.0 / 4096.0;
 /// The remainder target, relative to the unit diagonal of exp(X).
 const TOLERANCE: f64 = 1.0 / (1u64 << 62) as f64;
+/// Where every entry of `X = A t / 2^s` has a width, the remainder may be
+/// as large as this share of the narrowest entry's radius: it then widens
+/// the result by about that share (2^-20, far below [`EXCESS`]), and the
+/// series needs a term or two fewer than [`TOLERANCE`] would ask.
+const WIDTH_SHARE: f64 = 1.0 / (1u64 << 20) as f64;
 
 /// Encloses `exp(A t)` with the given scheme.
 ///
@@ -173,6 +178,7 @@ fn enclose_general(
     };
     let b = balance::similarity(a, n, &balance);
     let (norm, rad) = scaled_norms(norm_inf_upper(&b, n, n), norm_rad(&b, n, n), t);
+    let narrowest = min_rad(&b) * t.abs();
     let unbounded = |outs: &mut [&mut [Interval]]| {
         Ok(outs
             .iter_mut()
@@ -186,7 +192,7 @@ fn enclose_general(
             })
             .collect())
     };
-    let (order, squarings) = match choose(norm, rad, method, opts)? {
+    let (order, squarings) = match choose(norm, rad, narrowest, method, opts)? {
         Some(p) => p,
         None => return unbounded(outs),
     };
@@ -566,6 +572,14 @@ fn norm_rad(x: &[Interval], n: usize, p: usize) -> f64 {
         .fold(0.0, crate::policy::max) // not f64::max: see matrix::norm_inf_upper
 }
 
+/// The smallest radius of an entry, in floats, only for choosing the order
+/// (see [`WIDTH_SHARE`]); 0 where an entry is a point.
+fn min_rad(x: &[Interval]) -> f64 {
+    x.iter()
+        .map(|v| 0.5 * (v.hi() - v.lo()))
+        .fold(f64::INFINITY, crate::policy::min)
+}
+
 /// The smallest s with `norm / 2^s <= target`.
 #[inline]
 fn squarings_for(norm: f64, target: f64) -> u32 {
@@ -580,7 +594,7 @@ fn squarings_for(norm: f64, target: f64) -> u32 {
 
 /// The smallest order whose remainder estimate meets the tolerance at the scaled norm.
 #[inline]
-fn order_for(scaled_norm: f64) -> Option<usize> {
+fn order_for(scaled_norm: f64, tolerance: f64) -> Option<usize> {
     let first = (scaled_norm.ceil() as usize).saturating_sub(1);
     if first > MAX_ORDER {
         return None;
@@ -601,7 +615,7 @@ fn order_for(scaled_norm: f64) -> Option<usize> {
         } else {
             power / (1.0 - scaled_norm / k2)
         };
-        if estimate <= TOLERANCE {
+        if estimate <= tolerance {
             return Some(k);
         }
     }
@@ -615,6 +629,7 @@ fn order_for(scaled_norm: f64) -> Option<usize> {
 fn choose(
     norm: f64,
     rad_norm: f64,
+    narrowest: f64,
     method: Method,
     opts: Options,
 ) -> Result<Option<(usize, u32)>, Error> {
@@ -653,6 +668,7 @@ fn choose(
         _ => 0,
     };
     let scaled = norm * exp2i(-(squarings as i32));
+    let tolerance = TOLERANCE.max(WIDTH_SHARE * narrowest * exp2i(-(squarings as i32)));
     match opts.order {
         Some(k) => {
             // Compare with a little slack for the rounding of the scaled norm.
@@ -674,7 +690,7 @@ fn choose(
             }
             Ok(Some((k, squarings)))
         }
-        None => match order_for(scaled) {
+        None => match order_for(scaled, tolerance) {
             Some(k) => Ok(Some((k, squarings))),
             None if method == Method::ScalingSquaring => Err(Error::InvalidParameter {
                 name: "squarings",

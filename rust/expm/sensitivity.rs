@@ -116,7 +116,8 @@ pub(crate) fn enclose_sensitivities(
             })
             .collect())
     };
-    let Some((order, squarings)) = choose(norm, rad, Method::ScalingSquaring, Options::default())?
+    let Some((order, squarings)) =
+        choose(norm, rad, 0.0, Method::ScalingSquaring, Options::default())?
     else {
         return unbounded(outs);
     };

@@ -18,7 +18,7 @@ use super::{choose, remainder_bound, scaled_norms, time_factors, ExpmParams, Met
 use crate::error::Error;
 use crate::interval::Interval;
 use crate::lanes::LaneMatrix;
-use crate::policy::{max, Outward, Policy};
+use crate::policy::{max, min, Outward, Policy};
 use crate::round::exp2i;
 
 /// What the small path concluded: a result, an error of the options, or
@@ -39,30 +39,41 @@ fn enclose_n<const N: usize>(
     let mut e = [0i32; N];
     if method == Method::ScalingSquaring {
         super::balance::balance_into(|i, j| b.get(i, j).mag(), &mut e);
-        for c in 0..N {
-            for r in 0..N {
-                let k = e[c] - e[r];
-                if k != 0 {
-                    b.set(r, c, b.get(r, c).scale(exp2i(k)));
+        if e.iter().any(|&k| k != 0) {
+            let factors = std::array::from_fn(|c| std::array::from_fn(|r| exp2i(e[c] - e[r])));
+            if !b.scale_exact(&factors) {
+                for c in 0..N {
+                    for r in 0..N {
+                        let k = e[c] - e[r];
+                        if k != 0 {
+                            b.set(r, c, b.get(r, c).scale(exp2i(k)));
+                        }
+                    }
                 }
             }
         }
     }
     let (norm, rad) = scaled_norms(norm_inf_upper(&b), norm_rad(&b), t);
-    let (order, squarings) = match choose(norm, rad, method, opts) {
+    let narrowest = min_rad(&b) * t.abs();
+    let (order, squarings) = match choose(norm, rad, narrowest, method, opts) {
         Err(err) => return Some(Err(err)),
         Ok(Some(p)) => p,
         Ok(None) => return None,
     };
     let (t1, t2) = time_factors(t, squarings);
     let mut x = b;
-    for c in 0..N {
-        for r in 0..N {
-            let mut v = x.get(r, c).scale(t1);
-            if let Some(t2) = t2 {
-                v = v.scale(t2);
+    // t 2^-s is a power of two when t is (t = 1 in most batches): then, if
+    // no product leaves the normal range, all of them are exact, in lanes.
+    let power_of_two = t2.is_none() && t1.to_bits() & ((1u64 << 52) - 1) == 0;
+    if !(power_of_two && x.scale_exact(&[[t1; N]; N])) {
+        for c in 0..N {
+            for r in 0..N {
+                let mut v = x.get(r, c).scale(t1);
+                if let Some(t2) = t2 {
+                    v = v.scale(t2);
+                }
+                x.set(r, c, v);
             }
-            x.set(r, c, v);
         }
     }
     let rho = remainder_bound(norm_inf_upper(&x), order)?;
@@ -91,11 +102,16 @@ fn enclose_n<const N: usize>(
             h = sq;
         }
         let mut y = h;
-        for c in 0..N {
-            for r in 0..N {
-                let k = e[r] - e[c];
-                if k != 0 {
-                    y.set(r, c, y.get(r, c).scale(exp2i(k)));
+        if e.iter().any(|&k| k != 0) {
+            let factors = std::array::from_fn(|c| std::array::from_fn(|r| exp2i(e[r] - e[c])));
+            if !y.scale_exact(&factors) {
+                for c in 0..N {
+                    for r in 0..N {
+                        let k = e[r] - e[c];
+                        if k != 0 {
+                            y.set(r, c, y.get(r, c).scale(exp2i(k)));
+                        }
+                    }
                 }
             }
         }
@@ -171,6 +187,19 @@ fn norm_rad<const N: usize>(x: &LaneMatrix<N>) -> f64 {
     (0..N)
         .map(|r| (0..N).map(|c| 0.5 * (x.hi[c][r] - x.lo[c][r])).sum::<f64>())
         .fold(0.0, max)
+}
+
+/// `super::min_rad` (a minimum is exact in any order).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise loops are what vectorizes
+fn min_rad<const N: usize>(x: &LaneMatrix<N>) -> f64 {
+    let mut m = [f64::INFINITY; N];
+    for c in 0..N {
+        for r in 0..N {
+            m[r] = min(m[r], 0.5 * (x.hi[c][r] - x.lo[c][r]));
+        }
+    }
+    m.into_iter().fold(f64::INFINITY, min)
 }
 
 macro_rules! small_sizes {
