@@ -74,15 +74,6 @@ fn sqr<const N: usize>(lo: &Lanes<N>, hi: &Lanes<N>) -> (Lanes<N>, Lanes<N>) {
     (slo, shi)
 }
 
-/// Lane-wise interval sum, rounded outward, into `acc`.
-#[inline(always)]
-fn add_into<const N: usize>(acc: &mut (Lanes<N>, Lanes<N>), lo: &Lanes<N>, hi: &Lanes<N>) {
-    for i in 0..N {
-        acc.0[i] = down(acc.0[i] + lo[i]);
-        acc.1[i] = up(acc.1[i] + hi[i]);
-    }
-}
-
 /// 0 for a finite `x`, NaN for an infinite one, without a branch.
 #[inline(always)]
 #[allow(clippy::eq_op)]
@@ -116,6 +107,23 @@ impl<const N: usize> Sum<N> {
     fn first(lo: Lanes<N>, hi: Lanes<N>) -> Self {
         Sum {
             mag: std::array::from_fn(|i| max(lo[i].abs(), hi[i].abs())),
+            lo,
+            hi,
+        }
+    }
+
+    /// [`Self::first`] for a term `x d~` whose second factor `d~` is a sum
+    /// rounded to nearest, of an exact `d`: its magnitude counts twice.
+    ///
+    /// Each bound of `d~` is within `u / (1 - u) mag(d~)` of the exact one,
+    /// so every `x d` lies within `u / (1 - u) mag(x) mag(d~)` of `x d~`, and
+    /// `mag(x) mag(d~) <= |t| / (1 - u)` for the term's rounded magnitude
+    /// `|t|`. The extra `|t|` in the magnitude sum adds `(m + 2) u |t|` to
+    /// the error bound of [`Self::finish`], which covers that for any `m >= 1`.
+    #[inline(always)]
+    fn first_of_rounded_factor(lo: Lanes<N>, hi: Lanes<N>) -> Self {
+        Sum {
+            mag: std::array::from_fn(|i| 2.0 * max(lo[i].abs(), hi[i].abs())),
             lo,
             hi,
         }
@@ -326,9 +334,11 @@ impl<const N: usize> LaneMatrix<N> {
         let (sq_lo, sq_hi) = sqr(&dlo, &dhi);
         let mut out = Self::ZERO;
         for j in 0..N {
-            let mut diag = (dlo, dhi);
-            add_into(&mut diag, &[lo[j][j]; N], &[hi[j][j]; N]);
-            let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &diag.0, &diag.1);
+            // x_ii + x_jj rounded to nearest: the first term's magnitude
+            // then counts twice (see Sum::first_of_rounded_factor).
+            let slo: Lanes<N> = std::array::from_fn(|i| dlo[i] + lo[j][j]);
+            let shi: Lanes<N> = std::array::from_fn(|i| dhi[i] + hi[j][j]);
+            let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &slo, &shi);
             // Lane j takes x_jj^2, by a lane mask: storing into one lane of a
             // vector that is then read back whole stalls the pipeline.
             let jf = j as f64;
@@ -337,7 +347,7 @@ impl<const N: usize> LaneMatrix<N> {
                 tlo[i] = if here { sq_lo[i] } else { tlo[i] };
                 thi[i] = if here { sq_hi[i] } else { thi[i] };
             }
-            let mut acc = Sum::first(tlo, thi);
+            let mut acc = Sum::first_of_rounded_factor(tlo, thi);
             for l in 0..N {
                 if l != j {
                     let (mut tlo, mut thi) = mul(&lo[l], &hi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
@@ -368,10 +378,11 @@ impl<const N: usize> LaneMatrix<N> {
         let dhi: Lanes<N> = std::array::from_fn(|i| e.hi[i][i]);
         let mut out = *f;
         for j in 0..N {
-            let mut diag = (dlo, dhi);
-            add_into(&mut diag, &[e.lo[j][j]; N], &[e.hi[j][j]; N]);
-            let (tlo, thi) = mul(&f.lo[j], &f.hi[j], &diag.0, &diag.1);
-            let mut acc = Sum::first(tlo, thi);
+            // e_ii + e_jj rounded to nearest, as in `square_tracked`.
+            let slo: Lanes<N> = std::array::from_fn(|i| dlo[i] + e.lo[j][j]);
+            let shi: Lanes<N> = std::array::from_fn(|i| dhi[i] + e.hi[j][j]);
+            let (tlo, thi) = mul(&f.lo[j], &f.hi[j], &slo, &shi);
+            let mut acc = Sum::first_of_rounded_factor(tlo, thi);
             for k in 0..N {
                 // e_ik f_kj for k != i: lane k is already in the first term.
                 let (mut tlo, mut thi) =
