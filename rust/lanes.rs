@@ -6,8 +6,8 @@
 //! into vector instructions, and no horizontal sum is needed.
 //!
 //! Rounding: the corner products and the sums are computed rounding to
-//! nearest, with no step per operation; each entry is rounded outward once,
-//! at the end, by an a-priori bound of all the errors. For the `m` terms
+//! nearest, with no step per operation; each entry is widened once, at the
+//! end, by an a-priori bound of all the errors (see `Sum::finish`). For the `m` terms
 //! `t_l` of a bound (each the nearest-rounded minimum or maximum of four
 //! corner products), the computed sum `S` and the computed sum `A` of the
 //! `|t_l|` satisfy the bound below. The kernels sum `max(|lo_l|, |hi_l|)`
@@ -112,23 +112,6 @@ impl<const N: usize> Sum<N> {
         }
     }
 
-    /// [`Self::first`] for a term `x d~` whose second factor `d~` is a sum
-    /// rounded to nearest, of an exact `d`: its magnitude counts twice.
-    ///
-    /// Each bound of `d~` is within `u / (1 - u) mag(d~)` of the exact one,
-    /// so every `x d` lies within `u / (1 - u) mag(x) mag(d~)` of `x d~`, and
-    /// `mag(x) mag(d~) <= |t| / (1 - u)` for the term's rounded magnitude
-    /// `|t|`. The extra `|t|` in the magnitude sum adds `(m + 2) u |t|` to
-    /// the error bound of [`Self::finish`], which covers that for any `m >= 1`.
-    #[inline(always)]
-    fn first_of_rounded_factor(lo: Lanes<N>, hi: Lanes<N>) -> Self {
-        Sum {
-            mag: std::array::from_fn(|i| 2.0 * max(lo[i].abs(), hi[i].abs())),
-            lo,
-            hi,
-        }
-    }
-
     #[inline(always)]
     fn add(&mut self, lo: &Lanes<N>, hi: &Lanes<N>) {
         for i in 0..N {
@@ -140,24 +123,35 @@ impl<const N: usize> Sum<N> {
 
     /// Rigorous bounds of the exact sums of `terms` terms.
     ///
-    /// The error bound `e >= (m + 1) u A + m eta` is computed rounding to
-    /// nearest from `c = (m + 2) u` and `2 m eta`: two roundings lose at most
-    /// a factor `(1 - u)^2` on a normal result and nothing on a subnormal sum,
-    /// which the extra `u A` and `m eta` cover. Only the final bound is
-    /// stepped outward.
+    /// With `m` terms the sums are within `(m + 1) u A + m eta` of the exact
+    /// ones (module documentation). The bound is `lo = fl(S - E)` with
+    /// `E = fl(fl(c A) + tau)`, `c = (m + 4) u` and `tau = 4 m eta`, all
+    /// rounded to nearest and with no outward step. `E` is at least
+    /// `(1 - 2 u) c A + 2 m eta` (two roundings, and `eta` below normal
+    /// numbers), which pays for, in units of `u A`:
+    ///
+    /// - the sums' error, `m + 1`;
+    /// - the final subtraction's rounding, `|S - E| + eta / (2 u)`, with
+    ///   `|S| <= 1.01 A` for the few terms here: `1.01 + O(m u)`;
+    /// - where the first term is `x d~` with `d~ = x_ii + x_jj` rounded to
+    ///   nearest (the exact square's combined term), the distance from
+    ///   every `x d` to `x d~`, at most `u / (1 - u) mag(x) mag(d~) <=
+    ///   (1 + 3 u) |t_1|`: `1 + 3 u`;
+    ///
+    /// in all `m + 3.01 + O(m u) <= (1 - 3 u)(m + 4)`. Likewise `hi = fl(S + E)`.
     /// `worst` keeps the lane-wise largest magnitude sum, for
     /// [`LaneMatrix::mul_tracked`].
     #[inline(always)]
     fn finish(&self, terms: usize, worst: &mut Lanes<N>) -> (Lanes<N>, Lanes<N>) {
-        let c = (terms + 2) as f64 * (1.0 / 9007199254740992.0); // (m + 2) 2^-53, exact
-        let tiny = (2 * terms) as f64 * f64::from_bits(1); // 2 m eta, exact
+        let c = (terms + 4) as f64 * (1.0 / 9007199254740992.0); // (m + 4) 2^-53, exact
+        let tiny = (4 * terms) as f64 * f64::from_bits(1); // 4 m eta, exact
         let mut lo = [0.0; N];
         let mut hi = [0.0; N];
         for i in 0..N {
             let err = c * self.mag[i] + tiny;
             let finite = self.mag[i] <= LIMIT;
-            lo[i] = select(finite, down(self.lo[i] - err), f64::NEG_INFINITY);
-            hi[i] = select(finite, up(self.hi[i] + err), f64::INFINITY);
+            lo[i] = select(finite, self.lo[i] - err, f64::NEG_INFINITY);
+            hi[i] = select(finite, self.hi[i] + err, f64::INFINITY);
             worst[i] = max(worst[i], self.mag[i]);
         }
         (lo, hi)
@@ -334,8 +328,7 @@ impl<const N: usize> LaneMatrix<N> {
         let (sq_lo, sq_hi) = sqr(&dlo, &dhi);
         let mut out = Self::ZERO;
         for j in 0..N {
-            // x_ii + x_jj rounded to nearest: the first term's magnitude
-            // then counts twice (see Sum::first_of_rounded_factor).
+            // x_ii + x_jj rounded to nearest: Sum::finish covers its error.
             let slo: Lanes<N> = std::array::from_fn(|i| dlo[i] + lo[j][j]);
             let shi: Lanes<N> = std::array::from_fn(|i| dhi[i] + hi[j][j]);
             let (mut tlo, mut thi) = mul(&lo[j], &hi[j], &slo, &shi);
@@ -347,7 +340,7 @@ impl<const N: usize> LaneMatrix<N> {
                 tlo[i] = if here { sq_lo[i] } else { tlo[i] };
                 thi[i] = if here { sq_hi[i] } else { thi[i] };
             }
-            let mut acc = Sum::first_of_rounded_factor(tlo, thi);
+            let mut acc = Sum::first(tlo, thi);
             for l in 0..N {
                 if l != j {
                     let (mut tlo, mut thi) = mul(&lo[l], &hi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
@@ -382,7 +375,7 @@ impl<const N: usize> LaneMatrix<N> {
             let slo: Lanes<N> = std::array::from_fn(|i| dlo[i] + e.lo[j][j]);
             let shi: Lanes<N> = std::array::from_fn(|i| dhi[i] + e.hi[j][j]);
             let (tlo, thi) = mul(&f.lo[j], &f.hi[j], &slo, &shi);
-            let mut acc = Sum::first_of_rounded_factor(tlo, thi);
+            let mut acc = Sum::first(tlo, thi);
             for k in 0..N {
                 // e_ik f_kj for k != i: lane k is already in the first term.
                 let (mut tlo, mut thi) =
