@@ -47,6 +47,12 @@ def _up(x: FloatArray) -> FloatArray:
     return np.asarray(x * _INFLATE + _TINY, dtype=np.float64)
 
 
+def _weigh(w: FloatArray, X: FloatArray) -> FloatArray:
+    """sum_j w[j] X[j] for X of shape (len(w), ...), in floats (np.tensordot's
+    sum, without its overhead: the callers inflate the result)."""
+    return np.asarray((w @ X.reshape(len(w), -1)).reshape(X.shape[1:]), dtype=np.float64)
+
+
 def _prod(X: ComplexArray, Y: ComplexArray) -> tuple[ComplexArray, FloatArray]:
     """X @ Y (batched) and a bound of its rounding error."""
     n = X.shape[-1]
@@ -54,10 +60,24 @@ def _prod(X: ComplexArray, Y: ComplexArray) -> tuple[ComplexArray, FloatArray]:
     return X @ Y, err
 
 
+class _Box:
+    """What every model over one box shares: the radii, the pairs and their products."""
+
+    __slots__ = ("js", "ks", "mixed", "pairs", "r", "rr")
+
+    def __init__(self, r: FloatArray, pairs: Sequence[tuple[int, int]]) -> None:
+        self.r = r
+        self.pairs = list(pairs)
+        self.rr = np.array([r[j] * r[k] for j, k in self.pairs]) * _INFLATE
+        self.js = np.array([j for j, _ in self.pairs], dtype=np.intp)
+        self.ks = np.array([k for _, k in self.pairs], dtype=np.intp)
+        self.mixed = (self.js != self.ks)[:, None, None]
+
+
 class TaylorModel:
     """See the module documentation; ``pairs`` lists (j, k), j <= k, in order."""
 
-    __slots__ = ("R", "c0", "c1", "c2", "pairs", "r", "rr")
+    __slots__ = ("R", "_box", "_first", "_second", "c0", "c1", "c2")
 
     def __init__(
         self,
@@ -65,30 +85,43 @@ class TaylorModel:
         c1: ComplexArray,
         c2: ComplexArray,
         R: FloatArray,
-        r: FloatArray,
-        pairs: Sequence[tuple[int, int]],
+        r: FloatArray | _Box,
+        pairs: Sequence[tuple[int, int]] = (),
     ) -> None:
         self.c0, self.c1, self.c2, self.R = c0, c1, c2, R
-        self.r = r
-        self.pairs = list(pairs)
-        self.rr = np.array([r[j] * r[k] for j, k in self.pairs]) * _INFLATE
+        self._box = r if isinstance(r, _Box) else _Box(r, pairs)
+        # The bounds of the polynomial parts, computed once: a time step's
+        # model enters many products.
+        self._first: FloatArray | None = None
+        self._second: FloatArray | None = None
+
+    @property
+    def r(self) -> FloatArray:
+        return self._box.r
+
+    @property
+    def rr(self) -> FloatArray:
+        return self._box.rr
+
+    @property
+    def pairs(self) -> list[tuple[int, int]]:
+        return self._box.pairs
 
     def _like(
         self, c0: ComplexArray, c1: ComplexArray, c2: ComplexArray, R: FloatArray
     ) -> TaylorModel:
-        return TaylorModel(c0, c1, c2, R, self.r, self.pairs)
-
-    def _pair_index(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        js = np.array([j for j, _ in self.pairs], dtype=np.intp)
-        ks = np.array([k for _, k in self.pairs], dtype=np.intp)
-        return js, ks
+        return TaylorModel(c0, c1, c2, R, self._box)
 
     def first(self) -> FloatArray:
         """>= |sum_j c1[j] d_j| over the box, entrywise."""
-        return _up(np.tensordot(self.r, np.abs(self.c1), 1))
+        if self._first is None:
+            self._first = _up(_weigh(self.r, np.abs(self.c1)))
+        return self._first
 
     def second(self) -> FloatArray:
-        return _up(np.tensordot(self.rr, np.abs(self.c2), 1))
+        if self._second is None:
+            self._second = _up(_weigh(self.rr, np.abs(self.c2)))
+        return self._second
 
     def magnitude(self) -> FloatArray:
         """>= |M(p)| over the box, entrywise (the remainder included)."""
@@ -96,7 +129,7 @@ class TaylorModel:
 
     def _coefficient_error(self, e0: FloatArray, e1: FloatArray, e2: FloatArray) -> FloatArray:
         """The bound, over the box, of coefficient errors e0 + sum e1_j d_j + sum e2_p d d."""
-        return _up(e0 + np.tensordot(self.r, e1, 1) + np.tensordot(self.rr, e2, 1))
+        return _up(e0 + _weigh(self.r, e1) + _weigh(self.rr, e2))
 
     def scale(self, a: float) -> TaylorModel:
         c0, c1, c2 = self.c0 * a, self.c1 * a, self.c2 * a
@@ -124,11 +157,12 @@ class TaylorModel:
         n = self.c0.shape[-1]
         cross = np.einsum("jab,kbc->jkac", self.c1, o.c1)
         cross_e = _up(_gamma(n) * np.einsum("jab,kbc->jkac", np.abs(self.c1), np.abs(o.c1)))
-        js, ks = self._pair_index()
+        box = self._box
+        js, ks, mixed = box.js, box.ks, box.mixed
         x = cross[js, ks]
-        y = np.where((js != ks)[:, None, None], cross[ks, js], 0.0)
+        y = np.where(mixed, cross[ks, js], 0.0)
         c2 = c2 + x + y
-        e2 = e2 + cross_e[js, ks] + np.where((js != ks)[:, None, None], cross_e[ks, js], 0.0)
+        e2 = e2 + cross_e[js, ks] + np.where(mixed, cross_e[ks, js], 0.0)
         terms = terms + np.abs(x) + np.abs(y)
         e2 = e2 + 4 * _U * terms  # at most four terms a sum: three roundings
         # Dropped: the degree 3 and 4 products of the polynomial parts, over the box.
@@ -245,19 +279,19 @@ def response(
     c1 = np.array([mid(s) for s in slopes], dtype=np.complex128)
     c2 = np.array([mid(b) for b in c2_bounds], dtype=np.complex128)
     rr = np.array([r[j] * r[k] for j, k in pairs]) * _INFLATE
-    R = rad(A_c) + np.tensordot(r, np.array([rad(s) for s in slopes]), 1)
-    R = R + np.tensordot(rr, np.array([rad(b) for b in c2_bounds]), 1)
-    A = TaylorModel(c0, c1, c2, _up(R), r, pairs)
+    R = rad(A_c) + _weigh(r, np.array([rad(s) for s in slopes]))
+    R = R + _weigh(rr, np.array([rad(b) for b in c2_bounds]))
+    box = _Box(r, pairs)
+    A = TaylorModel(c0, c1, c2, _up(R), box)
     # B(p) = V^-1 A(p) V, with V^-1 = W + Delta, |Delta| <= eps.
     Vm = TaylorModel(
         V,
         np.zeros((d, n, n), complex),
         np.zeros((len(pairs), n, n), complex),
         np.zeros((n, n)),
-        r,
-        pairs,
+        box,
     )
-    Wm = TaylorModel(W, Vm.c1, Vm.c2, np.full((n, n), eps), r, pairs)
+    Wm = TaylorModel(W, Vm.c1, Vm.c2, np.full((n, n), eps), box)
     B = Wm @ (A @ Vm)
     # exp(B t_k) by stepping: t_k - t_(k-1) is exact in floats (Sterbenz), so
     # exp(B t_k) = exp(B t_(k-1)) exp(B h_k) holds exactly; the steps' models
@@ -291,11 +325,11 @@ def response(
         y1, e1 = _prod(E.c1, w[None])
         y2, e2 = _prod(E.c2, w[None])
         Ry = _up(E.R @ np.abs(w) + E.magnitude() @ ew)
-        Ry = _up(Ry + e0 + np.tensordot(r, e1, 1) + np.tensordot(rr, e2, 1))
+        Ry = _up(Ry + e0 + _weigh(r, e1) + _weigh(rr, e2))
         x0, f0 = _prod(V, y0)
         x1, f1 = _prod(V[None], y1)
         x2, f2 = _prod(V[None], y2)
-        Rx = _up(np.abs(V) @ Ry + f0 + np.tensordot(r, f1, 1) + np.tensordot(rr, f2, 1))
+        Rx = _up(np.abs(V) @ Ry + f0 + _weigh(r, f1) + _weigh(rr, f2))
         out_q0.append(x0.real)
         out_g.append(x1.real)
         out_c.append(x2.real)
