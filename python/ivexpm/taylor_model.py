@@ -363,59 +363,61 @@ def _free_quadratic_min(
     splits: int,
 ) -> FloatArray:
     """A lower bound (in floats; the caller adds the rounding margin) of
-    sum_j lin_j d_j + sum_p quad_p d_j d_k over |d_j| <= r_j.
+    sum_j lin_j d_j + sum_p quad_p d_j d_k over |d_j| <= r_j, for every entry
+    of the leading axes of ``lin`` (..., d) and ``quad`` (..., pairs).
 
     On a sub-box m + [-rho, rho] the quadratic is re-centred at m; each
     parameter's own terms are then bounded exactly (a quadratic in one
-    variable), the cross terms by magnitudes. The box is halved ``splits``
-    times, each time along the parameter whose cross terms weigh most, and the
-    smallest bound over the sub-boxes is taken.
+    variable), the cross terms by magnitudes. Each entry's box is halved
+    ``splits`` times, each time every sub-box along the parameter whose cross
+    terms weigh most in that entry and sub-box (an entry late in a decaying
+    response has other heavy terms than one early on), and the smallest
+    bound over the entry's sub-boxes is taken.
     """
     d = r.size
-    boxes = [(np.zeros(d), np.asarray(r, dtype=np.float64).copy())]
+    lead = lin.shape[:-1]
+    L = lin.reshape(-1, d)
+    Q = quad.reshape(-1, len(pairs))
+    js = np.array([j for j, _ in pairs], dtype=np.intp)
+    ks = np.array([k for _, k in pairs], dtype=np.intp)
+    mixed = js != ks
+    # One-hot maps from pairs to their parameters, (pairs, d).
+    to_j = (js[:, None] == np.arange(d)).astype(np.float64)
+    to_k = (ks[:, None] == np.arange(d)).astype(np.float64)
+    cross = np.abs(Q) * mixed  # (E, pairs)
+    m = np.zeros((L.shape[0], 1, d))
+    rho = np.broadcast_to(np.asarray(r, dtype=np.float64), m.shape).copy()
     for _ in range(splits):
-        halved = []
-        for m, rho in boxes:
-            weight = np.zeros(d)
-            for p, (j, k) in enumerate(pairs):
-                if j != k:
-                    w = float(np.abs(quad[..., p]).sum()) * rho[j] * rho[k]
-                    weight[j] += w
-                    weight[k] += w
-            if not weight.any():
-                halved.append((m, rho))
-                continue
-            j = int(np.argmax(weight))
-            for side in (-0.5, 0.5):
-                m2, rho2 = m.copy(), rho.copy()
-                m2[j] = m[j] + side * rho[j]
-                # A little more than half, so that the halves still cover the
-                # box although the new centre may be rounded (by u |m| <= u r_j).
-                rho2[j] = 0.5 * rho[j] * (1.0 + 2.0**-40) + _TINY
-                halved.append((m2, rho2))
-        boxes = halved
-    best = None
-    for m, rho in boxes:
-        # Re-centre: the value at m and the slopes there.
-        value = (lin * m).sum(axis=-1)
-        slope = lin.copy()
-        for p, (j, k) in enumerate(pairs):
-            qp = quad[..., p]
-            value = value + qp * m[j] * m[k]
-            if j == k:
-                slope[..., j] = slope[..., j] + 2.0 * qp * m[j]
-            else:
-                slope[..., j] = slope[..., j] + qp * m[k]
-                slope[..., k] = slope[..., k] + qp * m[j]
-        for p, (j, k) in enumerate(pairs):
-            qp = quad[..., p]
-            if j == k:
-                value = value + quadratic_min(slope[..., j], qp, float(rho[j]))
-            else:
-                value = value - np.abs(qp) * rho[j] * rho[k]
-        best = value if best is None else np.minimum(best, value)
-    assert best is not None
-    return np.asarray(best, dtype=np.float64)
+        w = cross[:, None, :] * rho[:, :, js] * rho[:, :, ks]  # (E, B, pairs)
+        weight = w @ to_j + w @ to_k  # (E, B, d)
+        heavy = np.argmax(weight, axis=-1)[..., None] == np.arange(d)  # (E, B, d)
+        # Sub-boxes without cross terms stay whole (both children are the box).
+        heavy &= weight.max(axis=-1, keepdims=True) > 0.0
+        step = np.where(heavy, 0.5 * rho, 0.0)
+        # A little more than half, so that the halves still cover the box although
+        # the new centres may be rounded (by u |m| <= u r_j).
+        half = np.where(heavy, 0.5 * rho * (1.0 + 2.0**-40) + _TINY, rho)
+        m = np.concatenate([m - step, m + step], axis=1)
+        rho = np.concatenate([half, half], axis=1)
+    # Re-centre each sub-box at m: the value there and the slopes.
+    mj, mk = m[:, :, js], m[:, :, ks]  # (E, B, pairs)
+    Qb = Q[:, None, :]
+    value = (L[:, None, :] * m).sum(axis=-1) + (Qb * mj * mk).sum(axis=-1)
+    slope = L[:, None, :] + (Qb * mk) @ to_j + (Qb * mj) @ to_k  # (E, B, d)
+    # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly: at an
+    # end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
+    own = js[~mixed]  # the parameter of each diagonal pair, in pair order
+    a = slope[:, :, own]
+    b = Qb[:, :, ~mixed]
+    rr = rho[:, :, own]
+    ends = np.minimum(-a * rr, a * rr) + b * rr * rr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = (b > 0) & (np.abs(a) < 2.0 * b * rr)
+        vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
+    value = value + np.minimum(ends, vertex).sum(axis=-1)
+    value = value - (cross[:, None, :] * rho[:, :, js] * rho[:, :, ks]).sum(axis=-1)
+    best = value.min(axis=1)
+    return np.asarray(best.reshape(lead), dtype=np.float64)
 
 
 def face_bounds(
