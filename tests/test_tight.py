@@ -381,13 +381,13 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
     count = 50
     lin = rng.normal(size=(count, d))
     quad = rng.normal(size=(count, len(pairs))) * 3.0
-    for splits in (0, 2, 4):
-        bound = _free_quadratic_min(lin, quad, r, pairs, splits)
+    for splits, refine in ((0, 0), (2, 0), (4, 0), (2, 8)):
+        bound = _free_quadratic_min(lin, quad, r, pairs, splits, refine)
         corners = list(itertools.product((-1.0, 1.0), repeat=d))
         rr = np.array([r[j] * r[k] for j, k in pairs])
         size = (np.abs(lin) * r).sum(axis=1) + (np.abs(quad) * rr).sum(axis=1)
         # The margin face_bounds adds for these roundings.
-        margin = 64.0 * (d + 2) ** 2 * (splits + 1) * 2.0**-53 * size
+        margin = 64.0 * (d + 2) ** 2 * (splits + refine + 1) * 2.0**-53 * size
         for e in range(count):
             points = [np.array(c) * r for c in corners] + [rng.uniform(-r, r) for _ in range(200)]
             for x in points:
@@ -402,3 +402,6 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
     split, whole = (_free_quadratic_min(lin, quad, r, pairs, s) for s in (4, 0))
     assert (split >= whole - 1e-9 * np.abs(whole)).all()
     assert (split > whole + 1e-3).mean() > 0.5  # and usually by much
+    # Branch and bound closes the gap to the smallest sampled value.
+    refined = _free_quadratic_min(lin, quad, r, pairs, 2, 8)
+    assert (refined >= split - 1e-9 * np.abs(split)).mean() > 0.9

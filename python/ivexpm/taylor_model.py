@@ -350,9 +350,17 @@ def quadratic_min(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
     return np.asarray(np.minimum(ends, vertex), dtype=np.float64)
 
 
-# Bisections of the free parameters' box when bounding a model's quadratic:
-# 2^this sub-boxes, each bounded per parameter, no exponential needed.
-QUADRATIC_SPLITS = 4
+# Bisections of the free parameters' box when bounding a model's quadratic, for
+# every entry: 2^this sub-boxes each, bounded per parameter, no exponential needed.
+QUADRATIC_SPLITS = 1
+# Then, branch and bound: at most this many more bisections, for the entries whose
+# bound is still more than QUADRATIC_GAP of the quadratic's size below a value it
+# takes, and only of the sub-boxes that can still hold its minimum (on the paper's
+# passive transient a few thousand sub-boxes for 4000 entries).
+QUADRATIC_REFINE = 12
+QUADRATIC_GAP = 1e-4
+# The largest number of sub-boxes alive at once (memory: about 100 floats each).
+_MAX_BOXES = 1 << 21
 
 
 def _free_quadratic_min(
@@ -361,62 +369,113 @@ def _free_quadratic_min(
     r: FloatArray,
     pairs: Sequence[tuple[int, int]],
     splits: int,
+    refine: int = 0,
 ) -> FloatArray:
-    """A lower bound (in floats; the caller adds the rounding margin) of
-    sum_j lin_j d_j + sum_p quad_p d_j d_k over |d_j| <= r_j, for every entry
-    of the leading axes of ``lin`` (..., d) and ``quad`` (..., pairs).
+    """A lower bound (in floats; the caller adds the rounding margin, for
+    ``splits + refine`` levels) of sum_j lin_j d_j + sum_p quad_p d_j d_k over
+    |d_j| <= r_j, for every entry of the leading axes of ``lin`` (..., d) and
+    ``quad`` (..., pairs).
 
     On a sub-box m + [-rho, rho] the quadratic is re-centred at m; each
     parameter's own terms are then bounded exactly (a quadratic in one
     variable), the cross terms by magnitudes. Each entry's box is halved
-    ``splits`` times, each time every sub-box along the parameter whose cross
-    terms weigh most in that entry and sub-box (an entry late in a decaying
-    response has other heavy terms than one early on), and the smallest
-    bound over the entry's sub-boxes is taken.
+    ``splits`` times, every sub-box along the parameter whose cross terms weigh
+    most in that entry and sub-box (an entry late in a decaying response has
+    other heavy terms than one early on). Then, up to ``refine`` more times,
+    only where an entry's bound is more than QUADRATIC_GAP of its size below the
+    smallest value at its sub-boxes' centres: a sub-box whose bound lies above
+    that value (by more than the roundings) cannot hold the minimum and is
+    dropped, the others are halved again. The smallest bound over an entry's
+    remaining sub-boxes is returned.
     """
     d = r.size
     lead = lin.shape[:-1]
     L = lin.reshape(-1, d)
     Q = quad.reshape(-1, len(pairs))
+    E = L.shape[0]
     js = np.array([j for j, _ in pairs], dtype=np.intp)
     ks = np.array([k for _, k in pairs], dtype=np.intp)
     mixed = js != ks
+    own = js[~mixed]  # the parameter of each diagonal pair, in pair order
     # One-hot maps from pairs to their parameters, (pairs, d).
     to_j = (js[:, None] == np.arange(d)).astype(np.float64)
     to_k = (ks[:, None] == np.arange(d)).astype(np.float64)
     cross = np.abs(Q) * mixed  # (E, pairs)
-    m = np.zeros((L.shape[0], 1, d))
-    rho = np.broadcast_to(np.asarray(r, dtype=np.float64), m.shape).copy()
-    for _ in range(splits):
-        w = cross[:, None, :] * rho[:, :, js] * rho[:, :, ks]  # (E, B, pairs)
-        weight = w @ to_j + w @ to_k  # (E, B, d)
-        heavy = np.argmax(weight, axis=-1)[..., None] == np.arange(d)  # (E, B, d)
+    rr = np.array([r[j] * r[k] for j, k in pairs])
+    size = (np.abs(L) * r).sum(axis=1) + (np.abs(Q) * rr).sum(axis=1)
+    # The roundings of a sub-box's bound and of a centre's value, with room.
+    slack = 64.0 * (d + 2) ** 2 * (splits + refine + 1) * _U * size + _TINY
+
+    def bounds(
+        eid: NDArray[np.intp], m: FloatArray, rho: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per sub-box: the lower bound, the value at the centre, the cross weights."""
+        Le, Qe, ce = L[eid], Q[eid], cross[eid]
+        mj, mk = m[:, js], m[:, ks]
+        centre = (Le * m).sum(axis=-1) + (Qe * mj * mk).sum(axis=-1)
+        slope = Le + (Qe * mk) @ to_j + (Qe * mj) @ to_k
+        # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly: at
+        # an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
+        a, b, w = slope[:, own], Qe[:, ~mixed], rho[:, own]
+        ends = np.minimum(-a * w, a * w) + b * w * w
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside = (b > 0) & (np.abs(a) < 2.0 * b * w)
+            vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
+        terms = ce * rho[:, js] * rho[:, ks]
+        low = centre + np.minimum(ends, vertex).sum(axis=-1) - terms.sum(axis=-1)
+        # A value the quadratic takes: at the point where each parameter's own
+        # terms are smallest (an end, or the vertex), usually near the minimum.
+        x = np.where(a > 0, -w, w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(inside & (vertex < ends), -a / (2.0 * b), x)
+        x = np.clip(x, -w, w)
+        point = m.copy()
+        point[:, own] += x
+        pj, pk = point[:, js], point[:, ks]
+        taken = (Le * point).sum(axis=-1) + (Qe * pj * pk).sum(axis=-1)
+        return low, np.minimum(centre, taken), terms @ to_j + terms @ to_k
+
+    def halve(
+        eid: NDArray[np.intp], m: FloatArray, rho: FloatArray, weight: FloatArray
+    ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+        heavy = np.argmax(weight, axis=-1)[:, None] == np.arange(d)
         # Sub-boxes without cross terms stay whole (both children are the box).
         heavy &= weight.max(axis=-1, keepdims=True) > 0.0
         step = np.where(heavy, 0.5 * rho, 0.0)
         # A little more than half, so that the halves still cover the box although
         # the new centres may be rounded (by u |m| <= u r_j).
         half = np.where(heavy, 0.5 * rho * (1.0 + 2.0**-40) + _TINY, rho)
-        m = np.concatenate([m - step, m + step], axis=1)
-        rho = np.concatenate([half, half], axis=1)
-    # Re-centre each sub-box at m: the value there and the slopes.
-    mj, mk = m[:, :, js], m[:, :, ks]  # (E, B, pairs)
-    Qb = Q[:, None, :]
-    value = (L[:, None, :] * m).sum(axis=-1) + (Qb * mj * mk).sum(axis=-1)
-    slope = L[:, None, :] + (Qb * mk) @ to_j + (Qb * mj) @ to_k  # (E, B, d)
-    # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly: at an
-    # end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
-    own = js[~mixed]  # the parameter of each diagonal pair, in pair order
-    a = slope[:, :, own]
-    b = Qb[:, :, ~mixed]
-    rr = rho[:, :, own]
-    ends = np.minimum(-a * rr, a * rr) + b * rr * rr
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inside = (b > 0) & (np.abs(a) < 2.0 * b * rr)
-        vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
-    value = value + np.minimum(ends, vertex).sum(axis=-1)
-    value = value - (cross[:, None, :] * rho[:, :, js] * rho[:, :, ks]).sum(axis=-1)
-    best = value.min(axis=1)
+        return (
+            np.concatenate([eid, eid]),
+            np.concatenate([m - step, m + step]),
+            np.concatenate([half, half]),
+        )
+
+    eid = np.arange(E)
+    m = np.zeros((E, d))
+    rho = np.broadcast_to(np.asarray(r, dtype=np.float64), (E, d)).copy()
+    best = np.full(E, np.inf)
+    for level in range(splits + refine + 1):
+        low, centre, weight = bounds(eid, m, rho)
+        if level >= splits:
+            top = np.full(E, np.inf)
+            np.minimum.at(top, eid, centre)
+            bottom = np.full(E, np.inf)
+            np.minimum.at(bottom, eid, low)
+            alive = low <= top[eid] + slack[eid]  # the others cannot hold the minimum
+            with np.errstate(invalid="ignore"):  # entries already done: inf - inf
+                gap = top - bottom > QUADRATIC_GAP * size
+            open_ = gap[eid] & (weight.max(axis=-1) > 0.0)
+            done = alive & ~open_
+            np.minimum.at(best, eid[done], low[done])
+            keep = alive & open_
+            if level == splits + refine or 2 * keep.sum() > _MAX_BOXES:
+                np.minimum.at(best, eid[keep], low[keep])
+                break
+            eid, m, rho, weight = eid[keep], m[keep], rho[keep], weight[keep]
+            if eid.size == 0:
+                break
+        eid, m, rho = halve(eid, m, rho, weight)
     return np.asarray(best.reshape(lead), dtype=np.float64)
 
 
@@ -433,9 +492,9 @@ def face_bounds(
     The end's offset from the centre is -r_j or +r_j up to ``tau`` = (for -1,
     for +1), the distance between r_j and the exact offset; the model's change
     over that distance is at most tau_j times its slope bound L_j in d_j. On the
-    face the quadratic has fixed terms, free linear terms (the cross terms of
-    fixed parameters folded in), free squares, bounded exactly, and free cross
-    terms, bounded by magnitudes; R bounds the rest.
+    face the quadratic has fixed terms and a quadratic in the free parameters
+    (the cross terms of fixed parameters folded into its linear part), whose
+    minimum _free_quadratic_min bounds by branch and bound; R bounds the rest.
     """
     d = r.size
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
@@ -460,7 +519,7 @@ def face_bounds(
             lin[..., k] = lin[..., k] + np.where(fj & ~fk, cp * delta[..., j], 0.0)
             lin[..., j] = lin[..., j] + np.where(fk & ~fj, cp * delta[..., k], 0.0)
         free_c[..., p] = np.where(~fj & ~fk, cp, 0.0)
-    value = value + _free_quadratic_min(lin, free_c, r, pairs, QUADRATIC_SPLITS)
+    value = value + _free_quadratic_min(lin, free_c, r, pairs, QUADRATIC_SPLITS, QUADRATIC_REFINE)
     # Moving a fixed d_j from +-r_j to the exact end changes the quadratic by at
     # most tau_j L_j, L_j = |g_j| + 2 |c_jj| r_j + sum_k |c_jk| r_k over the box.
     slack = np.zeros_like(value)
@@ -476,7 +535,7 @@ def face_bounds(
         slack = slack + _up(L * t_j)
     # A few dozen roundings of numbers below `size` each, once more per split of the
     # quadratic's box: 64 (d + 2)^2 (splits + 1) u covers them.
-    margin = 64.0 * (d + 2) ** 2 * (QUADRATIC_SPLITS + 1) * _U * size + _TINY
+    margin = 64.0 * (d + 2) ** 2 * (QUADRATIC_SPLITS + QUADRATIC_REFINE + 1) * _U * size + _TINY
     bound = value - model.R - margin - _up(slack)
     bound = np.asarray(np.nextafter(bound, -np.inf), dtype=np.float64)
     return bound if lower else -bound
