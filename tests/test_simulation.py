@@ -173,6 +173,54 @@ def test_point_model_envelope_contains_the_oracle(
     assert np.all(env.width <= 1e-9 * scale)
 
 
+def _power_mp(E: list[list[mpf]], k: int) -> list[list[mpf]]:
+    """E^k by repeated squaring, at the working precision."""
+    n = len(E)
+    out = [[mpf(1) if i == j else mpf(0) for j in range(n)] for i in range(n)]
+    base = E
+    while k:
+        if k & 1:
+            out = [
+                [mp.fsum(out[i][m] * base[m][j] for m in range(n)) for j in range(n)]
+                for i in range(n)
+            ]
+        base = [
+            [mp.fsum(base[i][m] * base[m][j] for m in range(n)) for j in range(n)] for i in range(n)
+        ]
+        k >>= 1
+    return out
+
+
+def test_taylor_model_pieces_contain_50_digit_states_of_box_points() -> None:
+    """The envelope from Taylor models on 2^2 pieces of the paper box contains the
+    states of its vertices and of random points (40-digit matrices, 45-digit
+    exponentials), late in the transient, and is no wider in total than the one
+    from a single model."""
+    m = MacPherson.paper_uncertain()
+    times = [0.0, 3.0, 6.0, 9.0]  # multiples of H
+    env = simulate(m, times, x0=SNAP, taylor_levels=2)
+    whole = simulate(m, times, x0=SNAP, taylor_levels=0)
+    assert env.width[1:].sum() <= whole.width[1:].sum()
+    names = list(m.uncertain)
+    rng = np.random.default_rng(3)
+    corners = list(itertools.product((0, 1), repeat=len(names)))
+    points = [corners[i] for i in rng.choice(len(corners), 6, replace=False)]
+    points += [tuple(rng.uniform(size=len(names))) for _ in range(4)]
+    for u in points:
+        values = {n: getattr(m.nominal, n) for n in PHYSICAL}
+        for n, w in zip(names, u):
+            a, b = m.uncertain[n]
+            values[n] = min(max(a + float(w) * (b - a), a), b)
+        with mp.workdps(50):
+            A, _ = matrices_mp(m.nominal, values)
+            E = expm_mp(A, H, digits=45)
+            for k, t in enumerate(times[1:], start=1):
+                P = _power_mp(E, int(t / H))
+                x = [mp.fsum(P[i][j] * mpf(SNAP[j]) for j in range(4)) for i in range(4)]
+                for i in range(4):
+                    assert mpf(env.lo[k, i]) <= x[i] <= mpf(env.hi[k, i]), (u, t, i)
+
+
 # --- inputs are handled exactly ----------------------------------------------------------
 
 
@@ -257,6 +305,7 @@ def test_default_grid_and_progress_bar() -> None:
         ({"x0": [0.1, 0.0, math.nan, 0.0]}, "x0\\[2\\] is not finite"),
         ({"method": "pade"}, "unknown method 'pade'"),
         ({"splits": -1}, "splits must be non-negative"),
+        ({"taylor_levels": -1}, "taylor_levels must be non-negative"),
     ],
 )
 def test_bad_simulation_arguments(kwargs: dict, match: str) -> None:
@@ -275,6 +324,8 @@ def test_bad_systems() -> None:
         simulate(MacPherson.paper(), method=3)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="splits must be"):
         simulate(MacPherson.paper(), splits=1.5)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="taylor_levels must be"):
+        simulate(MacPherson.paper(), taylor_levels=True)
 
 
 def test_bad_inputs() -> None:

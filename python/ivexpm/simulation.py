@@ -118,6 +118,7 @@ def simulate(
     method: str | None = None,
     second_order: bool | None = None,
     splits: int | None = None,
+    taylor_levels: int | None = None,
     tube: bool = False,
     progress: bool = False,
 ) -> Envelope:
@@ -151,6 +152,12 @@ def simulate(
         For ``method="tight"``: levels of bisection of the parameter box where
         parameters of unknown sign still weigh on a bound. Default:
         :func:`ivexpm.tight.default_splits` (6 for up to 2 parameters, else 0).
+    taylor_levels : int, optional
+        For ``method="tight"``: the order-2 Taylor models in the parameters
+        are computed on 2^taylor_levels pieces of the box, halved along the
+        parameters that weigh most in their second-order terms. Each level
+        roughly halves their remainder and doubles their cost. Default:
+        :data:`ivexpm.tight.TAYLOR_LEVELS` (2); 0 models the whole box at once.
     tube : bool
         Also bound every time between grid points (see :mod:`ivexpm.tube`):
         the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
@@ -175,12 +182,13 @@ def simulate(
         known = ", ".join(SIMULATION_METHODS)
         raise ValueError(f"unknown method {method!r}; expected one of {known}")
     t = check_times(times)
-    if splits is not None and (isinstance(splits, bool) or not isinstance(splits, int)):
-        raise TypeError(
-            f"splits must be a non-negative integer or None, got {type(splits).__name__}"
-        )
-    if splits is not None and splits < 0:
-        raise ValueError(f"splits must be non-negative, got {splits}")
+    for name, value in (("splits", splits), ("taylor_levels", taylor_levels)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            raise TypeError(
+                f"{name} must be a non-negative integer or None, got {type(value).__name__}"
+            )
+        if value is not None and value < 0:
+            raise ValueError(f"{name} must be non-negative, got {value}")
     A, B, A_nom, B_nom, states = system_matrices(system)
     n = A.shape[0]
     x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
@@ -204,7 +212,12 @@ def simulate(
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:
             ylo, yhi = tight.enclose(
-                family, t[sl], x_aug[:, None], splits=splits, second_order=second_order
+                family,
+                t[sl],
+                x_aug[:, None],
+                splits=splits,
+                second_order=second_order,
+                taylor_levels=taylor_levels,
             )
             lo[sl], hi[sl] = ylo[:, :, 0], yhi[:, :, 0]
         else:

@@ -242,6 +242,7 @@ def enclose(
     splits: int | None = None,
     second_order: bool | None = None,
     taylor: bool = True,
+    taylor_levels: int | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Bounds (lo, hi) of exp(A(p) t_k) R for all p in the box, shape (k, N, q).
 
@@ -255,7 +256,9 @@ def enclose(
     d <= :data:`SECOND_ORDER_MAX`. With it, ``taylor`` adds the bounds of
     order-2 Taylor models in p (:mod:`ivexpm.taylor_model`) on the whole box;
     the halves of a bisection skip them, whose time steps are no longer
-    uniform and would each need their own exponential.
+    uniform and would each need their own exponential. The models are
+    computed on 2^``taylor_levels`` pieces of the box (default
+    :data:`TAYLOR_LEVELS`), see :func:`_taylor_pieces`.
     """
     times = np.asarray(times, dtype=np.float64)
     zero = times == 0.0
@@ -264,14 +267,17 @@ def enclose(
         hi = np.empty_like(lo)
         lo[zero] = hi[zero] = R
         if not zero.all():
-            lo[~zero], hi[~zero] = enclose(family, times[~zero], R, splits, second_order, taylor)
+            lo[~zero], hi[~zero] = enclose(
+                family, times[~zero], R, splits, second_order, taylor, taylor_levels
+            )
         return lo, hi
     d = int(np.size(family.radius))
     if splits is None:
         splits = default_splits(d)
     if second_order is None:
         second_order = d <= SECOND_ORDER_MAX
-    lo, hi, free_spread = _enclose_once(family, times, R, second_order, taylor)
+    levels = TAYLOR_LEVELS if taylor_levels is None else taylor_levels
+    lo, hi, free_spread = _enclose_once(family, times, R, second_order, taylor, levels)
     if splits <= 0 or family.split is None or free_spread is None:
         return lo, hi
     width = hi - lo
@@ -293,6 +299,7 @@ def _enclose_once(
     R: FloatArray,
     second_order: bool,
     taylor: bool = True,
+    taylor_levels: int = 0,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
     times = np.asarray(times, dtype=np.float64)
@@ -359,21 +366,18 @@ def _enclose_once(
 
     # Faces: fix each monotone parameter at its minimising (maximising) end.
     free_spread = _spread(g_lo, g_hi, r, free)
-    model = _taylor_models(family, A_c, times, R) if second and taylor else None
+    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
     for side, sign in (("lo", -1.0), ("hi", 1.0)):
         # +1: the parameter sits at its upper end, -1: lower, 0: centre.
         pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
-        if model is not None:
-            # The Taylor models' quadratic on the same faces, and on the whole box
-            # (whose sub-boxes are chosen for all entries at once, so either can
-            # be the tighter); see taylor_model.py.
-            resp, tau = model
-            for faces in (pattern, np.zeros_like(pattern)):
-                bound = taylor_model.face_bounds(resp, faces, r, tau, side == "lo")
-                if side == "lo":
-                    lo = np.maximum(lo, bound)
-                else:
-                    hi = np.minimum(hi, bound)
+        for faces in (pattern, np.zeros_like(pattern)) if pieces else ():
+            # The Taylor models' quadratic on the same faces, and on the whole
+            # box; see taylor_model.py and _taylor_pieces.
+            bound = _taylor_face_bounds(pieces, faces, side == "lo")
+            if side == "lo":
+                lo = np.maximum(lo, bound)
+            else:
+                hi = np.minimum(hi, bound)
         flat = pattern.reshape(-1, d)
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
@@ -412,6 +416,112 @@ def _enclose_once(
                 hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
     shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
     return lo, hi, shares
+
+
+# The Taylor models' remainder comes from the terms of degree 3 they drop, so
+# halving the box along the parameter that weighs most in them about halves it
+# (on the paper's passive box: 0.53x for m_s), and their quadratic's range on
+# each half is closer to the function's too. Each level halves every piece along
+# the next heaviest parameter and doubles the models' cost. On the paper's
+# passive transient, 0 / 1 / 2 / 3 levels give a worst ratio to the sampled hull
+# of 1.043 / 1.028 / 1.020 / 1.017 and 60 / 90 / 99.0 / 99.3 % of the points
+# within 1 %, in 2.1 / 2.3 / 4.0 / 10.8 s (benches/tightness.py).
+TAYLOR_LEVELS = 2
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """The Taylor models over one piece of the box: the half along each parameter
+    j of ``sides`` given by its side, -1 the lower and +1 the upper (none: all)."""
+
+    resp: taylor_model.Response
+    tau: tuple[FloatArray, FloatArray]
+    r: FloatArray
+    sides: tuple[tuple[int, int], ...]
+
+
+def _taylor_pieces(
+    family: ParametricMatrix,
+    times: FloatArray,
+    R: FloatArray,
+    hess: tuple[FloatArray, FloatArray] | None,
+    levels: int,
+) -> list[_Piece]:
+    """Taylor models over the pieces of the box: halved ``levels`` times along
+    the parameters whose second derivatives weigh most (relative to each entry's
+    size), or the whole box where that is not possible; [] without models."""
+    d = int(np.size(family.radius))
+    order = _heaviest_second(hess, np.asarray(family.radius), d)
+    boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
+    for j in order[:levels]:
+        if any(f.split is None for f, _ in boxes):
+            break
+        boxes = [
+            (half, (*sides, (j, side)))
+            for f, sides in boxes
+            for side, half in zip((-1, 1), f.split(j))  # type: ignore[misc]
+        ]
+    pieces = []
+    for f, sides in boxes:
+        model = _taylor_models(f, f.at(np.zeros((1, d)))[0], times, R)
+        if model is None:
+            return []
+        pieces.append(_Piece(model[0], model[1], np.asarray(f.radius), sides))
+    return pieces
+
+
+def _heaviest_second(
+    hess: tuple[FloatArray, FloatArray] | None, r: FloatArray, d: int
+) -> list[int]:
+    """The parameters by decreasing weight in the second-order terms: the sum,
+    over the entries, of sum_k |H_jk| r_j r_k relative to the entry's whole
+    second-order size. Empty without a Hessian."""
+    if hess is None or d < 2:
+        return []
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    mag = np.maximum(np.abs(hess[0]), np.abs(hess[1]))  # (k, pairs, N, q)
+    rr = np.array([r[j] * r[k] for j, k in pairs])
+    terms = mag * rr[None, :, None, None]
+    total = terms.sum(axis=1)
+    ok = np.isfinite(total) & (total > 0)
+    if not ok.any():
+        return []
+    weight = np.zeros(d)
+    for p, (j, k) in enumerate(pairs):
+        share = np.where(ok, terms[:, p] / np.where(ok, total, 1.0), 0.0).sum()
+        weight[j] += share
+        if k != j:
+            weight[k] += share
+    return [int(j) for j in np.argsort(-weight, kind="stable")]
+
+
+def _taylor_face_bounds(pieces: list[_Piece], pattern: FloatArray, lower: bool) -> FloatArray:
+    """The pieces' bound of x over the face ``pattern`` (see taylor_model.face_bounds).
+
+    A piece holds the part of the face on its side of each of its halvings: all
+    of it along j where the face fixes p_j at the piece's outer end, nothing
+    where at the other end, and its half where p_j is free. The bound is the
+    weakest over the pieces that hold a part.
+    """
+    out = None
+    for piece in pieces:
+        faces = pattern
+        excluded = np.zeros(pattern.shape[:-1], dtype=bool)
+        if piece.sides:
+            faces = pattern.copy()
+            for j, side in piece.sides:
+                pj = pattern[..., j]
+                out_of = pj == -side  # the face lies in the other half
+                excluded |= out_of
+                faces[..., j] = np.where(out_of, 0.0, pj)
+        bound = taylor_model.face_bounds(piece.resp, faces, piece.r, piece.tau, lower)
+        bound = np.where(excluded, np.inf if lower else -np.inf, bound)
+        if out is None:
+            out = bound
+        else:
+            out = np.minimum(out, bound) if lower else np.maximum(out, bound)
+    assert out is not None
+    return out
 
 
 def _taylor_models(
