@@ -445,11 +445,21 @@ def _free_quadratic_min(
         # A little more than half, so that the halves still cover the box although
         # the new centres may be rounded (by u |m| <= u r_j).
         half = np.where(heavy, 0.5 * rho * (1.0 + 2.0**-40) + _TINY, rho)
+        # Children next to each other, so that ``eid`` stays sorted.
         return (
-            np.concatenate([eid, eid]),
-            np.concatenate([m - step, m + step]),
-            np.concatenate([half, half]),
+            np.repeat(eid, 2),
+            np.stack([m - step, m + step], axis=1).reshape(-1, d),
+            np.repeat(half, 2, axis=0),
         )
+
+    def smallest(values: FloatArray, eid: NDArray[np.intp]) -> FloatArray:
+        """The smallest of ``values`` per entry (+inf for entries without any), for a
+        sorted ``eid``."""
+        out = np.full(E, np.inf)
+        if eid.size:
+            starts = np.flatnonzero(np.r_[True, eid[1:] != eid[:-1]])
+            out[eid[starts]] = np.minimum.reduceat(values, starts)
+        return out
 
     eid = np.arange(E)
     m = np.zeros((E, d))
@@ -458,19 +468,17 @@ def _free_quadratic_min(
     for level in range(splits + refine + 1):
         low, centre, weight = bounds(eid, m, rho)
         if level >= splits:
-            top = np.full(E, np.inf)
-            np.minimum.at(top, eid, centre)
-            bottom = np.full(E, np.inf)
-            np.minimum.at(bottom, eid, low)
+            top = smallest(centre, eid)
+            bottom = smallest(low, eid)
             alive = low <= top[eid] + slack[eid]  # the others cannot hold the minimum
             with np.errstate(invalid="ignore"):  # entries already done: inf - inf
                 gap = top - bottom > QUADRATIC_GAP * size
             open_ = gap[eid] & (weight.max(axis=-1) > 0.0)
             done = alive & ~open_
-            np.minimum.at(best, eid[done], low[done])
+            best = np.minimum(best, smallest(low[done], eid[done]))
             keep = alive & open_
             if level == splits + refine or 2 * keep.sum() > _MAX_BOXES:
-                np.minimum.at(best, eid[keep], low[keep])
+                best = np.minimum(best, smallest(low[keep], eid[keep]))
                 break
             eid, m, rho, weight = eid[keep], m[keep], rho[keep], weight[keep]
             if eid.size == 0:
