@@ -191,12 +191,14 @@ def _power_mp(E: list[list[mpf]], k: int) -> list[list[mpf]]:
     return out
 
 
-def test_taylor_model_pieces_contain_50_digit_states_of_box_points() -> None:
+@pytest.mark.parametrize(
+    "m", [MacPherson.paper_uncertain(), MacPherson.paper_active(True)], ids=["passive", "active"]
+)
+def test_taylor_model_pieces_contain_oracle_states_of_box_points(m: MacPherson) -> None:
     """The envelope from Taylor models on 2^2 pieces of the paper box contains the
     states of its vertices and of random points (40-digit matrices, 45-digit
     exponentials), late in the transient, and is no wider in total than the one
-    from a single model."""
-    m = MacPherson.paper_uncertain()
+    from a single model. (The active box has one parameter, c_sky, halved twice.)"""
     times = [0.0, 3.0, 6.0, 9.0]  # multiples of H
     env = simulate(m, times, x0=SNAP, taylor_levels=2)
     whole = simulate(m, times, x0=SNAP, taylor_levels=0)
@@ -204,7 +206,8 @@ def test_taylor_model_pieces_contain_50_digit_states_of_box_points() -> None:
     names = list(m.uncertain)
     rng = np.random.default_rng(3)
     corners = list(itertools.product((0, 1), repeat=len(names)))
-    points = [corners[i] for i in rng.choice(len(corners), 6, replace=False)]
+    chosen = rng.choice(len(corners), min(6, len(corners)), replace=False)
+    points = [corners[i] for i in chosen]
     points += [tuple(rng.uniform(size=len(names))) for _ in range(4)]
     for u in points:
         values = {n: getattr(m.nominal, n) for n in PHYSICAL}

@@ -475,8 +475,11 @@ def _heaviest_second(
 ) -> list[int]:
     """The parameters by decreasing weight in the second-order terms: the sum,
     over the entries, of sum_k |H_jk| r_j r_k relative to the entry's whole
-    second-order size. Empty without a Hessian."""
-    if hess is None or d < 2:
+    second-order size. Empty without a Hessian; one parameter is the only
+    choice, at every level."""
+    if d == 1:
+        return [0] * 8
+    if hess is None:
         return []
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
     mag = np.maximum(np.abs(hess[0]), np.abs(hess[1]))  # (k, pairs, N, q)
