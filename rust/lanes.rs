@@ -327,6 +327,18 @@ impl<const N: usize> LaneMatrix<N> {
         let dhi: Lanes<N> = std::array::from_fn(|i| hi[i][i]);
         let (sq_lo, sq_hi) = sqr(&dlo, &dhi);
         let mut out = Self::ZERO;
+        // Column l with lane l zeroed, once: its products with x_lj leave out
+        // lane l, whose term is inside the combined one, with no mask per term.
+        let mut zlo = *lo;
+        let mut zhi = *hi;
+        for l in 0..N {
+            let lf = l as f64;
+            for i in 0..N {
+                let here = i as f64 == lf;
+                zlo[l][i] = if here { 0.0 } else { zlo[l][i] };
+                zhi[l][i] = if here { 0.0 } else { zhi[l][i] };
+            }
+        }
         for j in 0..N {
             // x_ii + x_jj rounded to nearest: Sum::finish covers its error.
             let slo: Lanes<N> = std::array::from_fn(|i| dlo[i] + lo[j][j]);
@@ -343,8 +355,7 @@ impl<const N: usize> LaneMatrix<N> {
             let mut acc = Sum::first(tlo, thi);
             for l in 0..N {
                 if l != j {
-                    let (mut tlo, mut thi) = mul(&lo[l], &hi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
-                    (tlo[l], thi[l]) = (0.0, 0.0);
+                    let (tlo, thi) = mul(&zlo[l], &zhi[l], &[lo[j][l]; N], &[hi[j][l]; N]);
                     acc.add(&tlo, &thi);
                 }
             }
