@@ -370,10 +370,12 @@ def _enclose_once(
     for side, sign in (("lo", -1.0), ("hi", 1.0)):
         # +1: the parameter sits at its upper end, -1: lower, 0: centre.
         pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
-        for faces in (pattern, np.zeros_like(pattern)) if pieces else ():
-            # The Taylor models' quadratic on the same faces, and on the whole
-            # box; see taylor_model.py and _taylor_pieces.
-            bound = _taylor_face_bounds(pieces, faces, side == "lo")
+        if pieces:
+            # The Taylor models' quadratic on the same faces (see taylor_model.py and
+            # _taylor_pieces). Its minimum is found per entry, so the whole box, a
+            # superset of each face, gives no tighter bound (but for the slack of
+            # the faces' ends, at rounding level).
+            bound = _taylor_face_bounds(pieces, pattern, side == "lo")
             if side == "lo":
                 lo = np.maximum(lo, bound)
             else:
