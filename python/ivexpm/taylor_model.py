@@ -217,8 +217,25 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None
     return W, c * w / (1.0 - c) * _INFLATE
 
 
-# A fresh exponential every this many times (see response()).
-RESTART = 25
+# A fresh start of the chain of time steps at least every this many steps (see
+# response()); from half of it on, a time whose half is a grid time restarts it
+# by a square.
+RESTART = 32
+
+
+def _step(B: TaylorModel, h: float, steps: dict[float, TaylorModel]) -> TaylorModel:
+    """A model of exp(B h), from a known step h0 close to h where there is one.
+
+    The steps of a float grid differ by an ulp or so. Then exp(B h) = exp(B h0)
+    exp(B (h - h0)) exactly, h - h0 is exact (Sterbenz), and exp(B (h - h0)),
+    with ||B (h - h0)|| tiny, needs no scaling and a series of order 4 only:
+    one product and a short series instead of a whole exponential.
+    """
+    norm = float(np.max(B.magnitude().sum(axis=1)))
+    for h0, E0 in steps.items():
+        if 0.5 * h0 <= h <= 2.0 * h0 and norm * abs(h - h0) <= 1e-6:
+            return E0 @ expm(B, h - h0, order=4)
+    return expm(B, h)
 
 
 class Response:
@@ -304,21 +321,34 @@ def response(
     steps: dict[float, TaylorModel] = {}
     E: TaylorModel | None = None
     previous = 0.0
-    for index, t in enumerate(times):
+    by_time: dict[float, TaylorModel] = {}
+    since = RESTART  # steps since the last restart
+    for t in times:
         t = float(t)
         if t < previous:
             return None
         # Sterbenz: t - previous is exact when previous/2 <= t <= 2 previous.
-        # Every RESTART times a fresh exponential stops the remainders of the
-        # steps from accumulating (each step multiplies R by about |exp(B h)|).
-        stepping = index % RESTART != 0
+        # At least every RESTART steps a restart stops the remainders of the
+        # steps from accumulating (each step multiplies R by about |exp(B h)|):
+        # the square of the model at t/2 where that is a time already done (one
+        # product; from half a chain on), or else a fresh exponential.
+        double = t / 2.0 in by_time and since >= RESTART // 2
+        stepping = since < RESTART and not double
         if stepping and E is not None and previous > 0.0 and t <= 2.0 * previous:
+            since += 1
             h = t - previous
             if h not in steps:
-                steps[h] = expm(B, h)
+                steps[h] = _step(B, h, steps)
             E = E @ steps[h]
+        elif double:
+            # exp(B t) = exp(B t/2)^2 exactly (t/2 is exact).
+            half = by_time[t / 2.0]
+            E = half @ half
+            since = 0
         else:
             E = expm(B, t)
+            since = 0
+        by_time[t] = E
         previous = t
         # y = E(p) (w + err), then x = V y: coefficients and their errors.
         y0, e0 = _prod(E.c0, w)
