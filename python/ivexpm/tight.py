@@ -254,11 +254,10 @@ def enclose(
     ``second_order`` adds the Hessian terms (d(d+1)/2 more block kernels per
     squaring, in the same pass as the gradients); by default it is on for
     d <= :data:`SECOND_ORDER_MAX`. With it, ``taylor`` adds the bounds of
-    order-2 Taylor models in p (:mod:`ivexpm.taylor_model`) on the whole box;
-    the halves of a bisection skip them, whose time steps are no longer
-    uniform and would each need their own exponential. The models are
-    computed on 2^``taylor_levels`` pieces of the box (default
-    :data:`TAYLOR_LEVELS`), see :func:`_taylor_pieces`.
+    order-2 Taylor models in p (:mod:`ivexpm.taylor_model`), computed on
+    2^``taylor_levels`` pieces of the box (default :data:`TAYLOR_LEVELS`; see
+    :func:`_taylor_pieces`); the halves of a bisection skip them, since the
+    models have their own pieces.
     """
     times = np.asarray(times, dtype=np.float64)
     zero = times == 0.0
@@ -424,10 +423,10 @@ def _enclose_once(
 # halving the box along the parameter that weighs most in them about halves it
 # (on the paper's passive box: 0.53x for m_s), and their quadratic's range on
 # each half is closer to the function's too. Each level halves every piece along
-# the next heaviest parameter and doubles the models' cost. On the paper's
-# passive transient, 0 / 1 / 2 / 3 levels give a worst ratio to the sampled hull
-# of 1.043 / 1.028 / 1.020 / 1.017 and 60 / 90 / 99.0 / 99.3 % of the points
-# within 1 %, in 2.1 / 2.3 / 4.0 / 10.8 s (benches/tightness.py).
+# the next heaviest parameter (each parameter once; a single one again and
+# again) and doubles the models' cost. On the paper's passive transient, 0 / 1 /
+# 2 / 3 levels give a worst ratio to the sampled hull of 1.043 / 1.028 / 1.020 /
+# 1.017 and 60 / 90 / 99.0 / 99.3 % of the points within 1 % (benches/tightness.py).
 TAYLOR_LEVELS = 2
 
 
