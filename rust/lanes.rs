@@ -265,6 +265,25 @@ impl<const N: usize> LaneMatrix<N> {
         true
     }
 
+    /// Every entry `(r, c)` times `factor[c][r]`, each a power of two, as
+    /// [`Interval::scale`] rounds it (a factor 1 leaves the entry as it is):
+    /// in lanes where every product is exact, else entry by entry.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
+    pub(crate) fn scale_by_powers_of_two(&mut self, factor: &[Lanes<N>; N]) {
+        if self.scale_exact(factor) {
+            return;
+        }
+        for c in 0..N {
+            for r in 0..N {
+                let f = factor[c][r];
+                if f != 1.0 {
+                    self.set(r, c, self.get(r, c).scale(f));
+                }
+            }
+        }
+    }
+
     /// Every entry divided by a positive float, rounded outward; by 1, exactly.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)]

@@ -40,17 +40,7 @@ fn enclose_n<const N: usize>(
     if method == Method::ScalingSquaring {
         super::balance::balance_into(|i, j| b.get(i, j).mag(), &mut e);
         if e.iter().any(|&k| k != 0) {
-            let factors = std::array::from_fn(|c| std::array::from_fn(|r| exp2i(e[c] - e[r])));
-            if !b.scale_exact(&factors) {
-                for c in 0..N {
-                    for r in 0..N {
-                        let k = e[c] - e[r];
-                        if k != 0 {
-                            b.set(r, c, b.get(r, c).scale(exp2i(k)));
-                        }
-                    }
-                }
-            }
+            b.scale_by_powers_of_two(&similarity_factors(&e, 1));
         }
     }
     let (norm, rad) = scaled_norms(norm_inf_upper(&b), norm_rad(&b), t);
@@ -65,7 +55,9 @@ fn enclose_n<const N: usize>(
     // t 2^-s is a power of two when t is (t = 1 in most batches): then, if
     // no product leaves the normal range, all of them are exact, in lanes.
     let power_of_two = t2.is_none() && t1.to_bits() & ((1u64 << 52) - 1) == 0;
-    if !(power_of_two && x.scale_exact(&[[t1; N]; N])) {
+    if power_of_two {
+        x.scale_by_powers_of_two(&[[t1; N]; N]);
+    } else {
         for c in 0..N {
             for r in 0..N {
                 let mut v = x.get(r, c).scale(t1);
@@ -103,17 +95,7 @@ fn enclose_n<const N: usize>(
         }
         let mut y = h;
         if e.iter().any(|&k| k != 0) {
-            let factors = std::array::from_fn(|c| std::array::from_fn(|r| exp2i(e[r] - e[c])));
-            if !y.scale_exact(&factors) {
-                for c in 0..N {
-                    for r in 0..N {
-                        let k = e[r] - e[c];
-                        if k != 0 {
-                            y.set(r, c, y.get(r, c).scale(exp2i(k)));
-                        }
-                    }
-                }
-            }
+            y.scale_by_powers_of_two(&similarity_factors(&e, -1));
         }
         y.store(out);
         params.push(ExpmParams {
@@ -123,6 +105,13 @@ fn enclose_n<const N: usize>(
         });
     }
     Some(Ok(params))
+}
+
+/// The factors `2^(sign (e_c - e_r))` of entry `(r, c)` under the balancing
+/// similarity `D^-1 A D` (`sign = 1`) or its inverse (`sign = -1`), by column.
+#[inline(always)]
+fn similarity_factors<const N: usize>(e: &[i32; N], sign: i32) -> [[f64; N]; N] {
+    std::array::from_fn(|c| std::array::from_fn(|r| exp2i(sign * (e[c] - e[r]))))
 }
 
 /// [`super::horner::horner_sum`] on lanes; `None` if a bound became infinite.
