@@ -75,7 +75,7 @@ class _Box:
 
 
 class TaylorModel:
-    """See the module documentation; ``pairs`` lists (j, k), j <= k, in order."""
+    """See the module documentation; ``box.pairs`` lists (j, k), j <= k, in order."""
 
     __slots__ = ("R", "_box", "_first", "_second", "c0", "c1", "c2")
 
@@ -85,11 +85,10 @@ class TaylorModel:
         c1: ComplexArray,
         c2: ComplexArray,
         R: FloatArray,
-        r: FloatArray | _Box,
-        pairs: Sequence[tuple[int, int]] = (),
+        box: _Box,
     ) -> None:
         self.c0, self.c1, self.c2, self.R = c0, c1, c2, R
-        self._box = r if isinstance(r, _Box) else _Box(r, pairs)
+        self._box = box
         # The bounds of the polynomial parts, computed once: a time step's
         # model enters many products.
         self._first: FloatArray | None = None
@@ -369,15 +368,25 @@ def response(
     return Response(np.array(out_q0), np.array(out_g), np.array(out_c), np.array(out_R))
 
 
-def quadratic_min(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
-    """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding margin):
-    at an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside."""
-    rr = r * r
-    ends = np.minimum(-a * r, a * r) + b * rr
+def quadratic_argmin(
+    a: FloatArray, b: FloatArray, r: float | FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding
+    margin), and where it is taken: at an end, or, for b > 0, at the vertex
+    -a / (2 b) when it lies inside. ``r`` broadcasts against ``a`` and ``b``."""
+    ends = np.minimum(-a * r, a * r) + b * r * r
+    x = np.where(a > 0, -r, r)  # the end where a x is negative
     with np.errstate(divide="ignore", invalid="ignore"):
         inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
         vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
-    return np.asarray(np.minimum(ends, vertex), dtype=np.float64)
+        x = np.where(vertex < ends, -a / (2.0 * b), x)
+    low = np.asarray(np.minimum(ends, vertex), dtype=np.float64)
+    return low, np.asarray(np.clip(x, -r, r), dtype=np.float64)
+
+
+def quadratic_min(a: FloatArray, b: FloatArray, r: float | FloatArray) -> FloatArray:
+    """The minimum of :func:`quadratic_argmin` alone."""
+    return quadratic_argmin(a, b, r)[0]
 
 
 # Bisections of the free parameters' box when bounding a model's quadratic, for
@@ -444,21 +453,12 @@ def _free_quadratic_min(
         mj, mk = m[:, js], m[:, ks]
         centre = (Le * m).sum(axis=-1) + (Qe * mj * mk).sum(axis=-1)
         slope = Le + (Qe * mk) @ to_j + (Qe * mj) @ to_k
-        # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly: at
-        # an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
-        a, b, w = slope[:, own], Qe[:, ~mixed], rho[:, own]
-        ends = np.minimum(-a * w, a * w) + b * w * w
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inside = (b > 0) & (np.abs(a) < 2.0 * b * w)
-            vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
+        # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly.
+        own_min, x = quadratic_argmin(slope[:, own], Qe[:, ~mixed], rho[:, own])
         terms = ce * rho[:, js] * rho[:, ks]
-        low = centre + np.minimum(ends, vertex).sum(axis=-1) - terms.sum(axis=-1)
+        low = centre + own_min.sum(axis=-1) - terms.sum(axis=-1)
         # A value the quadratic takes: at the point where each parameter's own
-        # terms are smallest (an end, or the vertex), usually near the minimum.
-        x = np.where(a > 0, -w, w)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(inside & (vertex < ends), -a / (2.0 * b), x)
-        x = np.clip(x, -w, w)
+        # terms are smallest, usually near the minimum.
         point = m.copy()
         point[:, own] += x
         pj, pk = point[:, js], point[:, ks]

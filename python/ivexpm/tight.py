@@ -452,7 +452,8 @@ def _taylor_pieces(
     the parameters whose second derivatives weigh most (relative to each entry's
     size), or the whole box where that is not possible; [] without models."""
     d = int(np.size(family.radius))
-    order = _heaviest_second(hess, np.asarray(family.radius), d)
+    # One parameter is the only choice, at every level.
+    order = [0] * levels if d == 1 else _heaviest_second(hess, np.asarray(family.radius), d)
     boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
     for j in order[:levels]:
         if any(f.split is None for f, _ in boxes):
@@ -476,10 +477,7 @@ def _heaviest_second(
 ) -> list[int]:
     """The parameters by decreasing weight in the second-order terms: the sum,
     over the entries, of sum_k |H_jk| r_j r_k relative to the entry's whole
-    second-order size. Empty without a Hessian; one parameter is the only
-    choice, at every level."""
-    if d == 1:
-        return [0] * 8
+    second-order size. Empty without a Hessian."""
     if hess is None:
         return []
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
