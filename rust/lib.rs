@@ -9,7 +9,8 @@
 //!   change of the FPU rounding mode;
 //! * [`Interval`]: tightest IEEE 1788 interval arithmetic on `f64` bounds;
 //! * [`IntervalMatrix`]: products, the exact square and norms over nalgebra;
-//! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures.
+//! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures;
+//! * [`taylor`]: order-2 Taylor models of exp(A(p) t) X0 over a parameter box.
 //!
 //! Every result is an over-approximation of the exact set. The crate knows
 //! nothing about Python: the bindings live behind the `python` feature.
@@ -23,6 +24,7 @@ mod lanes;
 pub mod matrix;
 mod policy;
 pub mod round;
+pub mod taylor;
 
 #[cfg(feature = "python")]
 mod python;

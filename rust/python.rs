@@ -592,6 +592,59 @@ fn expm_sensitivities<'py>(
     ))
 }
 
+/// Order-2 Taylor models of exp(A(p) t_k) X0 over the box |p - c| <= r
+/// (see the crate's `taylor` module): A's real coefficient blocks `a`
+/// (1 + d + d (d + 1) / 2 blocks of n x n, row-major) and remainder bound
+/// `a_rem` (n x n), the basis V and W with |V^-1 - W| <= eps, the radii,
+/// the times and X0 (n x q). Returns flat (q0, g, c, rem), shaped (k, n, q),
+/// (k, d, n, q), (k, pairs, n, q) and (k, n, q), or None.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn taylor_response<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray1<'py, f64>,
+    a_rem: PyReadonlyArray1<'py, f64>,
+    v_re: PyReadonlyArray1<'py, f64>,
+    v_im: PyReadonlyArray1<'py, f64>,
+    w_re: PyReadonlyArray1<'py, f64>,
+    w_im: PyReadonlyArray1<'py, f64>,
+    eps: f64,
+    r: PyReadonlyArray1<'py, f64>,
+    times: PyReadonlyArray1<'py, f64>,
+    x0: PyReadonlyArray1<'py, f64>,
+    n: usize,
+    q: usize,
+) -> PyResult<Option<TaylorOut<'py>>> {
+    let problem = crate::taylor::Problem {
+        n,
+        q,
+        r: read(&r, "r")?,
+        a: read(&a, "a")?,
+        a_rem: read(&a_rem, "a_rem")?,
+        v: (read(&v_re, "v_re")?, read(&v_im, "v_im")?),
+        w: (read(&w_re, "w_re")?, read(&w_im, "w_im")?),
+        eps,
+        times: read(&times, "times")?,
+        x0: read(&x0, "x0")?,
+    };
+    let out = py.detach(|| guarded(|| crate::taylor::response(&problem)))?;
+    Ok(out.map(|o| {
+        (
+            o.q0.into_pyarray(py),
+            o.g.into_pyarray(py),
+            o.c.into_pyarray(py),
+            o.rem.into_pyarray(py),
+        )
+    }))
+}
+
+type TaylorOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInterval>()?;
@@ -600,6 +653,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(matmul, m)?)?;
     m.add_function(wrap_pyfunction!(expm, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
+    m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
     Ok(())

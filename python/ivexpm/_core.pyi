@@ -14,6 +14,7 @@ __all__ = [
     "expm_sensitivities",
     "matmul",
     "midrad",
+    "taylor_response",
 ]
 
 MAX_ORDER: int
@@ -122,3 +123,20 @@ def expm_sensitivities(
     """Flat row-major bounds of exp(A t_k), shape (k, n, n), of its
     derivatives along the directions D_j, shape (k, d, n, n), and, given the
     second derivatives S of A, of its second derivatives, (k, pairs, n, n)."""
+
+def taylor_response(
+    a: NDArray[np.float64],
+    a_rem: NDArray[np.float64],
+    v_re: NDArray[np.float64],
+    v_im: NDArray[np.float64],
+    w_re: NDArray[np.float64],
+    w_im: NDArray[np.float64],
+    eps: float,
+    r: NDArray[np.float64],
+    times: NDArray[np.float64],
+    x0: NDArray[np.float64],
+    n: int,
+    q: int,
+) -> (
+    tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
+): ...

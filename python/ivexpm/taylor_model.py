@@ -1,33 +1,29 @@
-"""Order-2 Taylor models in the parameters, in the complex eigenbasis of A(c).
+"""Order-2 Taylor models of the responses exp(A(p) t_k) X0 over a parameter box.
 
-A Taylor model of a matrix function M(p) over the box |p - c| <= r is
+A Taylor model of x(t; p) over the box |p - c| <= r is
 
-    c0 + sum_j c1[j] d_j + sum_{j<=k} c2[jk] d_j d_k   plus an error E(p), |E(p)| <= R,
+    q0 + sum_j g[j] d_j + sum_{j<=k} c[jk] d_j d_k   plus an error E(p), |E(p)| <= R,
 
-with d = p - c, complex float coefficients and a real entrywise bound R. The
-interval matrix of the whole box forgets that its entries move together with
-p; a Taylor model keeps that link through products and squarings, and only
-the dropped terms of degree 3 and 4, bounded by magnitudes over the box, and
-the roundings go into R.
+with d = p - c. The interval matrix of the whole box forgets that its
+entries move together with p; a Taylor model keeps that link through
+products and squarings, and only the dropped terms of degree 3 and 4,
+bounded by magnitudes over the box, and the roundings go into R.
 
-The basis matters. In the complex eigenbasis V of A(c), the centre term of
-exp(B t) is diagonal, so multiplying the remainder by its magnitude does not
-wrap rotations: on the paper's suspension R stays below 3 % of the hull's
-width over 10 s (benches/taylor_models.py measured it in plain floats first).
-
-Rounding: every float matrix product X @ Y of inner size n is within
-4 (n + 4) u |X| |Y| of the exact one (complex products included, with room
-to spare), and every computed bound is inflated by a relative 2^-40, far
-above the rounding of the few operations it took. Each error goes into R.
+The arithmetic runs in the core (the crate's ``taylor`` module, which gives
+the rounding argument), in the complex eigenbasis V of A(c): there the centre
+term of exp(B t) is diagonal, so multiplying the remainder by its magnitude
+does not wrap rotations. This module prepares A(p)'s model and a verified
+V^-1, and bounds the models' quadratics over the faces of the box.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+from ivexpm import _core
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -39,161 +35,14 @@ _INFLATE = 1.0 + 2.0**-40
 _TINY = 1e-300
 
 
-def _gamma(n: int) -> float:
-    return 4.0 * (n + 4) * _U
-
-
 def _up(x: FloatArray) -> FloatArray:
     return np.asarray(x * _INFLATE + _TINY, dtype=np.float64)
 
 
 def _weigh(w: FloatArray, X: FloatArray) -> FloatArray:
-    """sum_j w[j] X[j] for X of shape (len(w), ...), in floats (np.tensordot's
-    sum, without its overhead: the callers inflate the result)."""
+    """sum_j w[j] X[j] for X of shape (len(w), ...), in floats (the callers
+    inflate the result)."""
     return np.asarray((w @ X.reshape(len(w), -1)).reshape(X.shape[1:]), dtype=np.float64)
-
-
-def _prod(X: ComplexArray, Y: ComplexArray) -> tuple[ComplexArray, FloatArray]:
-    """X @ Y (batched) and a bound of its rounding error."""
-    n = X.shape[-1]
-    err = _up(_gamma(n) * (np.abs(X) @ np.abs(Y)))
-    return X @ Y, err
-
-
-class _Box:
-    """What every model over one box shares: the radii, the pairs and their products."""
-
-    __slots__ = ("js", "ks", "mixed", "pairs", "r", "rr")
-
-    def __init__(self, r: FloatArray, pairs: Sequence[tuple[int, int]]) -> None:
-        self.r = r
-        self.pairs = list(pairs)
-        self.rr = np.array([r[j] * r[k] for j, k in self.pairs]) * _INFLATE
-        self.js = np.array([j for j, _ in self.pairs], dtype=np.intp)
-        self.ks = np.array([k for _, k in self.pairs], dtype=np.intp)
-        self.mixed = (self.js != self.ks)[:, None, None]
-
-
-class TaylorModel:
-    """See the module documentation; ``box.pairs`` lists (j, k), j <= k, in order."""
-
-    __slots__ = ("R", "_box", "_first", "_second", "c0", "c1", "c2")
-
-    def __init__(
-        self,
-        c0: ComplexArray,
-        c1: ComplexArray,
-        c2: ComplexArray,
-        R: FloatArray,
-        box: _Box,
-    ) -> None:
-        self.c0, self.c1, self.c2, self.R = c0, c1, c2, R
-        self._box = box
-        # The bounds of the polynomial parts, computed once: a time step's
-        # model enters many products.
-        self._first: FloatArray | None = None
-        self._second: FloatArray | None = None
-
-    @property
-    def r(self) -> FloatArray:
-        return self._box.r
-
-    @property
-    def rr(self) -> FloatArray:
-        return self._box.rr
-
-    @property
-    def pairs(self) -> list[tuple[int, int]]:
-        return self._box.pairs
-
-    def _like(
-        self, c0: ComplexArray, c1: ComplexArray, c2: ComplexArray, R: FloatArray
-    ) -> TaylorModel:
-        return TaylorModel(c0, c1, c2, R, self._box)
-
-    def first(self) -> FloatArray:
-        """>= |sum_j c1[j] d_j| over the box, entrywise."""
-        if self._first is None:
-            self._first = _up(_weigh(self.r, np.abs(self.c1)))
-        return self._first
-
-    def second(self) -> FloatArray:
-        if self._second is None:
-            self._second = _up(_weigh(self.rr, np.abs(self.c2)))
-        return self._second
-
-    def magnitude(self) -> FloatArray:
-        """>= |M(p)| over the box, entrywise (the remainder included)."""
-        return _up(np.abs(self.c0) + self.first() + self.second() + self.R)
-
-    def _coefficient_error(self, e0: FloatArray, e1: FloatArray, e2: FloatArray) -> FloatArray:
-        """The bound, over the box, of coefficient errors e0 + sum e1_j d_j + sum e2_p d d."""
-        return _up(e0 + _weigh(self.r, e1) + _weigh(self.rr, e2))
-
-    def scale(self, a: float) -> TaylorModel:
-        c0, c1, c2 = self.c0 * a, self.c1 * a, self.c2 * a
-        err = self._coefficient_error(
-            _U * np.abs(c0), _U * np.abs(c1), _U * np.abs(c2)
-        )  # one rounding per coefficient
-        return self._like(c0, c1, c2, _up(self.R * abs(a) + err))
-
-    def plus_identity(self) -> TaylorModel:
-        c0 = self.c0 + np.eye(self.c0.shape[0])
-        return self._like(c0, self.c1, self.c2, _up(self.R + _U * np.abs(c0)))
-
-    def __matmul__(self, o: TaylorModel) -> TaylorModel:
-        p0, e0 = _prod(self.c0, o.c0)
-        a, ea = _prod(self.c0[None], o.c1)
-        b, eb = _prod(self.c1, o.c0[None])
-        c1 = a + b
-        e1 = ea + eb + _U * (np.abs(a) + np.abs(b))  # the sum's rounding
-        a, ea = _prod(self.c0[None], o.c2)
-        b, eb = _prod(self.c2, o.c0[None])
-        c2 = a + b
-        e2 = ea + eb
-        terms = np.abs(a) + np.abs(b)  # magnitudes of the summed terms, for their rounding
-        # All products c1[j] o.c1[k] at once, (d, d, N, N), and their rounding bounds.
-        n = self.c0.shape[-1]
-        cross = np.einsum("jab,kbc->jkac", self.c1, o.c1)
-        cross_e = _up(_gamma(n) * np.einsum("jab,kbc->jkac", np.abs(self.c1), np.abs(o.c1)))
-        box = self._box
-        js, ks, mixed = box.js, box.ks, box.mixed
-        x = cross[js, ks]
-        y = np.where(mixed, cross[ks, js], 0.0)
-        c2 = c2 + x + y
-        e2 = e2 + cross_e[js, ks] + np.where(mixed, cross_e[ks, js], 0.0)
-        terms = terms + np.abs(x) + np.abs(y)
-        e2 = e2 + 4 * _U * terms  # at most four terms a sum: three roundings
-        # Dropped: the degree 3 and 4 products of the polynomial parts, over the box.
-        s1, s2 = self.first(), self.second()
-        o1, o2 = o.first(), o.second()
-        dropped = s1 @ o2 + s2 @ o1 + s2 @ o2
-        poly_s = np.abs(self.c0) + s1 + s2
-        poly_o = np.abs(o.c0) + o1 + o2
-        R = poly_s @ o.R + self.R @ poly_o + self.R @ o.R + dropped
-        R = _up(R) + self._coefficient_error(e0, e1, e2)
-        return self._like(p0, c1, c2, _up(R))
-
-
-def expm(X: TaylorModel, t: float, order: int = 12) -> TaylorModel:
-    """A Taylor model of exp(M(p) t) from one of M(p): Taylor series of ``order``
-    in Taylor-model arithmetic after scaling by 2^-s, its series remainder, and
-    s squarings."""
-    norm = float(np.max(X.magnitude().sum(axis=1))) * abs(t)
-    s = max(0, math.ceil(math.log2(max(norm, _TINY) / 0.5)))
-    Y = X.scale(t / 2.0**s)
-    H = Y.scale(1.0 / order).plus_identity()
-    for k in range(order - 1, 0, -1):
-        H = (Y @ H).scale(1.0 / k).plus_identity()
-    ny = float(np.max(Y.magnitude().sum(axis=1))) * _INFLATE
-    if not ny < order + 2:
-        raise ValueError("the scaled norm is too large for the series remainder")
-    # ||exp(Y) - sum_{k<=K} Y^k/k!|| <= ny^(K+1) / ((K+1)! (1 - ny/(K+2))), entrywise too.
-    rho = ny ** (order + 1) / math.factorial(order + 1) / (1.0 - ny / (order + 2))
-    H = H._like(H.c0, H.c1, H.c2, _up(H.R + rho * (1.0 + 2.0**-30)))
-    for _ in range(s):
-        H = H @ H
-    return H
 
 
 def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None:
@@ -201,40 +50,21 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None
 
     With C = I - W V, if ||C|| < 1 then V^-1 = (I - C)^-1 W and
     ||V^-1 - W|| <= ||C|| ||W|| / (1 - ||C||) (infinity norms), which bounds
-    every entry.
+    every entry. The float product W V is within 4 (n + 4) u |W| |V| of the
+    exact one (complex products included, with room to spare).
     """
     n = V.shape[0]
     try:
         W: ComplexArray = np.linalg.inv(V).astype(np.complex128)
     except np.linalg.LinAlgError:
         return None
-    P, e = _prod(W, V)
+    P = W @ V
+    e = _up(4.0 * (n + 4) * _U * (np.abs(W) @ np.abs(V)))
     c = float(np.max((np.abs(np.eye(n) - P) + e).sum(axis=1))) * _INFLATE
     if not c < 0.5:
         return None
     w = float(np.max(np.abs(W).sum(axis=1))) * _INFLATE
     return W, c * w / (1.0 - c) * _INFLATE
-
-
-# A fresh start of the chain of time steps at least every this many steps (see
-# response()); from half of it on, a time whose half is a grid time restarts it
-# by a square.
-RESTART = 32
-
-
-def _step(B: TaylorModel, h: float, steps: dict[float, TaylorModel]) -> TaylorModel:
-    """A model of exp(B h), from a known step h0 close to h where there is one.
-
-    The steps of a float grid differ by an ulp or so. Then exp(B h) = exp(B h0)
-    exp(B (h - h0)) exactly, h - h0 is exact (Sterbenz), and exp(B (h - h0)),
-    with ||B (h - h0)|| tiny, needs no scaling and a series of order 4 only:
-    one product and a short series instead of a whole exponential.
-    """
-    norm = float(np.max(B.magnitude().sum(axis=1)))
-    for h0, E0 in steps.items():
-        if 0.5 * h0 <= h <= 2.0 * h0 and norm * abs(h - h0) <= 1e-6:
-            return E0 @ expm(B, h - h0, order=4)
-    return expm(B, h)
 
 
 class Response:
@@ -259,7 +89,7 @@ def response(
     ``second[(j, k)]`` bounds d2A/dp_j dp_k over the whole box (missing pairs are
     zero). By Taylor's theorem with the Lagrange remainder, entry by entry,
     A(c + d) = A(c) + sum_j A_j(c) d_j + 1/2 d^T A''(xi) d with xi in the box.
-    Returns None where the basis cannot be verified.
+    Returns None where the basis cannot be verified or a bound is not finite.
     """
     d = r.size
     n = A_c[0].shape[0]
@@ -291,81 +121,41 @@ def response(
         lo, hi = second.get((j, k), zero)
         f = 0.5 if j == k else 1.0
         c2_bounds.append((f * lo, f * hi))
-    c0 = a0.astype(np.complex128)
-    c1 = np.array([mid(s) for s in slopes], dtype=np.complex128)
-    c2 = np.array([mid(b) for b in c2_bounds], dtype=np.complex128)
+    blocks = [a0, *(mid(s) for s in slopes), *(mid(b) for b in c2_bounds)]
     rr = np.array([r[j] * r[k] for j, k in pairs]) * _INFLATE
     R = rad(A_c) + _weigh(r, np.array([rad(s) for s in slopes]))
     R = R + _weigh(rr, np.array([rad(b) for b in c2_bounds]))
-    box = _Box(r, pairs)
-    A = TaylorModel(c0, c1, c2, _up(R), box)
-    # B(p) = V^-1 A(p) V, with V^-1 = W + Delta, |Delta| <= eps.
-    Vm = TaylorModel(
-        V,
-        np.zeros((d, n, n), complex),
-        np.zeros((len(pairs), n, n), complex),
-        np.zeros((n, n)),
-        box,
-    )
-    Wm = TaylorModel(W, Vm.c1, Vm.c2, np.full((n, n), eps), box)
-    B = Wm @ (A @ Vm)
-    # exp(B t_k) by stepping: t_k - t_(k-1) is exact in floats (Sterbenz), so
-    # exp(B t_k) = exp(B t_(k-1)) exp(B h_k) holds exactly; the steps' models
-    # are cached by their length.
-    times = np.asarray(times, dtype=np.float64)
+    times = np.ascontiguousarray(times, dtype=np.float64).reshape(-1)
     X0 = np.asarray(X0, dtype=np.float64)
-    w, ew = _prod(W.astype(np.complex128), X0.astype(np.complex128))
-    ew = _up(ew + eps * np.abs(X0).sum(axis=0)[None, :])  # |V^-1 X0 - w| <= ew
-    out_q0, out_g, out_c, out_R = [], [], [], []
-    steps: dict[float, TaylorModel] = {}
-    E: TaylorModel | None = None
-    previous = 0.0
-    by_time: dict[float, TaylorModel] = {}
-    since = RESTART  # steps since the last restart
-    for t in times:
-        t = float(t)
-        if t < previous:
-            return None
-        # Sterbenz: t - previous is exact when previous/2 <= t <= 2 previous.
-        # At least every RESTART steps a restart stops the remainders of the
-        # steps from accumulating (each step multiplies R by about |exp(B h)|):
-        # the square of the model at t/2 where that is a time already done (one
-        # product; from half a chain on), or else a fresh exponential.
-        double = t / 2.0 in by_time and since >= RESTART // 2
-        stepping = since < RESTART and not double
-        if stepping and E is not None and previous > 0.0 and t <= 2.0 * previous:
-            since += 1
-            h = t - previous
-            if h not in steps:
-                steps[h] = _step(B, h, steps)
-            E = E @ steps[h]
-        elif double:
-            # exp(B t) = exp(B t/2)^2 exactly (t/2 is exact).
-            half = by_time[t / 2.0]
-            E = half @ half
-            since = 0
-        else:
-            E = expm(B, t)
-            since = 0
-        by_time[t] = E
-        previous = t
-        # y = E(p) (w + err), then x = V y: coefficients and their errors.
-        y0, e0 = _prod(E.c0, w)
-        y1, e1 = _prod(E.c1, w[None])
-        y2, e2 = _prod(E.c2, w[None])
-        Ry = _up(E.R @ np.abs(w) + E.magnitude() @ ew)
-        Ry = _up(Ry + e0 + _weigh(r, e1) + _weigh(rr, e2))
-        x0, f0 = _prod(V, y0)
-        x1, f1 = _prod(V[None], y1)
-        x2, f2 = _prod(V[None], y2)
-        Rx = _up(np.abs(V) @ Ry + f0 + _weigh(r, f1) + _weigh(rr, f2))
-        out_q0.append(x0.real)
-        out_g.append(x1.real)
-        out_c.append(x2.real)
-        out_R.append(Rx)
-    if not all(np.isfinite(R).all() for R in out_R):
+    q = X0.shape[1]
+
+    def flat(x: NDArray[np.generic]) -> FloatArray:
+        return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
+
+    out = _core.taylor_response(
+        flat(np.array(blocks)),
+        flat(_up(R)),
+        flat(V.real),
+        flat(V.imag),
+        flat(W.real),
+        flat(W.imag),
+        float(eps),
+        flat(r),
+        times,
+        flat(X0),
+        n,
+        q,
+    )
+    if out is None:
         return None
-    return Response(np.array(out_q0), np.array(out_g), np.array(out_c), np.array(out_R))
+    k = times.size
+    q0, g, c, R_x = out
+    return Response(
+        q0.reshape(k, n, q),
+        g.reshape(k, d, n, q),
+        c.reshape(k, len(pairs), n, q),
+        R_x.reshape(k, n, q),
+    )
 
 
 def quadratic_argmin(

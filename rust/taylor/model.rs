@@ -1,0 +1,380 @@
+//! Order-2 Taylor models of complex n x n matrix functions over a box of
+//! real parameters, and their arithmetic.
+//!
+//! A model of M(p) over |p - c| <= r is
+//!
+//! ```text
+//! c0 + sum_j c1[j] d_j + sum_{j <= k} c2[jk] d_j d_k  +  E(p),   |E(p)| <= R,
+//! ```
+//!
+//! with d = p - c, complex float coefficient matrices, and a real entrywise
+//! bound R. A product keeps the terms up to degree 2 and puts the dropped
+//! ones (degree 3 and 4, bounded by magnitudes over the box) and every
+//! rounding into R.
+//!
+//! # Rounding
+//!
+//! * Every stored bound (`mag0`, `first`, `second`, `rem`) is an upper bound
+//!   of what it names. A bound is computed from other bounds by float sums
+//!   and products of non-negative numbers, at most a few times 16 n roundings
+//!   deep, and then inflated once by [`up`]: a relative 2^-40 (far above
+//!   (16 n + 16) u for n <= [`MAX_N`]) plus 1e-300 for underflow.
+//! * A coefficient of a product accumulates L complex terms x y (L = n for
+//!   c0, 2 n for c1 and 4 n for c2: up to four block products). Each
+//!   component is a float sum of L terms, each term (a b - c d) rounded
+//!   twice; its error is at most gamma_(L+1) times the sum of |a b| + |c d|
+//!   <= |x| |y|. For the complex entry that is sqrt(2) gamma_(L+1) sum |x| |y|,
+//!   below [`kappa`]`(L)` = 1.5 (L + 1) u times the magnitudes' product.
+
+/// The relative rounding bound of a complex sum of `terms` products (see the
+/// module documentation): 1.5 > sqrt(2) / (1 - (terms + 1) u).
+pub(super) fn kappa(terms: usize) -> f64 {
+    1.5 * (terms as f64 + 1.0) * U
+}
+
+/// The unit roundoff of f64, 2^-53.
+pub(super) const U: f64 = f64::EPSILON / 2.0;
+/// The largest matrix dimension: the inflation of [`up`] covers the roundings
+/// of the bound computations up to it.
+pub const MAX_N: usize = 64;
+const INFLATE: f64 = 1.0 + 1.0 / (1u64 << 40) as f64;
+const TINY: f64 = 1e-300;
+
+/// A computed non-negative bound, inflated to cover its own roundings.
+#[inline(always)]
+pub(super) fn up(x: f64) -> f64 {
+    x * INFLATE + TINY
+}
+
+/// An upper bound of |re + i im| (relative error of the square root path
+/// below 3 u, covered by the factor; |re| + |im| where the squares underflow).
+#[inline(always)]
+pub(super) fn modulus(re: f64, im: f64) -> f64 {
+    let s = re * re + im * im;
+    if s >= 1e-290 {
+        s.sqrt() * (1.0 + 4.0 * U)
+    } else {
+        re.abs() + im.abs()
+    }
+}
+
+/// The box |p - c| <= r and the layout of a model's coefficient blocks:
+/// c0, then c1[j] for j < d, then c2 for the pairs (0, 0), (0, 1), ..., (1, 1), ...
+pub struct Space {
+    pub(super) n: usize,
+    pub(super) d: usize,
+    pub(super) r: Vec<f64>,
+    pub(super) pairs: Vec<(usize, usize)>,
+    /// Upper bounds of r_j r_k, one per pair.
+    pub(super) rr: Vec<f64>,
+}
+
+impl Space {
+    /// The layout for n x n matrices over the radii `r` (non-negative, finite;
+    /// the caller checks).
+    pub fn new(n: usize, r: &[f64]) -> Space {
+        let d = r.len();
+        let pairs: Vec<(usize, usize)> = (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect();
+        let rr = pairs.iter().map(|&(j, k)| up(r[j] * r[k])).collect();
+        Space {
+            n,
+            d,
+            r: r.to_vec(),
+            pairs,
+            rr,
+        }
+    }
+
+    /// Coefficient blocks per model: 1 + d + d (d + 1) / 2.
+    pub fn blocks(&self) -> usize {
+        1 + self.d + self.pairs.len()
+    }
+
+    fn block(&self) -> usize {
+        self.n * self.n
+    }
+
+    /// A model from its coefficients (`blocks()` row-major n x n blocks of real
+    /// and imaginary parts) and remainder bound.
+    pub fn model(&self, re: Vec<f64>, im: Vec<f64>, rem: Vec<f64>) -> Model {
+        let b = self.block();
+        debug_assert!(re.len() == self.blocks() * b && im.len() == re.len() && rem.len() == b);
+        let mut m = Model {
+            re,
+            im,
+            rem,
+            mag0: vec![0.0; b],
+            first: vec![0.0; b],
+            second: vec![0.0; b],
+        };
+        self.refresh_bounds(&mut m);
+        m
+    }
+
+    /// A constant model: `c0` (real and imaginary parts) with remainder `rem`.
+    pub fn constant(&self, c0_re: &[f64], c0_im: &[f64], rem: Vec<f64>) -> Model {
+        let b = self.block();
+        let mut re = vec![0.0; self.blocks() * b];
+        let mut im = re.clone();
+        re[..b].copy_from_slice(c0_re);
+        im[..b].copy_from_slice(c0_im);
+        self.model(re, im, rem)
+    }
+
+    /// Recomputes `mag0`, `first` and `second` from the coefficients.
+    fn refresh_bounds(&self, m: &mut Model) {
+        let (b, d) = (self.block(), self.d);
+        for e in 0..b {
+            m.mag0[e] = modulus(m.re[e], m.im[e]);
+        }
+        m.first.fill(0.0);
+        for j in 0..d {
+            let at = (1 + j) * b;
+            for e in 0..b {
+                m.first[e] += self.r[j] * modulus(m.re[at + e], m.im[at + e]);
+            }
+        }
+        m.second.fill(0.0);
+        for (p, &w) in self.rr.iter().enumerate() {
+            let at = (1 + d + p) * b;
+            for e in 0..b {
+                m.second[e] += w * modulus(m.re[at + e], m.im[at + e]);
+            }
+        }
+        m.first.iter_mut().for_each(|x| *x = up(*x));
+        m.second.iter_mut().for_each(|x| *x = up(*x));
+    }
+
+    /// >= |M(p)| over the box, entrywise.
+    pub fn magnitude(&self, m: &Model) -> Vec<f64> {
+        (0..self.block())
+            .map(|e| up(m.mag0[e] + m.first[e] + m.second[e] + m.rem[e]))
+            .collect()
+    }
+
+    /// >= the infinity norm of M(p) over the box.
+    pub fn norm(&self, m: &Model) -> f64 {
+        let n = self.n;
+        let mag = self.magnitude(m);
+        let rows = mag.chunks(n).map(|row| row.iter().sum::<f64>());
+        up(rows.fold(0.0, f64::max))
+    }
+
+    /// M a, in place. `exact`: `a` is the intended factor; otherwise `a` is a
+    /// float within a relative u of it, and the difference goes into R.
+    pub fn scale(&self, m: &mut Model, a: f64, exact: bool) {
+        let abs_a = a.abs();
+        m.re.iter_mut().for_each(|x| *x *= a);
+        m.im.iter_mut().for_each(|x| *x *= a);
+        // One rounding per coefficient component: u |a c| each; an inexact
+        // factor adds (a_true - a) M(p), below 2 u |a| |M(p)|.
+        let c = if exact { U } else { 3.0 * U };
+        for e in 0..self.block() {
+            let poly = m.mag0[e] + m.first[e] + m.second[e];
+            let extra = if exact { 0.0 } else { 2.0 * U * m.rem[e] };
+            m.rem[e] = up(abs_a * (m.rem[e] + c * poly + extra));
+            m.mag0[e] = up(abs_a * m.mag0[e]);
+            m.first[e] = up(abs_a * m.first[e]);
+            m.second[e] = up(abs_a * m.second[e]);
+        }
+    }
+
+    /// M + I, in place.
+    pub fn plus_identity(&self, m: &mut Model) {
+        let n = self.n;
+        for i in 0..n {
+            let e = i * n + i;
+            m.re[e] += 1.0;
+            // From the new entry itself: |c + 1| is often well below |c| + 1.
+            m.mag0[e] = modulus(m.re[e], m.im[e]);
+            m.rem[e] = up(m.rem[e] + U * m.mag0[e]);
+        }
+    }
+
+    /// The product S O.
+    pub fn mul(&self, s: &Model, o: &Model) -> Model {
+        let (n, d, b) = (self.n, self.d, self.block());
+        let mut re = vec![0.0; self.blocks() * b];
+        let mut im = vec![0.0; self.blocks() * b];
+        let mut acc = |out: usize, x: &Model, xb: usize, y: &Model, yb: usize| {
+            let (xs, ys, os) = (
+                xb * b..(xb + 1) * b,
+                yb * b..(yb + 1) * b,
+                out * b..(out + 1) * b,
+            );
+            complex_mul_add(
+                n,
+                &x.re[xs.clone()],
+                &x.im[xs],
+                &y.re[ys.clone()],
+                &y.im[ys],
+                &mut re[os.clone()],
+                &mut im[os],
+            );
+        };
+        acc(0, s, 0, o, 0);
+        for j in 1..=d {
+            acc(j, s, 0, o, j);
+            acc(j, s, j, o, 0);
+        }
+        for (p, &(j, k)) in self.pairs.iter().enumerate() {
+            let q = 1 + d + p;
+            acc(q, s, 0, o, q);
+            acc(q, s, q, o, 0);
+            acc(q, s, 1 + j, o, 1 + k);
+            if j != k {
+                acc(q, s, 1 + k, o, 1 + j);
+            }
+        }
+        let rem = self.product_remainder(s, o);
+        let mut m = Model {
+            re,
+            im,
+            rem,
+            mag0: vec![0.0; b],
+            first: vec![0.0; b],
+            second: vec![0.0; b],
+        };
+        self.refresh_bounds(&mut m);
+        m
+    }
+
+    /// R of S O: with P = |c0| + first + second of each factor,
+    /// P_s R_o + R_s (P_o + R_o) for the remainders, s1 o2 + s2 (o1 + o2) for
+    /// the dropped degree 3 and 4 terms, and for the roundings of the
+    /// coefficients kappa(n) |s0| |o0| plus kappa(4 n) times
+    /// |s0| (o1 + o2) + (s1 + s2) |o0| + s1 o1: each coefficient's error
+    /// weighed by its monomial's bound over the box, summed over the pairs,
+    /// gives these products of the bounds.
+    fn product_remainder(&self, s: &Model, o: &Model) -> Vec<f64> {
+        let (n, b) = (self.n, self.block());
+        let sum =
+            |xs: &[&[f64]]| -> Vec<f64> { (0..b).map(|e| xs.iter().map(|x| x[e]).sum()).collect() };
+        let ps = sum(&[&s.mag0, &s.first, &s.second]);
+        let po = sum(&[&o.mag0, &o.first, &o.second]);
+        let po_ro = sum(&[&po, &o.rem]);
+        let o12 = sum(&[&o.first, &o.second]);
+        let s12 = sum(&[&s.first, &s.second]);
+        let mut out = vec![0.0; b];
+        real_mul_add(n, n, n, &ps, &o.rem, &mut out);
+        real_mul_add(n, n, n, &s.rem, &po_ro, &mut out);
+        real_mul_add(n, n, n, &s.first, &o.second, &mut out);
+        real_mul_add(n, n, n, &s.second, &o12, &mut out);
+        let mut centre = vec![0.0; b];
+        real_mul_add(n, n, n, &s.mag0, &o.mag0, &mut centre);
+        let mut rest = vec![0.0; b];
+        real_mul_add(n, n, n, &s.mag0, &o12, &mut rest);
+        real_mul_add(n, n, n, &s12, &o.mag0, &mut rest);
+        real_mul_add(n, n, n, &s.first, &o.first, &mut rest);
+        let (k1, k4) = (kappa(n), kappa(4 * n));
+        (0..b)
+            .map(|e| up(out[e] + k1 * centre[e] + k4 * rest[e]))
+            .collect()
+    }
+}
+
+/// A Taylor model (see the module documentation): coefficient blocks as the
+/// [`Space`] lays them out, R, and the cached bounds of the polynomial parts.
+#[derive(Clone)]
+pub struct Model {
+    pub(super) re: Vec<f64>,
+    pub(super) im: Vec<f64>,
+    pub(super) rem: Vec<f64>,
+    /// >= |c0| entrywise.
+    pub(super) mag0: Vec<f64>,
+    /// >= sum_j r_j |c1[j]|.
+    pub(super) first: Vec<f64>,
+    /// >= sum_p r_j r_k |c2[p]|.
+    pub(super) second: Vec<f64>,
+}
+
+cpu_dispatched!(
+    ["avx2", "fma"],
+    /// out += x y for complex n x n blocks held as real and imaginary parts.
+    fn complex_mul_add(
+        n: usize,
+        xr: &[f64],
+        xi: &[f64],
+        yr: &[f64],
+        yi: &[f64],
+        or: &mut [f64],
+        oi: &mut [f64],
+    ) {
+        match n {
+            2 => complex_kernel(2, 2, 2, xr, xi, yr, yi, or, oi),
+            3 => complex_kernel(3, 3, 3, xr, xi, yr, yi, or, oi),
+            4 => complex_kernel(4, 4, 4, xr, xi, yr, yi, or, oi),
+            5 => complex_kernel(5, 5, 5, xr, xi, yr, yi, or, oi),
+            6 => complex_kernel(6, 6, 6, xr, xi, yr, yi, or, oi),
+            _ => complex_kernel(n, n, n, xr, xi, yr, yi, or, oi),
+        }
+    }
+);
+
+/// out += x y for a complex (rows x inner) x (inner x cols) product of
+/// row-major blocks held as real and imaginary parts.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn complex_mul_add_rect(
+    rows: usize,
+    inner: usize,
+    cols: usize,
+    xr: &[f64],
+    xi: &[f64],
+    yr: &[f64],
+    yi: &[f64],
+    or: &mut [f64],
+    oi: &mut [f64],
+) {
+    complex_kernel(rows, inner, cols, xr, xi, yr, yi, or, oi);
+}
+
+/// The body of the complex products; inlined with constant sizes for the
+/// small square blocks, so that its loops unroll.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn complex_kernel(
+    rows: usize,
+    inner: usize,
+    cols: usize,
+    xr: &[f64],
+    xi: &[f64],
+    yr: &[f64],
+    yi: &[f64],
+    or: &mut [f64],
+    oi: &mut [f64],
+) {
+    for i in 0..rows {
+        let (zr, zi) = (
+            &mut or[i * cols..(i + 1) * cols],
+            &mut oi[i * cols..(i + 1) * cols],
+        );
+        for m in 0..inner {
+            let (ar, ai) = (xr[i * inner + m], xi[i * inner + m]);
+            let (br, bi) = (&yr[m * cols..(m + 1) * cols], &yi[m * cols..(m + 1) * cols]);
+            for j in 0..cols {
+                zr[j] += ar * br[j] - ai * bi[j];
+                zi[j] += ar * bi[j] + ai * br[j];
+            }
+        }
+    }
+}
+
+/// out += x y for real row-major (rows x inner) x (inner x cols) blocks.
+pub(super) fn real_mul_add(
+    rows: usize,
+    inner: usize,
+    cols: usize,
+    x: &[f64],
+    y: &[f64],
+    out: &mut [f64],
+) {
+    for i in 0..rows {
+        let row = &mut out[i * cols..(i + 1) * cols];
+        for m in 0..inner {
+            let a = x[i * inner + m];
+            for (o, &v) in row.iter_mut().zip(&y[m * cols..(m + 1) * cols]) {
+                *o += a * v;
+            }
+        }
+    }
+}
