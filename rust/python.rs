@@ -638,6 +638,46 @@ fn taylor_response<'py>(
     }))
 }
 
+/// Lower bounds, in floats, of the quadratics sum_j lin_j x_j + sum_p quad_p
+/// x_j x_k over |x_j| <= r_j, one per row of `lin` (E, d) and `quad`
+/// (E, pairs), by branch and bound (see the crate's `taylor::quadratic`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn quadratic_lower_bounds<'py>(
+    py: Python<'py>,
+    lin: PyReadonlyArray1<'py, f64>,
+    quad: PyReadonlyArray1<'py, f64>,
+    r: PyReadonlyArray1<'py, f64>,
+    splits: usize,
+    refine: usize,
+    gap: f64,
+    max_boxes: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (lin, quad, r) = (read(&lin, "lin")?, read(&quad, "quad")?, read(&r, "r")?);
+    let d = r.len();
+    let pairs = d * (d + 1) / 2;
+    let entries = if d == 0 { 0 } else { lin.len() / d };
+    if d == 0 || lin.len() != entries * d || quad.len() != entries * pairs {
+        return Err(PyValueError::new_err(format!(
+            "quadratic_lower_bounds: lin needs rows of d = {d} > 0 and quad rows of {pairs}"
+        )));
+    }
+    if !r.iter().all(|x| x.is_finite() && *x >= 0.0) || !(gap >= 0.0) {
+        return Err(PyValueError::new_err(
+            "quadratic_lower_bounds: r and gap must be finite and >= 0",
+        ));
+    }
+    let how = crate::taylor::quadratic::Refinement {
+        splits,
+        refine,
+        gap,
+        max_boxes,
+    };
+    let out =
+        py.detach(|| guarded(|| Ok(crate::taylor::quadratic::lower_bounds(lin, quad, r, how))))?;
+    Ok(out.into_pyarray(py))
+}
+
 type TaylorOut<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
@@ -654,6 +694,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
+    m.add_function(wrap_pyfunction!(quadratic_lower_bounds, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
     Ok(())

@@ -14,6 +14,7 @@ __all__ = [
     "expm_sensitivities",
     "matmul",
     "midrad",
+    "quadratic_lower_bounds",
     "taylor_response",
 ]
 
@@ -140,3 +141,12 @@ def taylor_response(
 ) -> (
     tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
 ): ...
+def quadratic_lower_bounds(
+    lin: NDArray[np.float64],
+    quad: NDArray[np.float64],
+    r: NDArray[np.float64],
+    splits: int,
+    refine: int,
+    gap: float,
+    max_boxes: int,
+) -> NDArray[np.float64]: ...

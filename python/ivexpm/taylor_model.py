@@ -185,11 +185,11 @@ QUADRATIC_SPLITS = 1
 # Then, branch and bound: at most this many more bisections, for the entries whose
 # bound is still more than QUADRATIC_GAP of the quadratic's size below a value it
 # takes, and only of the sub-boxes that can still hold its minimum (on the paper's
-# passive transient a few thousand sub-boxes for 4000 entries).
+# passive transient a few sub-boxes per entry).
 QUADRATIC_REFINE = 12
 QUADRATIC_GAP = 1e-4
-# The largest number of sub-boxes alive at once (memory: about 100 floats each).
-_MAX_BOXES = 1 << 21
+# The most sub-boxes alive at once for one entry.
+_MAX_BOXES = 1 << 13
 
 
 def _free_quadratic_min(
@@ -200,111 +200,34 @@ def _free_quadratic_min(
     splits: int,
     refine: int = 0,
 ) -> FloatArray:
-    """A lower bound (in floats; the caller adds the rounding margin, for
+    """A lower bound (in floats; the caller subtracts the rounding margin, for
     ``splits + refine`` levels) of sum_j lin_j d_j + sum_p quad_p d_j d_k over
     |d_j| <= r_j, for every entry of the leading axes of ``lin`` (..., d) and
-    ``quad`` (..., pairs).
+    ``quad`` (..., pairs); ``pairs`` must be (0, 0), (0, 1), ..., (1, 1), ...
 
     On a sub-box m + [-rho, rho] the quadratic is re-centred at m; each
     parameter's own terms are then bounded exactly (a quadratic in one
     variable), the cross terms by magnitudes. Each entry's box is halved
     ``splits`` times, every sub-box along the parameter whose cross terms weigh
-    most in that entry and sub-box (an entry late in a decaying response has
-    other heavy terms than one early on). Then, up to ``refine`` more times,
-    only where an entry's bound is more than QUADRATIC_GAP of its size below the
-    smallest value at its sub-boxes' centres: a sub-box whose bound lies above
-    that value (by more than the roundings) cannot hold the minimum and is
-    dropped, the others are halved again. The smallest bound over an entry's
-    remaining sub-boxes is returned.
+    most in it. Then, up to ``refine`` more times, only where an entry's bound
+    is more than QUADRATIC_GAP of its size below the smallest value found at its
+    sub-boxes: a sub-box whose bound lies above that value (by more than the
+    roundings) cannot hold the minimum and is dropped, the others are halved
+    again. The smallest bound over an entry's remaining sub-boxes is returned.
+    The branch and bound runs in the core (``taylor::quadratic``).
     """
     d = r.size
+    if list(pairs) != [(j, k) for j in range(d) for k in range(j, d)]:
+        raise ValueError("pairs must be all (j, k), j <= k, in order")
     lead = lin.shape[:-1]
-    L = lin.reshape(-1, d)
-    Q = quad.reshape(-1, len(pairs))
-    E = L.shape[0]
-    js = np.array([j for j, _ in pairs], dtype=np.intp)
-    ks = np.array([k for _, k in pairs], dtype=np.intp)
-    mixed = js != ks
-    own = js[~mixed]  # the parameter of each diagonal pair, in pair order
-    # One-hot maps from pairs to their parameters, (pairs, d).
-    to_j = (js[:, None] == np.arange(d)).astype(np.float64)
-    to_k = (ks[:, None] == np.arange(d)).astype(np.float64)
-    cross = np.abs(Q) * mixed  # (E, pairs)
-    rr = np.array([r[j] * r[k] for j, k in pairs])
-    size = (np.abs(L) * r).sum(axis=1) + (np.abs(Q) * rr).sum(axis=1)
-    # The roundings of a sub-box's bound and of a centre's value, with room.
-    slack = 64.0 * (d + 2) ** 2 * (splits + refine + 1) * _U * size + _TINY
 
-    def bounds(
-        eid: NDArray[np.intp], m: FloatArray, rho: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Per sub-box: the lower bound, the value at the centre, the cross weights."""
-        Le, Qe, ce = L[eid], Q[eid], cross[eid]
-        mj, mk = m[:, js], m[:, ks]
-        centre = (Le * m).sum(axis=-1) + (Qe * mj * mk).sum(axis=-1)
-        slope = Le + (Qe * mk) @ to_j + (Qe * mj) @ to_k
-        # Each parameter's own terms a x + b x^2 over |x| <= rho_j, exactly.
-        own_min, x = quadratic_argmin(slope[:, own], Qe[:, ~mixed], rho[:, own])
-        terms = ce * rho[:, js] * rho[:, ks]
-        low = centre + own_min.sum(axis=-1) - terms.sum(axis=-1)
-        # A value the quadratic takes: at the point where each parameter's own
-        # terms are smallest, usually near the minimum.
-        point = m.copy()
-        point[:, own] += x
-        pj, pk = point[:, js], point[:, ks]
-        taken = (Le * point).sum(axis=-1) + (Qe * pj * pk).sum(axis=-1)
-        return low, np.minimum(centre, taken), terms @ to_j + terms @ to_k
+    def flat(x: FloatArray) -> FloatArray:
+        return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
-    def halve(
-        eid: NDArray[np.intp], m: FloatArray, rho: FloatArray, weight: FloatArray
-    ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
-        heavy = np.argmax(weight, axis=-1)[:, None] == np.arange(d)
-        # Sub-boxes without cross terms stay whole (both children are the box).
-        heavy &= weight.max(axis=-1, keepdims=True) > 0.0
-        step = np.where(heavy, 0.5 * rho, 0.0)
-        # A little more than half, so that the halves still cover the box although
-        # the new centres may be rounded (by u |m| <= u r_j).
-        half = np.where(heavy, 0.5 * rho * (1.0 + 2.0**-40) + _TINY, rho)
-        # Children next to each other, so that ``eid`` stays sorted.
-        return (
-            np.repeat(eid, 2),
-            np.stack([m - step, m + step], axis=1).reshape(-1, d),
-            np.repeat(half, 2, axis=0),
-        )
-
-    def smallest(values: FloatArray, eid: NDArray[np.intp]) -> FloatArray:
-        """The smallest of ``values`` per entry (+inf for entries without any), for a
-        sorted ``eid``."""
-        out = np.full(E, np.inf)
-        if eid.size:
-            starts = np.flatnonzero(np.r_[True, eid[1:] != eid[:-1]])
-            out[eid[starts]] = np.minimum.reduceat(values, starts)
-        return out
-
-    eid = np.arange(E)
-    m = np.zeros((E, d))
-    rho = np.broadcast_to(np.asarray(r, dtype=np.float64), (E, d)).copy()
-    best = np.full(E, np.inf)
-    for level in range(splits + refine + 1):
-        low, centre, weight = bounds(eid, m, rho)
-        if level >= splits:
-            top = smallest(centre, eid)
-            bottom = smallest(low, eid)
-            alive = low <= top[eid] + slack[eid]  # the others cannot hold the minimum
-            with np.errstate(invalid="ignore"):  # entries already done: inf - inf
-                gap = top - bottom > QUADRATIC_GAP * size
-            open_ = gap[eid] & (weight.max(axis=-1) > 0.0)
-            done = alive & ~open_
-            best = np.minimum(best, smallest(low[done], eid[done]))
-            keep = alive & open_
-            if level == splits + refine or 2 * keep.sum() > _MAX_BOXES:
-                best = np.minimum(best, smallest(low[keep], eid[keep]))
-                break
-            eid, m, rho, weight = eid[keep], m[keep], rho[keep], weight[keep]
-            if eid.size == 0:
-                break
-        eid, m, rho = halve(eid, m, rho, weight)
-    return np.asarray(best.reshape(lead), dtype=np.float64)
+    out = _core.quadratic_lower_bounds(
+        flat(lin), flat(quad), flat(r), splits, refine, QUADRATIC_GAP, _MAX_BOXES
+    )
+    return np.asarray(out.reshape(lead), dtype=np.float64)
 
 
 def face_bounds(

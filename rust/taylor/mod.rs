@@ -5,10 +5,12 @@
 //! Taylor model keeps that link through products and squarings, and only
 //! the dropped terms of degree 3 and 4, bounded by magnitudes over the box,
 //! and the roundings go into its remainder bound. [`model`] gives the
-//! arithmetic and its rounding argument, [`series`] the exponential, and
-//! [`response`] the chain of time steps and the projection to the states.
+//! arithmetic and its rounding argument, [`series`] the exponential,
+//! [`response`] the chain of time steps and the projection to the states,
+//! and [`quadratic`] the bounds of the models' quadratics over boxes.
 
 pub mod model;
+pub mod quadratic;
 pub mod response;
 pub mod series;
 

@@ -1,0 +1,269 @@
+//! Lower bounds of a quadratic q(x) = sum_j lin_j x_j + sum_p quad_p x_j x_k
+//! over the box |x_j| <= r_j, by branch and bound.
+//!
+//! On a sub-box m + [-rho, rho] the quadratic is re-centred at m: its value
+//! at m, its slope there, each parameter's own terms bounded exactly (a
+//! quadratic in one variable), and the cross terms by magnitudes. The box is
+//! first halved `splits` times everywhere, each sub-box along the parameter
+//! whose cross terms weigh most in it. Then, up to `refine` more times and
+//! while the bound is more than `gap` of the quadratic's size below the
+//! smallest value found at the sub-boxes' centres and own-term minima, the
+//! sub-boxes whose bound lies above that value (by more than the roundings)
+//! are dropped, since they cannot hold the minimum, and the others halved.
+//!
+//! The bounds are computed in floats: the caller subtracts a margin of
+//! 64 (d + 2)^2 (splits + refine + 1) u times the size, which covers their
+//! roundings (the same margin decides which sub-boxes are dropped).
+
+use super::model::U;
+use rayon::prelude::*;
+
+/// How far [`lower_bounds`] refines.
+#[derive(Clone, Copy, Debug)]
+pub struct Refinement {
+    pub splits: usize,
+    pub refine: usize,
+    pub gap: f64,
+    /// The most sub-boxes alive at once for one quadratic.
+    pub max_boxes: usize,
+}
+
+/// min of a x + b x^2 over |x| <= rho, in floats, and where it is taken:
+/// at an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
+#[inline]
+pub fn one_variable_min(a: f64, b: f64, rho: f64) -> (f64, f64) {
+    let ends = (-a * rho).min(a * rho) + b * rho * rho;
+    let mut x = if a > 0.0 { -rho } else { rho };
+    let mut low = ends;
+    if b > 0.0 && a.abs() < 2.0 * b * rho {
+        let vertex = -(a * a) / (4.0 * b);
+        if vertex < ends {
+            x = -a / (2.0 * b);
+            low = vertex;
+        }
+    }
+    (low, x.clamp(-rho, rho))
+}
+
+/// One quadratic's terms, with the pairs (j, k), j <= k, in order.
+struct Quadratic<'a> {
+    lin: &'a [f64],
+    quad: &'a [f64],
+    pairs: &'a [(usize, usize)],
+}
+
+/// What a sub-box gives: its lower bound, a value the quadratic takes in it,
+/// and the parameter to halve next (None: no cross terms, nothing to gain).
+struct Bound {
+    low: f64,
+    taken: f64,
+    split: Option<usize>,
+}
+
+impl Quadratic<'_> {
+    fn value(&self, x: &[f64]) -> f64 {
+        let linear: f64 = self.lin.iter().zip(x).map(|(a, b)| a * b).sum();
+        let square: f64 = self
+            .pairs
+            .iter()
+            .zip(self.quad)
+            .map(|(&(j, k), q)| q * x[j] * x[k])
+            .sum();
+        linear + square
+    }
+
+    fn bound(
+        &self,
+        m: &[f64],
+        rho: &[f64],
+        slope: &mut [f64],
+        point: &mut [f64],
+        weight: &mut [f64],
+    ) -> Bound {
+        let centre = self.value(m);
+        slope.copy_from_slice(self.lin);
+        weight.fill(0.0);
+        let mut cross = 0.0;
+        for (&(j, k), &q) in self.pairs.iter().zip(self.quad) {
+            slope[j] += q * m[k];
+            slope[k] += q * m[j];
+            if j != k {
+                let w = q.abs() * rho[j] * rho[k];
+                cross += w;
+                weight[j] += w;
+                weight[k] += w;
+            }
+        }
+        let mut own = 0.0;
+        point.copy_from_slice(m);
+        for (p, &(j, k)) in self.pairs.iter().enumerate() {
+            if j == k {
+                let (low, x) = one_variable_min(slope[j], self.quad[p], rho[j]);
+                own += low;
+                point[j] += x;
+            }
+        }
+        let taken = self.value(point).min(centre);
+        let (mut split, mut heaviest) = (None, 0.0);
+        for (j, &w) in weight.iter().enumerate() {
+            if w > heaviest {
+                split = Some(j);
+                heaviest = w;
+            }
+        }
+        Bound {
+            low: centre + own - cross,
+            taken,
+            split,
+        }
+    }
+}
+
+/// The size of the quadratic over the box: sum |lin_j| r_j + sum |quad_p| r_j r_k.
+fn size(q: &Quadratic<'_>, r: &[f64]) -> f64 {
+    let linear: f64 = q.lin.iter().zip(r).map(|(a, b)| a.abs() * b).sum();
+    let square: f64 = q
+        .pairs
+        .iter()
+        .zip(q.quad)
+        .map(|(&(j, k), c)| c.abs() * r[j] * r[k])
+        .sum();
+    linear + square
+}
+
+/// A lower bound, in floats, of one quadratic over |x| <= r (see the module
+/// documentation; the caller subtracts the rounding margin).
+fn lower_bound(q: &Quadratic<'_>, r: &[f64], how: Refinement) -> f64 {
+    let d = r.len();
+    let levels = how.splits + how.refine;
+    let size = size(q, r);
+    let slack = 64.0 * ((d + 2) * (d + 2)) as f64 * (levels + 1) as f64 * U * size + 1e-300;
+    let (mut slope, mut point, mut weight) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+    // Sub-boxes as (centre, radii) in one flat buffer each.
+    let (mut centres, mut radii) = (vec![0.0; d], r.to_vec());
+    let mut best = f64::INFINITY;
+    for level in 0..=levels {
+        let count = radii.len() / d;
+        let bounds: Vec<Bound> = (0..count)
+            .map(|b| {
+                let at = b * d..(b + 1) * d;
+                q.bound(
+                    &centres[at.clone()],
+                    &radii[at],
+                    &mut slope,
+                    &mut point,
+                    &mut weight,
+                )
+            })
+            .collect();
+        let mut keep: Vec<usize> = (0..count).collect();
+        if level >= how.splits {
+            let top = bounds.iter().map(|b| b.taken).fold(f64::INFINITY, f64::min);
+            let bottom = bounds.iter().map(|b| b.low).fold(f64::INFINITY, f64::min);
+            let open = top - bottom > how.gap * size;
+            keep.clear();
+            for (b, bound) in bounds.iter().enumerate() {
+                if bound.low > top + slack {
+                    continue; // cannot hold the minimum
+                }
+                if open && bound.split.is_some() {
+                    keep.push(b);
+                } else {
+                    best = best.min(bound.low);
+                }
+            }
+            if level == levels || 2 * keep.len() > how.max_boxes {
+                for &b in &keep {
+                    best = best.min(bounds[b].low);
+                }
+                return best;
+            }
+            if keep.is_empty() {
+                return best;
+            }
+        }
+        // Halve each kept sub-box along its heaviest parameter, a little more
+        // than half, so that the halves still cover it although the new
+        // centres may be rounded (by u |m| <= u r_j).
+        let (mut next_c, mut next_r) = (
+            Vec::with_capacity(2 * keep.len() * d),
+            Vec::with_capacity(2 * keep.len() * d),
+        );
+        for &b in &keep {
+            let (m, rho) = (&centres[b * d..(b + 1) * d], &radii[b * d..(b + 1) * d]);
+            match bounds[b].split {
+                Some(j) => {
+                    for side in [-1.0, 1.0] {
+                        let start = next_c.len();
+                        next_c.extend_from_slice(m);
+                        next_r.extend_from_slice(rho);
+                        next_c[start + j] += side * 0.5 * rho[j];
+                        next_r[start + j] = 0.5 * rho[j] * (1.0 + 2f64.powi(-40)) + 1e-300;
+                    }
+                }
+                None => {
+                    next_c.extend_from_slice(m);
+                    next_r.extend_from_slice(rho);
+                }
+            }
+        }
+        centres = next_c;
+        radii = next_r;
+    }
+    best
+}
+
+/// Lower bounds of many quadratics over one box: `lin` (E, d) and `quad`
+/// (E, pairs) row-major, the pairs (j, k), j <= k, in order.
+pub fn lower_bounds(lin: &[f64], quad: &[f64], r: &[f64], how: Refinement) -> Vec<f64> {
+    let d = r.len();
+    let pairs: Vec<(usize, usize)> = (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect();
+    let p = pairs.len();
+    let entries = if d == 0 { 0 } else { lin.len() / d };
+    (0..entries)
+        .into_par_iter()
+        .map(|e| {
+            let q = Quadratic {
+                lin: &lin[e * d..(e + 1) * d],
+                quad: &quad[e * p..(e + 1) * p],
+                pairs: &pairs,
+            };
+            lower_bound(&q, r, how)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_variable_minimum_at_the_vertex_and_at_the_ends() {
+        assert_eq!(one_variable_min(0.0, 1.0, 1.0), (0.0, 0.0));
+        assert_eq!(one_variable_min(1.0, 0.0, 2.0), (-2.0, -2.0));
+        // x^2 - x over |x| <= 1: minimum -1/4 at x = 1/2.
+        assert_eq!(one_variable_min(-1.0, 1.0, 1.0), (-0.25, 0.5));
+        // Concave: an end.
+        assert_eq!(one_variable_min(0.5, -1.0, 1.0), (-1.5, -1.0));
+    }
+
+    #[test]
+    fn branch_and_bound_reaches_corner_and_edge_minima() {
+        // x y over the unit box: minimum -1 at the corners (1, -1) and (-1, 1);
+        // the plain cross-term bound is -1 too, and never below it.
+        let how = Refinement {
+            splits: 1,
+            refine: 12,
+            gap: 1e-4,
+            max_boxes: 1 << 13,
+        };
+        let low = lower_bounds(&[0.0, 0.0], &[0.0, 1.0, 0.0], &[1.0, 1.0], how);
+        assert!(low[0] <= -1.0 && low[0] > -1.0 - 1e-12);
+        // x^2 + y^2 + 1.9 x y - x is convex, its stationary point (2 / 0.39, ...)
+        // lies outside the box, and on the edges its minimum is -0.9025, at
+        // (1, -0.95). The bound lies below it and closes in on it.
+        let low = lower_bounds(&[-1.0, 0.0], &[1.0, 1.9, 1.0], &[1.0, 1.0], how)[0];
+        assert!(low <= -0.9025, "{low}");
+        assert!(low > -0.9025 - 1e-3, "{low}");
+    }
+}
