@@ -656,7 +656,7 @@ fn quadratic_lower_bounds<'py>(
     let (lin, quad, r) = (read(&lin, "lin")?, read(&quad, "quad")?, read(&r, "r")?);
     let d = r.len();
     let pairs = d * (d + 1) / 2;
-    let entries = if d == 0 { 0 } else { lin.len() / d };
+    let entries = lin.len().checked_div(d).unwrap_or(0);
     if d == 0 || lin.len() != entries * d || quad.len() != entries * pairs {
         return Err(PyValueError::new_err(format!(
             "quadratic_lower_bounds: lin needs rows of d = {d} > 0 and quad rows of {pairs}"

@@ -219,7 +219,7 @@ pub fn lower_bounds(lin: &[f64], quad: &[f64], r: &[f64], how: Refinement) -> Ve
     let d = r.len();
     let pairs: Vec<(usize, usize)> = (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect();
     let p = pairs.len();
-    let entries = if d == 0 { 0 } else { lin.len() / d };
+    let entries = lin.len().checked_div(d).unwrap_or(0);
     (0..entries)
         .into_par_iter()
         .map(|e| {
