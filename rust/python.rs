@@ -662,7 +662,7 @@ fn quadratic_lower_bounds<'py>(
             "quadratic_lower_bounds: lin needs rows of d = {d} > 0 and quad rows of {pairs}"
         )));
     }
-    if !r.iter().all(|x| x.is_finite() && *x >= 0.0) || !(gap >= 0.0) {
+    if !r.iter().all(|x| x.is_finite() && *x >= 0.0) || gap.is_nan() || gap < 0.0 {
         return Err(PyValueError::new_err(
             "quadratic_lower_bounds: r and gap must be finite and >= 0",
         ));
