@@ -638,33 +638,53 @@ fn taylor_response<'py>(
     }))
 }
 
-/// Lower bounds, in floats, of the quadratics sum_j lin_j x_j + sum_p quad_p
-/// x_j x_k over |x_j| <= r_j, one per row of `lin` (E, d) and `quad`
-/// (E, pairs), by branch and bound (see the crate's `taylor::quadratic`).
+/// Bounds of Taylor models over faces of their box (see the crate's
+/// `taylor::faces`): for each entry e, the model `q0[e]`, `g` (E, d),
+/// `c` (E, pairs), `rem[e]`, the face `pattern` (E, d) of -1, 0, +1, the
+/// radii, the ends' offset slack `tau_lo`, `tau_hi`, and the branch and
+/// bound's `splits`, `refine`, `gap` and `max_boxes`. Returns lower bounds,
+/// or upper bounds for `lower = False`.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-fn quadratic_lower_bounds<'py>(
+fn face_bounds<'py>(
     py: Python<'py>,
-    lin: PyReadonlyArray1<'py, f64>,
-    quad: PyReadonlyArray1<'py, f64>,
+    q0: PyReadonlyArray1<'py, f64>,
+    g: PyReadonlyArray1<'py, f64>,
+    c: PyReadonlyArray1<'py, f64>,
+    rem: PyReadonlyArray1<'py, f64>,
+    pattern: PyReadonlyArray1<'py, f64>,
     r: PyReadonlyArray1<'py, f64>,
+    tau_lo: PyReadonlyArray1<'py, f64>,
+    tau_hi: PyReadonlyArray1<'py, f64>,
+    lower: bool,
     splits: usize,
     refine: usize,
     gap: f64,
     max_boxes: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (lin, quad, r) = (read(&lin, "lin")?, read(&quad, "quad")?, read(&r, "r")?);
-    let d = r.len();
-    let pairs = d * (d + 1) / 2;
-    let entries = lin.len().checked_div(d).unwrap_or(0);
-    if d == 0 || lin.len() != entries * d || quad.len() != entries * pairs {
+    let faces = crate::taylor::faces::Faces {
+        q0: read(&q0, "q0")?,
+        g: read(&g, "g")?,
+        c: read(&c, "c")?,
+        rem: read(&rem, "rem")?,
+        pattern: read(&pattern, "pattern")?,
+        r: read(&r, "r")?,
+        tau: (read(&tau_lo, "tau_lo")?, read(&tau_hi, "tau_hi")?),
+    };
+    let (e, d) = (faces.q0.len(), faces.r.len());
+    let sized = |x: &[f64], per: usize| x.len() == e * per;
+    if d == 0
+        || !(sized(faces.g, d) && sized(faces.c, d * (d + 1) / 2) && sized(faces.rem, 1))
+        || !(sized(faces.pattern, d) && faces.tau.0.len() == d && faces.tau.1.len() == d)
+    {
         return Err(PyValueError::new_err(format!(
-            "quadratic_lower_bounds: lin needs rows of d = {d} > 0 and quad rows of {pairs}"
+            "face_bounds: for {e} entries and d = {d} > 0 parameters, g and pattern need \
+             (E, d), c (E, d (d + 1) / 2), rem (E,), tau_lo and tau_hi (d,)"
         )));
     }
-    if !r.iter().all(|x| x.is_finite() && *x >= 0.0) || gap.is_nan() || gap < 0.0 {
+    if !faces.r.iter().all(|x| x.is_finite() && *x >= 0.0) || gap.is_nan() || gap < 0.0 {
         return Err(PyValueError::new_err(
-            "quadratic_lower_bounds: r and gap must be finite and >= 0",
+            "face_bounds: r and gap must be finite and >= 0",
         ));
     }
     let how = crate::taylor::quadratic::Refinement {
@@ -674,7 +694,7 @@ fn quadratic_lower_bounds<'py>(
         max_boxes,
     };
     let out =
-        py.detach(|| guarded(|| Ok(crate::taylor::quadratic::lower_bounds(lin, quad, r, how))))?;
+        py.detach(|| guarded(|| Ok(crate::taylor::faces::face_bounds(&faces, lower, how))))?;
     Ok(out.into_pyarray(py))
 }
 
@@ -694,7 +714,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
-    m.add_function(wrap_pyfunction!(quadratic_lower_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
     Ok(())

@@ -368,11 +368,12 @@ def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
 
 
 def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
-    """The split per-parameter bound of sum lin d + sum quad d d over |d| <= r is at
-    most the quadratic's value at every sampled point and vertex (exact rationals)."""
+    """The branch-and-bound bound of sum lin d + sum quad d d over |d| <= r, through
+    face_bounds on the whole box (every parameter free), is at most the quadratic's
+    value at every sampled point and vertex (exact rationals)."""
     from fractions import Fraction
 
-    from ivexpm.taylor_model import _free_quadratic_min
+    from ivexpm.taylor_model import Response, face_bounds
 
     rng = np.random.default_rng(13)
     d = 3
@@ -381,13 +382,22 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
     count = 50
     lin = rng.normal(size=(count, d))
     quad = rng.normal(size=(count, len(pairs))) * 3.0
+    # One time, one state, `count` columns: q0 = 0, g = lin, c = quad, R = 0.
+    model = Response(
+        np.zeros((1, 1, count)),
+        lin.T.reshape(1, d, 1, count),
+        quad.T.reshape(1, len(pairs), 1, count),
+        np.zeros((1, 1, count)),
+    )
+    free = np.zeros((1, 1, count, d))
+    no_slack = (np.zeros(d), np.zeros(d))
+
+    def bound(splits: int, refine: int) -> np.ndarray:
+        return face_bounds(model, free, r, no_slack, True, splits, refine)[0, 0]
+
+    corners = list(itertools.product((-1.0, 1.0), repeat=d))
     for splits, refine in ((0, 0), (2, 0), (4, 0), (2, 8)):
-        bound = _free_quadratic_min(lin, quad, r, pairs, splits, refine)
-        corners = list(itertools.product((-1.0, 1.0), repeat=d))
-        rr = np.array([r[j] * r[k] for j, k in pairs])
-        size = (np.abs(lin) * r).sum(axis=1) + (np.abs(quad) * rr).sum(axis=1)
-        # The margin face_bounds adds for these roundings.
-        margin = 64.0 * (d + 2) ** 2 * (splits + refine + 1) * 2.0**-53 * size
+        low = bound(splits, refine)
         for e in range(count):
             points = [np.array(c) * r for c in corners] + [rng.uniform(-r, r) for _ in range(200)]
             for x in points:
@@ -396,12 +406,15 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
                 value += sum(
                     Fraction(float(quad[e, p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)
                 )
-                assert Fraction(float(bound[e])) - Fraction(float(margin[e])) <= value
+                assert Fraction(float(low[e])) <= value
+    # The upper bound is the lower one of the negated quadratic.
+    high = face_bounds(model, free, r, no_slack, False, 2, 8)[0, 0]
+    assert (high >= 0.0).all() and (high > low).all()
     # Splitting tightens: the bound with 4 splits is at least the unsplit one (up to
     # the halves' overlap of 2^-40, which only makes them wider).
-    split, whole = (_free_quadratic_min(lin, quad, r, pairs, s) for s in (4, 0))
+    split, whole = bound(4, 0), bound(0, 0)
     assert (split >= whole - 1e-9 * np.abs(whole)).all()
     assert (split > whole + 1e-3).mean() > 0.5  # and usually by much
     # Branch and bound closes the gap to the smallest sampled value.
-    refined = _free_quadratic_min(lin, quad, r, pairs, 2, 8)
+    refined = bound(2, 8)
     assert (refined >= split - 1e-9 * np.abs(split)).mean() > 0.9

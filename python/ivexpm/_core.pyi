@@ -12,9 +12,9 @@ __all__ = [
     "elementwise",
     "expm",
     "expm_sensitivities",
+    "face_bounds",
     "matmul",
     "midrad",
-    "quadratic_lower_bounds",
     "taylor_response",
 ]
 
@@ -141,10 +141,16 @@ def taylor_response(
 ) -> (
     tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None
 ): ...
-def quadratic_lower_bounds(
-    lin: NDArray[np.float64],
-    quad: NDArray[np.float64],
+def face_bounds(
+    q0: NDArray[np.float64],
+    g: NDArray[np.float64],
+    c: NDArray[np.float64],
+    rem: NDArray[np.float64],
+    pattern: NDArray[np.float64],
     r: NDArray[np.float64],
+    tau_lo: NDArray[np.float64],
+    tau_hi: NDArray[np.float64],
+    lower: bool,
     splits: int,
     refine: int,
     gap: float,

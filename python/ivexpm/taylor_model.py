@@ -158,29 +158,19 @@ def response(
     )
 
 
-def quadratic_argmin(
-    a: FloatArray, b: FloatArray, r: float | FloatArray
-) -> tuple[FloatArray, FloatArray]:
+def quadratic_min(a: FloatArray, b: FloatArray, r: float | FloatArray) -> FloatArray:
     """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding
-    margin), and where it is taken: at an end, or, for b > 0, at the vertex
-    -a / (2 b) when it lies inside. ``r`` broadcasts against ``a`` and ``b``."""
+    margin): at an end, or, for b > 0, at the vertex -a / (2 b) when it lies
+    inside. ``r`` broadcasts against ``a`` and ``b``."""
     ends = np.minimum(-a * r, a * r) + b * r * r
-    x = np.where(a > 0, -r, r)  # the end where a x is negative
     with np.errstate(divide="ignore", invalid="ignore"):
         inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
         vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
-        x = np.where(vertex < ends, -a / (2.0 * b), x)
-    low = np.asarray(np.minimum(ends, vertex), dtype=np.float64)
-    return low, np.asarray(np.clip(x, -r, r), dtype=np.float64)
+    return np.asarray(np.minimum(ends, vertex), dtype=np.float64)
 
 
-def quadratic_min(a: FloatArray, b: FloatArray, r: float | FloatArray) -> FloatArray:
-    """The minimum of :func:`quadratic_argmin` alone."""
-    return quadratic_argmin(a, b, r)[0]
-
-
-# Bisections of the free parameters' box when bounding a model's quadratic, for
-# every entry: 2^this sub-boxes each, bounded per parameter, no exponential needed.
+# Bisections of the free parameters' box when bounding a model's quadratic on a
+# face, for every entry: 2^this sub-boxes each, bounded per parameter.
 QUADRATIC_SPLITS = 1
 # Then, branch and bound: at most this many more bisections, for the entries whose
 # bound is still more than QUADRATIC_GAP of the quadratic's size below a value it
@@ -192,101 +182,50 @@ QUADRATIC_GAP = 1e-4
 _MAX_BOXES = 1 << 13
 
 
-def _free_quadratic_min(
-    lin: FloatArray,
-    quad: FloatArray,
-    r: FloatArray,
-    pairs: Sequence[tuple[int, int]],
-    splits: int,
-    refine: int = 0,
-) -> FloatArray:
-    """A lower bound (in floats; the caller subtracts the rounding margin, for
-    ``splits + refine`` levels) of sum_j lin_j d_j + sum_p quad_p d_j d_k over
-    |d_j| <= r_j, for every entry of the leading axes of ``lin`` (..., d) and
-    ``quad`` (..., pairs); ``pairs`` must be (0, 0), (0, 1), ..., (1, 1), ...
-
-    On a sub-box m + [-rho, rho] the quadratic is re-centred at m; each
-    parameter's own terms are then bounded exactly (a quadratic in one
-    variable), the cross terms by magnitudes. Each entry's box is halved
-    ``splits`` times, every sub-box along the parameter whose cross terms weigh
-    most in it. Then, up to ``refine`` more times, only where an entry's bound
-    is more than QUADRATIC_GAP of its size below the smallest value found at its
-    sub-boxes: a sub-box whose bound lies above that value (by more than the
-    roundings) cannot hold the minimum and is dropped, the others are halved
-    again. The smallest bound over an entry's remaining sub-boxes is returned.
-    The branch and bound runs in the core (``taylor::quadratic``).
-    """
-    d = r.size
-    if list(pairs) != [(j, k) for j in range(d) for k in range(j, d)]:
-        raise ValueError("pairs must be all (j, k), j <= k, in order")
-    lead = lin.shape[:-1]
-
-    def flat(x: FloatArray) -> FloatArray:
-        return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-
-    out = _core.quadratic_lower_bounds(
-        flat(lin), flat(quad), flat(r), splits, refine, QUADRATIC_GAP, _MAX_BOXES
-    )
-    return np.asarray(out.reshape(lead), dtype=np.float64)
-
-
 def face_bounds(
     model: Response,
     pattern: FloatArray,
     r: FloatArray,
     tau: tuple[FloatArray, FloatArray],
     lower: bool,
+    splits: int = QUADRATIC_SPLITS,
+    refine: int = QUADRATIC_REFINE,
 ) -> FloatArray:
     """A lower (or upper) bound of x over the face given by ``pattern`` (k, N, q, d):
     -1 or +1 puts p_j at its lower or upper end, 0 leaves it free.
 
     The end's offset from the centre is -r_j or +r_j up to ``tau`` = (for -1,
     for +1), the distance between r_j and the exact offset; the model's change
-    over that distance is at most tau_j times its slope bound L_j in d_j. On the
+    over that distance is at most tau_j times its slope bound in d_j. On the
     face the quadratic has fixed terms and a quadratic in the free parameters
-    (the cross terms of fixed parameters folded into its linear part), whose
-    minimum _free_quadratic_min bounds by branch and bound; R bounds the rest.
+    (the cross terms of fixed parameters folded into its linear part). Its
+    minimum is bounded per entry by branch and bound: on a sub-box the
+    quadratic is re-centred, each parameter's own terms bounded exactly and
+    the cross terms by magnitudes; the box is halved ``splits`` times, then up
+    to ``refine`` more times where the bound is more than QUADRATIC_GAP of the
+    quadratic's size below a value it takes, dropping the sub-boxes that cannot
+    hold the minimum. R bounds the rest. This runs in the core
+    (``taylor::faces``), which also gives the rounding margin.
     """
     d = r.size
-    pairs = [(j, k) for j in range(d) for k in range(j, d)]
-    sign = 1.0 if lower else -1.0
-    # Work on the lower bound of s x, s = +1 or -1.
-    q0 = sign * model.q0
-    g = sign * np.moveaxis(model.g, 1, -1)  # (k, N, q, d)
-    c = sign * np.moveaxis(model.c, 1, -1)  # (k, N, q, pairs)
-    fixed = pattern != 0
-    delta = pattern * r  # the fixed values (0 where free)
-    value = q0 + (g * delta).sum(axis=-1)
-    lin = np.where(fixed, 0.0, g)
-    size = np.abs(q0) + (np.abs(g) * r).sum(axis=-1)
-    free_c = np.zeros_like(c)  # the quadratic's coefficients among free parameters
-    for p, (j, k) in enumerate(pairs):
-        cp = c[..., p]
-        size = size + np.abs(cp) * r[j] * r[k]
-        fj, fk = fixed[..., j], fixed[..., k]
-        value = value + np.where(fj & fk, cp * delta[..., j] * delta[..., k], 0.0)
-        if j != k:
-            # One fixed: a linear term in the other.
-            lin[..., k] = lin[..., k] + np.where(fj & ~fk, cp * delta[..., j], 0.0)
-            lin[..., j] = lin[..., j] + np.where(fk & ~fj, cp * delta[..., k], 0.0)
-        free_c[..., p] = np.where(~fj & ~fk, cp, 0.0)
-    value = value + _free_quadratic_min(lin, free_c, r, pairs, QUADRATIC_SPLITS, QUADRATIC_REFINE)
-    # Moving a fixed d_j from +-r_j to the exact end changes the quadratic by at
-    # most tau_j L_j, L_j = |g_j| + 2 |c_jj| r_j + sum_k |c_jk| r_k over the box.
-    slack = np.zeros_like(value)
-    for j in range(d):
-        L = np.abs(g[..., j])
-        for p, (u, v) in enumerate(pairs):
-            if j in (u, v):
-                other = v if u == j else u
-                L = L + np.abs(c[..., p]) * (2.0 if u == v else 1.0) * r[other]
-        t_j = np.where(
-            pattern[..., j] < 0, tau[0][j], np.where(pattern[..., j] > 0, tau[1][j], 0.0)
-        )
-        slack = slack + _up(L * t_j)
-    # A few dozen roundings of numbers below `size` each, once more per split of the
-    # quadratic's box: 64 (d + 2)^2 (splits + 1) u covers them.
-    margin = 64.0 * (d + 2) ** 2 * (QUADRATIC_SPLITS + QUADRATIC_REFINE + 1) * _U * size + _TINY
-    bound = value - model.R - margin - _up(slack)
-    bound = np.asarray(np.nextafter(bound, -np.inf), dtype=np.float64)
-    return bound if lower else -bound
+
+    def flat(x: NDArray[np.generic]) -> FloatArray:
+        return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
+
+    shape = model.q0.shape
+    out = _core.face_bounds(
+        flat(model.q0),
+        flat(np.moveaxis(model.g, 1, -1)),  # (k, N, q, d)
+        flat(np.moveaxis(model.c, 1, -1)),  # (k, N, q, pairs)
+        flat(model.R),
+        flat(np.broadcast_to(pattern, (*shape, d))),
+        flat(r),
+        flat(tau[0]),
+        flat(tau[1]),
+        lower,
+        splits,
+        refine,
+        QUADRATIC_GAP,
+        _MAX_BOXES,
+    )
+    return np.asarray(out.reshape(shape), dtype=np.float64)

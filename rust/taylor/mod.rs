@@ -7,8 +7,10 @@
 //! and the roundings go into its remainder bound. [`model`] gives the
 //! arithmetic and its rounding argument, [`series`] the exponential,
 //! [`response`] the chain of time steps and the projection to the states,
-//! and [`quadratic`] the bounds of the models' quadratics over boxes.
+//! [`quadratic`] the bounds of the models' quadratics over boxes, and
+//! [`faces`] those of the models over the faces of their box.
 
+pub mod faces;
 pub mod model;
 pub mod quadratic;
 pub mod response;

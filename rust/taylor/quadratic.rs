@@ -131,84 +131,118 @@ fn size(q: &Quadratic<'_>, r: &[f64]) -> f64 {
     linear + square
 }
 
+/// The working buffers of [`lower_bound`], reused from one quadratic to the next.
+#[derive(Default)]
+pub(super) struct Scratch {
+    centres: Vec<f64>,
+    radii: Vec<f64>,
+    next_c: Vec<f64>,
+    next_r: Vec<f64>,
+    bounds: Vec<Bound>,
+    keep: Vec<usize>,
+    slope: Vec<f64>,
+    point: Vec<f64>,
+    weight: Vec<f64>,
+}
+
+/// The rounding margin of a bound after `levels` halvings, for a quadratic
+/// of this size (see the module documentation).
+pub(super) fn margin(d: usize, levels: usize, size: f64) -> f64 {
+    64.0 * ((d + 2) * (d + 2)) as f64 * (levels + 1) as f64 * U * size + 1e-300
+}
+
+/// The pairs (j, k), j <= k, in order.
+pub(super) fn all_pairs(d: usize) -> Vec<(usize, usize)> {
+    (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect()
+}
+
 /// A lower bound, in floats, of one quadratic over |x| <= r (see the module
 /// documentation; the caller subtracts the rounding margin).
-fn lower_bound(q: &Quadratic<'_>, r: &[f64], how: Refinement) -> f64 {
+pub(super) fn lower_bound(
+    lin: &[f64],
+    quad: &[f64],
+    pairs: &[(usize, usize)],
+    r: &[f64],
+    how: Refinement,
+    w: &mut Scratch,
+) -> f64 {
+    let q = Quadratic { lin, quad, pairs };
     let d = r.len();
     let levels = how.splits + how.refine;
-    let size = size(q, r);
-    let slack = 64.0 * ((d + 2) * (d + 2)) as f64 * (levels + 1) as f64 * U * size + 1e-300;
-    let (mut slope, mut point, mut weight) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
-    // Sub-boxes as (centre, radii) in one flat buffer each.
-    let (mut centres, mut radii) = (vec![0.0; d], r.to_vec());
+    let size = size(&q, r);
+    let slack = margin(d, levels, size);
+    w.slope.resize(d, 0.0);
+    w.point.resize(d, 0.0);
+    w.weight.resize(d, 0.0);
+    w.centres.clear();
+    w.centres.resize(d, 0.0);
+    w.radii.clear();
+    w.radii.extend_from_slice(r);
     let mut best = f64::INFINITY;
     for level in 0..=levels {
-        let count = radii.len() / d;
-        let bounds: Vec<Bound> = (0..count)
-            .map(|b| {
-                let at = b * d..(b + 1) * d;
-                q.bound(
-                    &centres[at.clone()],
-                    &radii[at],
-                    &mut slope,
-                    &mut point,
-                    &mut weight,
-                )
-            })
-            .collect();
-        let mut keep: Vec<usize> = (0..count).collect();
+        let count = w.radii.len() / d;
+        w.bounds.clear();
+        for b in 0..count {
+            let at = b * d..(b + 1) * d;
+            let bound = q.bound(
+                &w.centres[at.clone()],
+                &w.radii[at],
+                &mut w.slope,
+                &mut w.point,
+                &mut w.weight,
+            );
+            w.bounds.push(bound);
+        }
+        w.keep.clear();
         if level >= how.splits {
-            let top = bounds.iter().map(|b| b.taken).fold(f64::INFINITY, f64::min);
-            let bottom = bounds.iter().map(|b| b.low).fold(f64::INFINITY, f64::min);
+            let top = w
+                .bounds
+                .iter()
+                .map(|b| b.taken)
+                .fold(f64::INFINITY, f64::min);
+            let bottom = w.bounds.iter().map(|b| b.low).fold(f64::INFINITY, f64::min);
             let open = top - bottom > how.gap * size;
-            keep.clear();
-            for (b, bound) in bounds.iter().enumerate() {
+            for (b, bound) in w.bounds.iter().enumerate() {
                 if bound.low > top + slack {
                     continue; // cannot hold the minimum
                 }
                 if open && bound.split.is_some() {
-                    keep.push(b);
+                    w.keep.push(b);
                 } else {
                     best = best.min(bound.low);
                 }
             }
-            if level == levels || 2 * keep.len() > how.max_boxes {
-                for &b in &keep {
-                    best = best.min(bounds[b].low);
-                }
-                return best;
+            if level == levels || 2 * w.keep.len() > how.max_boxes || w.keep.is_empty() {
+                return w.keep.iter().fold(best, |m, &b| m.min(w.bounds[b].low));
             }
-            if keep.is_empty() {
-                return best;
-            }
+        } else {
+            w.keep.extend(0..count);
         }
         // Halve each kept sub-box along its heaviest parameter, a little more
         // than half, so that the halves still cover it although the new
         // centres may be rounded (by u |m| <= u r_j).
-        let (mut next_c, mut next_r) = (
-            Vec::with_capacity(2 * keep.len() * d),
-            Vec::with_capacity(2 * keep.len() * d),
-        );
-        for &b in &keep {
-            let (m, rho) = (&centres[b * d..(b + 1) * d], &radii[b * d..(b + 1) * d]);
-            match bounds[b].split {
+        w.next_c.clear();
+        w.next_r.clear();
+        for &b in &w.keep {
+            let (m, rho) = (&w.centres[b * d..(b + 1) * d], &w.radii[b * d..(b + 1) * d]);
+            match w.bounds[b].split {
                 Some(j) => {
                     for side in [-1.0, 1.0] {
-                        let start = next_c.len();
-                        next_c.extend_from_slice(m);
-                        next_r.extend_from_slice(rho);
-                        next_c[start + j] += side * 0.5 * rho[j];
-                        next_r[start + j] = 0.5 * rho[j] * (1.0 + 2f64.powi(-40)) + 1e-300;
+                        let start = w.next_c.len();
+                        w.next_c.extend_from_slice(m);
+                        w.next_r.extend_from_slice(rho);
+                        w.next_c[start + j] += side * 0.5 * rho[j];
+                        w.next_r[start + j] = 0.5 * rho[j] * (1.0 + 2f64.powi(-40)) + 1e-300;
                     }
                 }
                 None => {
-                    next_c.extend_from_slice(m);
-                    next_r.extend_from_slice(rho);
+                    w.next_c.extend_from_slice(m);
+                    w.next_r.extend_from_slice(rho);
                 }
             }
         }
-        centres = next_c;
-        radii = next_r;
+        std::mem::swap(&mut w.centres, &mut w.next_c);
+        std::mem::swap(&mut w.radii, &mut w.next_r);
     }
     best
 }
@@ -217,18 +251,20 @@ fn lower_bound(q: &Quadratic<'_>, r: &[f64], how: Refinement) -> f64 {
 /// (E, pairs) row-major, the pairs (j, k), j <= k, in order.
 pub fn lower_bounds(lin: &[f64], quad: &[f64], r: &[f64], how: Refinement) -> Vec<f64> {
     let d = r.len();
-    let pairs: Vec<(usize, usize)> = (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect();
+    let pairs = all_pairs(d);
     let p = pairs.len();
     let entries = lin.len().checked_div(d).unwrap_or(0);
     (0..entries)
         .into_par_iter()
-        .map(|e| {
-            let q = Quadratic {
-                lin: &lin[e * d..(e + 1) * d],
-                quad: &quad[e * p..(e + 1) * p],
-                pairs: &pairs,
-            };
-            lower_bound(&q, r, how)
+        .map_init(Scratch::default, |w, e| {
+            lower_bound(
+                &lin[e * d..(e + 1) * d],
+                &quad[e * p..(e + 1) * p],
+                &pairs,
+                r,
+                how,
+                w,
+            )
         })
         .collect()
 }

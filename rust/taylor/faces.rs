@@ -1,0 +1,115 @@
+//! Bounds of a Taylor model's output over a face of its box.
+//!
+//! A face fixes some parameters at an end (-1 the lower, +1 the upper) and
+//! leaves the others free (0). On it the model's quadratic has a fixed part
+//! and a quadratic in the free parameters, with the cross terms of a fixed
+//! and a free parameter folded into the linear part; its minimum is bounded
+//! by [`super::quadratic`]'s branch and bound, and R bounds the rest.
+//!
+//! The end's offset from the centre is taken as -r_j or +r_j; the exact
+//! offset is within `tau` of it (for either end), and the model changes by
+//! at most tau_j L_j over that distance, with L_j = |g_j| + 2 |c_jj| r_j +
+//! sum_k |c_jk| r_k its slope bound in d_j over the box.
+
+use super::model::up;
+use super::quadratic::{all_pairs, lower_bound, margin, Refinement, Scratch};
+use rayon::prelude::*;
+
+/// One output's model over the box for each entry e: `q0[e]`, `g` (E, d),
+/// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1.
+pub struct Faces<'a> {
+    pub q0: &'a [f64],
+    pub g: &'a [f64],
+    pub c: &'a [f64],
+    pub rem: &'a [f64],
+    pub pattern: &'a [f64],
+    pub r: &'a [f64],
+    /// The distance from r_j to the exact offset of the lower and upper end.
+    pub tau: (&'a [f64], &'a [f64]),
+}
+
+/// Lower bounds (or upper bounds, for `lower = false`) of each entry's output
+/// over its face.
+pub fn face_bounds(f: &Faces<'_>, lower: bool, how: Refinement) -> Vec<f64> {
+    let d = f.r.len();
+    let pairs = all_pairs(d);
+    let entries = f.q0.len();
+    (0..entries)
+        .into_par_iter()
+        .map_init(
+            || (Scratch::default(), vec![0.0; d], vec![0.0; pairs.len()]),
+            |(w, lin, quad), e| {
+                let bound = entry_bound(f, &pairs, e, lower, how, w, lin, quad);
+                if lower {
+                    bound
+                } else {
+                    -bound
+                }
+            },
+        )
+        .collect()
+}
+
+/// The lower bound of s x over entry e's face, s = +1 (`lower`) or -1.
+#[allow(clippy::too_many_arguments)]
+fn entry_bound(
+    f: &Faces<'_>,
+    pairs: &[(usize, usize)],
+    e: usize,
+    lower: bool,
+    how: Refinement,
+    w: &mut Scratch,
+    lin: &mut [f64],
+    quad: &mut [f64],
+) -> f64 {
+    let (d, np) = (f.r.len(), pairs.len());
+    let s = if lower { 1.0 } else { -1.0 };
+    let (g, c) = (&f.g[e * d..(e + 1) * d], &f.c[e * np..(e + 1) * np]);
+    let pattern = &f.pattern[e * d..(e + 1) * d];
+    let delta: Vec<f64> = pattern.iter().zip(f.r).map(|(p, r)| p * r).collect();
+    let fixed = |j: usize| pattern[j] != 0.0;
+    let mut value = s * f.q0[e];
+    let mut size = f.q0[e].abs();
+    for j in 0..d {
+        size += g[j].abs() * f.r[j];
+        if fixed(j) {
+            value += s * g[j] * delta[j];
+            lin[j] = 0.0;
+        } else {
+            lin[j] = s * g[j];
+        }
+    }
+    for (p, &(j, k)) in pairs.iter().enumerate() {
+        let cp = s * c[p];
+        size += c[p].abs() * f.r[j] * f.r[k];
+        quad[p] = 0.0;
+        match (fixed(j), fixed(k)) {
+            (true, true) => value += cp * delta[j] * delta[k],
+            (true, false) => lin[k] += cp * delta[j],
+            (false, true) => lin[j] += cp * delta[k],
+            (false, false) => quad[p] = cp,
+        }
+    }
+    let free_min = lower_bound(lin, quad, pairs, f.r, how, w);
+    // Moving a fixed d_j from +-r_j to the exact end changes the model by at
+    // most tau_j L_j.
+    let mut slack = 0.0;
+    for j in 0..d {
+        let tau = match pattern[j] {
+            p if p < 0.0 => f.tau.0[j],
+            p if p > 0.0 => f.tau.1[j],
+            _ => continue,
+        };
+        let mut slope = g[j].abs();
+        for (p, &(u, v)) in pairs.iter().enumerate() {
+            if u == j || v == j {
+                let other = if u == j { v } else { u };
+                slope += c[p].abs() * if u == v { 2.0 } else { 1.0 } * f.r[other];
+            }
+        }
+        slack += up(slope * tau);
+    }
+    let levels = how.splits + how.refine;
+    let bound = value + free_min - f.rem[e] - margin(d, levels, size) - up(slack);
+    bound.next_down()
+}
