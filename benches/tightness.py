@@ -6,10 +6,17 @@ Run:  python benches/tightness.py [--samples 200] [--quick]
 For every case it prints, per method, the worst ratio of envelope width to
 sampled-hull width over all states and all times in (0, 10] s (where the hull
 is wider than 1e-9 of the state's scale), the share of (time, state) points
-within 1.01x, and the wall time. The hull is the box's vertices plus random
-points, solved with scipy; it is an inner approximation of the true range, so
-these ratios are upper bounds of the true overestimation. Nothing is asserted:
-the figures go in the README.
+within the target, and the wall time. The hull is the box's vertices plus
+random points, solved with scipy; it is an inner approximation of the true
+range, so these ratios are upper bounds of the true overestimation.
+
+Where an extreme lies inside the box, a few hundred random points in five
+dimensions miss it by up to a percent or so. So for the tight method the run
+also polishes the hull at the worst entries (--polish of them): a local
+optimisation (scipy's L-BFGS-B) of the state over the box, from the best
+sample, can only widen the hull towards the true range. The "polished"
+columns give the ratios against that hull, still upper bounds of the true
+overestimation. Nothing is asserted: the figures go in the README.
 """
 
 from __future__ import annotations
@@ -25,10 +32,11 @@ import sys  # noqa: E402
 
 import numpy as np  # noqa: E402
 from scipy.linalg import expm as scipy_expm  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
 
 import ivexpm  # noqa: E402
 from ivexpm import IntervalMatrix, MacPherson, expm, simulate  # noqa: E402
-from ivexpm.inputs import SNAP, Sine  # noqa: E402
+from ivexpm.inputs import SNAP, Sine, augment  # noqa: E402
 from ivexpm.models import DEFAULTS, PAPER_UNCERTAINTY  # noqa: E402
 from ivexpm.sampling import sample  # noqa: E402
 
@@ -57,16 +65,63 @@ CASES = [
 ]
 
 
-def ratios(env: ivexpm.Envelope, smp: ivexpm.sampling.Samples) -> np.ndarray:
+def compared(smp: ivexpm.sampling.Samples) -> np.ndarray:
+    """The (time, state) points compared: hull wider than 1e-9 of the state's scale."""
     lo, hi = smp.hull()
-    hull = hi - lo
     scale = np.abs(smp.trajectories).max(axis=(0, 1))
-    keep = hull > 1e-9 * scale
+    keep = (hi - lo) > 1e-9 * scale
     keep[0] = False  # t = 0: the envelope is x0 itself
-    return env.width[keep] / hull[keep]
+    return keep
 
 
-def suspension(samples: int, quick: bool) -> None:
+def ratios(env: ivexpm.Envelope, lo: np.ndarray, hi: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    return env.width[keep] / (hi - lo)[keep]
+
+
+def polished(
+    model: MacPherson,
+    x0: object,
+    road: object,
+    smp: ivexpm.sampling.Samples,
+    env: ivexpm.Envelope,
+    count: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled hull, widened at the ``count`` entries of the largest ratio by
+    a local optimisation of the state over the box from the best sample. Each
+    optimum is a value the system takes, so the hull stays an inner one."""
+    lo, hi = (v.copy() for v in smp.hull())
+    keep = compared(smp)
+    ratio = np.where(keep, env.width / np.where(keep, hi - lo, 1.0), 0.0)
+    names = list(model.uncertain)
+    low = np.array([model.uncertain[n][0] for n in names])
+    high = np.array([model.uncertain[n][1] for n in names])
+    start = (np.stack([smp.parameters[n] for n in names], axis=1) - low) / (high - low)
+    x = np.zeros(4) if x0 is None else np.asarray(x0, dtype=np.float64)
+
+    def state(u: np.ndarray, t: float, i: int) -> float:
+        p = low + (high - low) * np.clip(u, 0.0, 1.0)
+        A, B = model.point_matrices({n: p[j] for j, n in enumerate(names)})
+        M, _, xa = augment(A, A, B, B, x, road)  # type: ignore[arg-type]
+        return float((scipy_expm(M * t) @ xa)[i])
+
+    for flat in np.argsort(ratio.ravel())[::-1][:count]:
+        k, i = np.unravel_index(flat, ratio.shape)
+        t, scale = float(smp.times[k]), float(hi[k, i] - lo[k, i])
+        for sign in (1.0, -1.0):
+            u0 = start[np.argmin(sign * smp.trajectories[:, k, i])]
+            res = minimize(
+                lambda u, sign, t, i, scale: sign * state(u, t, i) / scale,
+                u0,
+                args=(sign, t, i, scale),
+                method="L-BFGS-B",
+                bounds=[(0.0, 1.0)] * len(names),
+            )
+            value = state(res.x, t, i)
+            lo[k, i], hi[k, i] = min(lo[k, i], value), max(hi[k, i], value)
+    return lo, hi
+
+
+def suspension(samples: int, quick: bool, polish: int) -> None:
     methods: list[tuple[str, dict]] = [
         ("scaling_squaring", {"method": "scaling_squaring"}),
         ("tight (default)", {"method": "tight"}),
@@ -74,21 +129,36 @@ def suspension(samples: int, quick: bool) -> None:
     if not quick:
         methods.append(("tight, first order", {"method": "tight", "second_order": False}))
     print("## Suspension envelopes: worst width / sampled hull over 1001 times, all states")
-    print(f"(hull: vertices + {samples} random points, scipy)\n")
-    print("| case | target | method | worst | share <= target | time |")
-    print("|---|---|---|---|---|---|")
+    print(f"(hull: vertices + {samples} random points, scipy; polished: the {polish} worst")
+    print("entries' hull widened by a local optimisation over the box)\n")
+    print(
+        "| case | target | method | worst | share <= target | worst, polished"
+        " | share, polished | time |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for label, make, x0, road, target in CASES:
         model = make()
         smp = sample(model, x0=x0, road=road, n_random=samples)
+        keep = compared(smp)
         for name, kwargs in methods:
             t0 = time.perf_counter()
             env = simulate(model, x0=x0, road=road, **kwargs)
             dt = time.perf_counter() - t0
-            r = ratios(env, smp)
             assert env.contains(smp.trajectories), (label, name)  # a miss is a bug
+            r = ratios(env, *smp.hull(), keep)
             worst = "inf" if not np.isfinite(r).all() else f"{r.max():.4g}"
             share = float(np.mean(r <= target))
-            print(f"| {label} | {target} | {name} | {worst} | {share:.1%} | {dt:.2f} s |")
+            fine = ["", ""]
+            if name == "tight (default)" and polish > 0:
+                lo, hi = polished(model, x0, road, smp, env, polish)
+                # The optima are states too: the envelope holds them.
+                assert env.contains(np.stack([lo, hi])), (label, name)
+                rp = ratios(env, lo, hi, keep)
+                fine = [f"{rp.max():.4g}", f"{np.mean(rp <= target):.1%}"]
+            print(
+                f"| {label} | {target} | {name} | {worst} | {share:.1%} | {fine[0]} | {fine[1]}"
+                f" | {dt:.2f} s |"
+            )
     print()
 
 
@@ -183,12 +253,15 @@ def suspension_peers() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=200)
-    parser.add_argument("--quick", action="store_true", help="skip the slow second-order runs")
+    parser.add_argument("--quick", action="store_true", help="skip the first-order runs")
+    parser.add_argument(
+        "--polish", type=int, default=60, help="entries whose hull is polished, per case"
+    )
     args = parser.parse_args()
     interval_matrices()
     suspension_peers()
     speed()
-    suspension(args.samples, args.quick)
+    suspension(args.samples, args.quick, args.polish)
 
 
 if __name__ == "__main__":

@@ -121,28 +121,54 @@ def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
 def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     """An interval matrix that contains the exact inverse of the float matrix ``t``.
 
-    With R ~ inv(t) and C = I - R t (enclosed in interval arithmetic), if
-    ||C|| < 1 then t^-1 = (I - C)^-1 R and |t^-1 - R| <= ||C|| ||R|| / (1 - ||C||)
-    entrywise (infinity norms, rounded up).
+    With R ~ inv(t) and the residual C = I - R t computed exactly (rationals,
+    then rounded outward), t^-1 = (I - C)^-1 R = R + C R + C^2 (I - C)^-1 R.
+    If ||C|| < 1/2 the last term is at most ||C||^2 ||R|| / (1 - ||C||)
+    entrywise (infinity norms, rounded up). The width is then about an ulp of
+    R, not u cond(t) ||R|| as from a residual in interval arithmetic (a
+    hundred times tighter for the suspension's modal basis, cond 400).
     """
     n = t.shape[0]
     try:
         r = np.linalg.inv(t)
     except np.linalg.LinAlgError:
         return None
-    if not np.isfinite(r).all():
+    if not (np.isfinite(r).all() and np.isfinite(t).all()):
         return None
-    c = IntervalMatrix(np.eye(n)) - IntervalMatrix(r) @ IntervalMatrix(t)
-    mag = np.maximum(np.abs(c.lo), np.abs(c.hi))
+    c_lo, c_hi = _exact_residual(np.asarray(r, dtype=np.float64), t)
+    C = IntervalMatrix(c_lo, c_hi)
+    mag = np.maximum(np.abs(c_lo), np.abs(c_hi))
     slack = 1.0 + 4.0 * n * np.finfo(float).eps  # covers the float sums below
     norm_c = float(mag.sum(axis=1).max()) * slack
     if not norm_c < 0.5:
         return None
     norm_r = float(np.abs(r).sum(axis=1).max()) * slack
-    err = norm_c * norm_r / (1.0 - norm_c) * slack
-    lo = np.nextafter(r - err, -np.inf)
-    hi = np.nextafter(r + err, np.inf)
-    return IntervalMatrix(lo, hi)
+    err = norm_c * norm_c * norm_r / (1.0 - norm_c) * slack * slack
+    err = float(np.nextafter(err, np.inf))
+    return (
+        IntervalMatrix(r)
+        + C @ IntervalMatrix(r)
+        + IntervalMatrix(np.full((n, n), -err), np.full((n, n), err))
+    )
+
+
+def _exact_residual(r: FloatArray, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Bounds of I - r t, each entry summed exactly over the rationals and rounded
+    outward (float() rounds to nearest, then one step out)."""
+    from fractions import Fraction
+
+    n = t.shape[0]
+    R = [[Fraction(float(x)) for x in row] for row in r]
+    T = [[Fraction(float(x)) for x in row] for row in t]
+    lo = np.empty((n, n))
+    hi = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            exact = Fraction(int(i == j)) - sum(R[i][k] * T[k][j] for k in range(n))
+            near = float(exact)
+            lo[i, j] = near if Fraction(near) <= exact else np.nextafter(near, -np.inf)
+            hi[i, j] = near if Fraction(near) >= exact else np.nextafter(near, np.inf)
+    return lo, hi
 
 
 def sensitivities(
@@ -225,14 +251,17 @@ SECOND_ORDER_MAX = 6
 
 
 def default_splits(d: int) -> int:
-    """Bisection levels used when none are given: 6 for d <= 2, else 0.
+    """Bisection levels used when none are given: 2 for d = 1, 6 for d = 2, else 0.
 
-    With the face quadratics, one level on the paper's five-parameter box
-    moves the share of points within 1 % from 44 % to 46 % (transient) and
-    from 80 % to 83 % (harmonic), for 2.8x the time; benches/tightness.py
-    measures both.
+    One parameter already has 2^TAYLOR_LEVELS Taylor-model pieces along it, and
+    bisection adds little: on the paper's active harmonic case (c_sky only) 2
+    levels give a worst ratio to the sampled hull of 1.0072 in about 1 s, 6
+    levels 1.0001 in 14 s. Two parameters (an interval matrix with two uncertain
+    entries, such as the damped oscillator) need the 6 levels: at t = 20 they
+    give 1.021, 3 levels 1.22. With five parameters one level moved the share
+    of points within 1 % by 2 to 3 points for 2.8x the time.
     """
-    return 6 if d <= 2 else 0
+    return {1: 2, 2: 6}.get(d, 0)
 
 
 def enclose(
@@ -450,34 +479,77 @@ def _taylor_pieces(
 ) -> list[_Piece]:
     """Taylor models over the pieces of the box: halved ``levels`` times along
     the parameters whose second derivatives weigh most (relative to each entry's
-    size), or the whole box where that is not possible; [] without models."""
+    size); [] without models.
+
+    A piece is the box |d - m| <= rho in the offsets d = p - c from the centre,
+    m and rho binary fractions of r, so exact. Its data come from the whole
+    box's by Taylor's theorem: A(c + m) lies in A(c) + sum_j A_j(c) m_j +
+    1/2 m^T A''(box) m, and A_j(c + m) in A_j(c) + sum_k A_jk(box) m_k, in
+    interval arithmetic; the second derivatives over the box bound them over
+    the piece too. No family needs to be split or evaluated again.
+    """
+    if family.ends is None or family.second is None or family.center_derivatives is None:
+        return []
     d = int(np.size(family.radius))
+    r = np.asarray(family.radius, dtype=np.float64)
     # One parameter is the only choice, at every level.
-    order = [0] * levels if d == 1 else _heaviest_second(hess, np.asarray(family.radius), d)
-    boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
+    order = [0] * levels if d == 1 else _heaviest_second(hess, r, d, levels)
+    boxes: list[tuple[FloatArray, FloatArray, tuple[tuple[int, int], ...]]] = [
+        (np.zeros(d), r.copy(), ())
+    ]
     for j in order[:levels]:
-        if any(f.split is None for f, _ in boxes):
-            break
-        boxes = [
-            (half, (*sides, (j, side)))
-            for f, sides in boxes
-            for side, half in zip((-1, 1), f.split(j))  # type: ignore[misc]
-        ]
+        halved = []
+        for m, rho, sides in boxes:
+            for side in (-1, 1):
+                mj, rj = m.copy(), rho.copy()
+                rj[j] = 0.5 * rho[j]
+                mj[j] = m[j] + side * rj[j]
+                halved.append((mj, rj, (*sides, (j, side))))
+        boxes = halved
+    A_c = family.at(np.zeros((1, d)))[0]
+    slopes = list(family.center_derivatives)
+    zero = IntervalMatrix(np.zeros(A_c.shape))
+    H = {(j, k): family.second.get((j, k), zero) for j in range(d) for k in range(j, d)}
+    second = {p: (v.lo, v.hi) for p, v in family.second.items()}
+    lo_p, c, hi_p = (np.asarray(v, dtype=np.float64) for v in family.ends)
+    # r_j minus the exact offsets of the two ends, rounded up: a piece's outer
+    # face lies at the same offset from the centre as the box's.
+    tau = (
+        _up(np.maximum(0.0, r - _down(c - lo_p))),
+        _up(np.maximum(0.0, r - _down(hi_p - c))),
+    )
     pieces = []
-    for f, sides in boxes:
-        model = _taylor_models(f, f.at(np.zeros((1, d)))[0], times, R)
-        if model is None:
+    for m, rho, sides in boxes:
+        at, grads = A_c, slopes
+        if m.any():
+            mi = [Interval(float(x)) for x in m]
+            for j in range(d):
+                at = at + slopes[j] * mi[j] + H[j, j] * (mi[j] * mi[j] * 0.5)
+                for k in range(j + 1, d):
+                    at = at + H[j, k] * (mi[j] * mi[k])
+            grads = []
+            for j in range(d):
+                g = slopes[j]
+                for k in range(d):
+                    g = g + H[min(j, k), max(j, k)] * mi[k]
+                grads.append(g)
+        resp = taylor_model.response(
+            (at.lo, at.hi), [(g.lo, g.hi) for g in grads], second, rho, times, np.asarray(R)
+        )
+        if resp is None:
             return []
-        pieces.append(_Piece(model[0], model[1], np.asarray(f.radius), sides))
+        pieces.append(_Piece(resp, tau, rho, sides))
     return pieces
 
 
 def _heaviest_second(
-    hess: tuple[FloatArray, FloatArray] | None, r: FloatArray, d: int
+    hess: tuple[FloatArray, FloatArray] | None, r: FloatArray, d: int, levels: int
 ) -> list[int]:
-    """The parameters by decreasing weight in the second-order terms: the sum,
-    over the entries, of sum_k |H_jk| r_j r_k relative to the entry's whole
-    second-order size. Empty without a Hessian."""
+    """The parameter to halve at each of ``levels`` levels, greedily: the one of
+    largest weight in the second-order terms at the pieces' current radii. The
+    weight of the pair (j, k) is the sum, over the entries, of |H_jk| r_j r_k
+    relative to the entry's whole second-order size; halving p_j halves the
+    terms of its pairs (and quarters its own). Empty without a Hessian."""
     if hess is None:
         return []
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
@@ -488,13 +560,17 @@ def _heaviest_second(
     ok = np.isfinite(total) & (total > 0)
     if not ok.any():
         return []
-    weight = np.zeros(d)
+    share = np.zeros((d, d))
     for p, (j, k) in enumerate(pairs):
-        share = np.where(ok, terms[:, p] / np.where(ok, total, 1.0), 0.0).sum()
-        weight[j] += share
-        if k != j:
-            weight[k] += share
-    return [int(j) for j in np.argsort(-weight, kind="stable")]
+        share[j, k] = share[k, j] = np.where(ok, terms[:, p] / np.where(ok, total, 1.0), 0.0).sum()
+    scale = np.ones(d)  # each parameter's piece radius over r
+    order = []
+    for _ in range(levels):
+        weight = (share * np.outer(scale, scale)).sum(axis=1)
+        j = int(np.argmax(weight))
+        order.append(j)
+        scale[j] *= 0.5
+    return order
 
 
 def _taylor_face_bounds(pieces: list[_Piece], pattern: FloatArray, lower: bool) -> FloatArray:
@@ -524,25 +600,6 @@ def _taylor_face_bounds(pieces: list[_Piece], pattern: FloatArray, lower: bool) 
             out = np.minimum(out, bound) if lower else np.maximum(out, bound)
     assert out is not None
     return out
-
-
-def _taylor_models(
-    family: ParametricMatrix, A_c: IntervalMatrix, times: FloatArray, R: FloatArray
-) -> tuple[taylor_model.Response, tuple[FloatArray, FloatArray]] | None:
-    """Order-2 Taylor models of exp(A(p) t) R, and the faces' offset slack, or None."""
-    if family.ends is None or family.second is None or family.center_derivatives is None:
-        return None
-    lo_p, c, hi_p = (np.asarray(v, dtype=np.float64) for v in family.ends)
-    r = np.asarray(family.radius, dtype=np.float64)
-    slopes = [(D.lo, D.hi) for D in family.center_derivatives]
-    second = {k: (v.lo, v.hi) for k, v in family.second.items()}
-    resp = taylor_model.response((A_c.lo, A_c.hi), slopes, second, r, times, np.asarray(R))
-    if resp is None:
-        return None
-    # r_j minus the exact offsets of the two ends, rounded up.
-    tau_lo = _up(np.maximum(0.0, r - _down(c - lo_p)))
-    tau_hi = _up(np.maximum(0.0, r - _down(hi_p - c)))
-    return resp, (tau_lo, tau_hi)
 
 
 def _second_order(
