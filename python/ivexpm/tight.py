@@ -250,18 +250,22 @@ SPLIT_FRACTION = 1e-3
 SECOND_ORDER_MAX = 6
 
 
-def default_splits(d: int) -> int:
-    """Bisection levels used when none are given: 2 for d = 1, 6 for d = 2, else 0.
+def default_splits(d: int, second_order: bool = True) -> int:
+    """Bisection levels used when none are given: 6 for d <= 2, else 0; but 2
+    for d = 1 with second order.
 
-    One parameter already has 2^TAYLOR_LEVELS Taylor-model pieces along it, and
-    bisection adds little: on the paper's active harmonic case (c_sky only) 2
-    levels give a worst ratio to the sampled hull of 1.0072 in about 1 s, 6
-    levels 1.0001 in 14 s. Two parameters (an interval matrix with two uncertain
-    entries, such as the damped oscillator) need the 6 levels: at t = 20 they
-    give 1.021, 3 levels 1.22. With five parameters one level moved the share
-    of points within 1 % by 2 to 3 points for 2.8x the time.
+    One parameter with second order already has 2^TAYLOR_LEVELS Taylor-model
+    pieces along it, and bisection adds little: on the paper's active harmonic
+    case (c_sky only) 2 levels give a worst ratio to the sampled hull of 1.0072
+    in about 1 s, 6 levels 1.0001 in 14 s. First order needs the 6 levels there,
+    and so do two parameters (an interval matrix with two uncertain entries,
+    such as the damped oscillator: at t = 20, 1.021, against 1.22 with 3
+    levels). With five parameters one level moved the share of points within
+    1 % by 2 to 3 points for 2.8x the time.
     """
-    return {1: 2, 2: 6}.get(d, 0)
+    if d == 1 and second_order:
+        return 2
+    return 6 if d <= 2 else 0
 
 
 def enclose(
@@ -300,10 +304,10 @@ def enclose(
             )
         return lo, hi
     d = int(np.size(family.radius))
-    if splits is None:
-        splits = default_splits(d)
     if second_order is None:
         second_order = d <= SECOND_ORDER_MAX
+    if splits is None:
+        splits = default_splits(d, second_order)
     levels = TAYLOR_LEVELS if taylor_levels is None else taylor_levels
     lo, hi, free_spread = _enclose_once(family, times, R, second_order, taylor, levels)
     if splits <= 0 or family.split is None or free_spread is None:
@@ -470,6 +474,14 @@ class _Piece:
     sides: tuple[tuple[int, int], ...]
 
 
+# The first levels of pieces come from halves of the family itself, whose data
+# (the centre, slopes and second derivatives over each half) are exact: on the
+# paper box's passive harmonic case 1.0082 against 1.0090 by Taylor's theorem
+# from the whole box, and 6.3 against 7.9 on the 10x box, for about 0.1 s more.
+# Further levels come by Taylor's theorem from those halves, which costs nothing.
+EXACT_PIECE_LEVELS = 2
+
+
 def _taylor_pieces(
     family: ParametricMatrix,
     times: FloatArray,
@@ -478,33 +490,65 @@ def _taylor_pieces(
     levels: int,
 ) -> list[_Piece]:
     """Taylor models over the pieces of the box: halved ``levels`` times along
-    the parameters whose second derivatives weigh most (relative to each entry's
-    size); [] without models.
+    the parameters whose second derivatives weigh most (see _heaviest_second);
+    [] without models. The first EXACT_PIECE_LEVELS halvings split the family,
+    the others are taken within each half by _shifted_pieces."""
+    d = int(np.size(family.radius))
+    r = np.asarray(family.radius, dtype=np.float64)
+    # One parameter is the only choice, at every level.
+    order = [0] * levels if d == 1 else _heaviest_second(hess, r, d, levels)
+    boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
+    exact = 0
+    for j in order[:EXACT_PIECE_LEVELS]:
+        if any(f.split is None for f, _ in boxes):
+            break
+        boxes = [
+            (half, (*sides, (j, side)))
+            for f, sides in boxes
+            for side, half in zip((-1, 1), f.split(j))  # type: ignore[misc]
+        ]
+        exact += 1
+    pieces = []
+    for f, sides in boxes:
+        more = _shifted_pieces(f, order[exact:], sides, times, R)
+        if not more:
+            return []
+        pieces += more
+    return pieces
+
+
+def _shifted_pieces(
+    family: ParametricMatrix,
+    order: Sequence[int],
+    sides: tuple[tuple[int, int], ...],
+    times: FloatArray,
+    R: FloatArray,
+) -> list[_Piece]:
+    """Taylor models over the pieces of the family's box halved along ``order``
+    (``sides`` already says where the box lies in the whole one); [] without.
 
     A piece is the box |d - m| <= rho in the offsets d = p - c from the centre,
-    m and rho binary fractions of r, so exact. Its data come from the whole
-    box's by Taylor's theorem: A(c + m) lies in A(c) + sum_j A_j(c) m_j +
+    m and rho binary fractions of r, so exact. Its data come from the box's by
+    Taylor's theorem: A(c + m) lies in A(c) + sum_j A_j(c) m_j +
     1/2 m^T A''(box) m, and A_j(c + m) in A_j(c) + sum_k A_jk(box) m_k, in
     interval arithmetic; the second derivatives over the box bound them over
-    the piece too. No family needs to be split or evaluated again.
+    the piece too.
     """
     if family.ends is None or family.second is None or family.center_derivatives is None:
         return []
     d = int(np.size(family.radius))
     r = np.asarray(family.radius, dtype=np.float64)
-    # One parameter is the only choice, at every level.
-    order = [0] * levels if d == 1 else _heaviest_second(hess, r, d, levels)
     boxes: list[tuple[FloatArray, FloatArray, tuple[tuple[int, int], ...]]] = [
-        (np.zeros(d), r.copy(), ())
+        (np.zeros(d), r.copy(), sides)
     ]
-    for j in order[:levels]:
+    for j in order:
         halved = []
-        for m, rho, sides in boxes:
+        for m, rho, where in boxes:
             for side in (-1, 1):
                 mj, rj = m.copy(), rho.copy()
                 rj[j] = 0.5 * rho[j]
                 mj[j] = m[j] + side * rj[j]
-                halved.append((mj, rj, (*sides, (j, side))))
+                halved.append((mj, rj, (*where, (j, side))))
         boxes = halved
     A_c = family.at(np.zeros((1, d)))[0]
     slopes = list(family.center_derivatives)
@@ -519,7 +563,7 @@ def _taylor_pieces(
         _up(np.maximum(0.0, r - _down(hi_p - c))),
     )
     pieces = []
-    for m, rho, sides in boxes:
+    for m, rho, where in boxes:
         at, grads = A_c, slopes
         if m.any():
             mi = [Interval(float(x)) for x in m]
@@ -538,7 +582,7 @@ def _taylor_pieces(
         )
         if resp is None:
             return []
-        pieces.append(_Piece(resp, tau, rho, sides))
+        pieces.append(_Piece(resp, tau, rho, where))
     return pieces
 
 
