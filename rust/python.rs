@@ -595,7 +595,7 @@ fn expm_sensitivities<'py>(
 /// Order-2 Taylor models of exp(A(p) t_k) X0 over the box |p - c| <= r
 /// (see the crate's `taylor` module): A's real coefficient blocks `a`
 /// (1 + d + d (d + 1) / 2 blocks of n x n, row-major) and remainder bound
-/// `a_rem` (n x n), the basis V and W with |V^-1 - W| <= eps, the radii,
+/// `a_rem` (n x n), the basis V and W with |V^-1 - W| <= eps (n x n), the radii,
 /// the times and X0 (n x q). Returns flat (q0, g, c, rem), shaped (k, n, q),
 /// (k, d, n, q), (k, pairs, n, q) and (k, n, q), or None.
 #[pyfunction]
@@ -608,7 +608,7 @@ fn taylor_response<'py>(
     v_im: PyReadonlyArray1<'py, f64>,
     w_re: PyReadonlyArray1<'py, f64>,
     w_im: PyReadonlyArray1<'py, f64>,
-    eps: f64,
+    eps: PyReadonlyArray1<'py, f64>,
     r: PyReadonlyArray1<'py, f64>,
     times: PyReadonlyArray1<'py, f64>,
     x0: PyReadonlyArray1<'py, f64>,
@@ -623,7 +623,7 @@ fn taylor_response<'py>(
         a_rem: read(&a_rem, "a_rem")?,
         v: (read(&v_re, "v_re")?, read(&v_im, "v_im")?),
         w: (read(&w_re, "w_re")?, read(&w_im, "w_im")?),
-        eps,
+        eps: read(&eps, "eps")?,
         times: read(&times, "times")?,
         x0: read(&x0, "x0")?,
     };

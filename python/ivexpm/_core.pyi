@@ -132,7 +132,7 @@ def taylor_response(
     v_im: NDArray[np.float64],
     w_re: NDArray[np.float64],
     w_im: NDArray[np.float64],
-    eps: float,
+    eps: NDArray[np.float64],
     r: NDArray[np.float64],
     times: NDArray[np.float64],
     x0: NDArray[np.float64],

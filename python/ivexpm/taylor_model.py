@@ -45,26 +45,59 @@ def _weigh(w: FloatArray, X: FloatArray) -> FloatArray:
     return np.asarray((w @ X.reshape(len(w), -1)).reshape(X.shape[1:]), dtype=np.float64)
 
 
-def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, float] | None:
-    """(W, eps) with |V^-1 - W| <= eps entrywise, or None.
+def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, FloatArray] | None:
+    """(W, eps) with |V^-1 - W| <= eps entrywise (eps real, n x n), or None.
 
-    With C = I - W V, if ||C|| < 1 then V^-1 = (I - C)^-1 W and
-    ||V^-1 - W|| <= ||C|| ||W|| / (1 - ||C||) (infinity norms), which bounds
-    every entry. The float product W V is within 4 (n + 4) u |W| |V| of the
-    exact one (complex products included, with room to spare).
+    With W0 ~ inv(V) and the residual C = I - W0 V computed exactly (rational
+    real and imaginary parts), V^-1 = (I - C)^-1 W0 = W0 + C W0 + C^2 V^-1, and
+    if ||C|| < 1/2 the last term is at most ||C||^2 ||W0|| / (1 - ||C||) (infinity
+    norms). W is W0 + C W0 in floats: the rounding of C, of the product (within
+    4 (n + 4) u |C| |W0|, complex included, with room to spare) and of the sum go
+    into eps entry by entry. So eps is about an ulp of W, where the residual's
+    norm alone gave u cond(V) ||W||, which the models' R carried from the start.
     """
     n = V.shape[0]
     try:
-        W: ComplexArray = np.linalg.inv(V).astype(np.complex128)
+        W0: ComplexArray = np.linalg.inv(V).astype(np.complex128)
     except np.linalg.LinAlgError:
         return None
-    P = W @ V
-    e = _up(4.0 * (n + 4) * _U * (np.abs(W) @ np.abs(V)))
-    c = float(np.max((np.abs(np.eye(n) - P) + e).sum(axis=1))) * _INFLATE
-    if not c < 0.5:
+    if not (np.isfinite(W0).all() and np.isfinite(V).all()):
         return None
-    w = float(np.max(np.abs(W).sum(axis=1))) * _INFLATE
-    return W, c * w / (1.0 - c) * _INFLATE
+    C = _exact_complex_residual(W0, V)
+    C_err = _up(2.0 * _U * np.abs(C))  # the rounding of C's parts, with room
+    norm_c = float(np.max((np.abs(C) + C_err).sum(axis=1))) * _INFLATE
+    if not norm_c < 0.5:
+        return None
+    norm_w = float(np.max(np.abs(W0).sum(axis=1))) * _INFLATE
+    W = W0 + C @ W0
+    gamma = 4.0 * (n + 4) * _U
+    eps = (C_err + gamma * np.abs(C)) @ np.abs(W0) + 2.0 * _U * np.abs(W)
+    tail = norm_c * norm_c * norm_w / (1.0 - norm_c) * _INFLATE
+    return W, _up(_up(eps) + tail)
+
+
+def _exact_complex_residual(W: ComplexArray, V: ComplexArray) -> ComplexArray:
+    """I - W V with each part summed exactly over the rationals and rounded to
+    nearest (within u of each part)."""
+    from fractions import Fraction
+
+    n = V.shape[0]
+
+    def parts(M: ComplexArray) -> tuple[list[list[Fraction]], list[list[Fraction]]]:
+        return (
+            [[Fraction(float(x.real)) for x in row] for row in M],
+            [[Fraction(float(x.imag)) for x in row] for row in M],
+        )
+
+    (wr, wi), (vr, vi) = parts(W), parts(V)
+    out = np.empty((n, n), dtype=np.complex128)
+    for i in range(n):
+        for j in range(n):
+            re = sum(wr[i][k] * vr[k][j] - wi[i][k] * vi[k][j] for k in range(n))
+            im = sum(wr[i][k] * vi[k][j] + wi[i][k] * vr[k][j] for k in range(n))
+            re, im = Fraction(int(i == j)) - re, -im
+            out[i, j] = complex(float(re), float(im))
+    return out
 
 
 class Response:
@@ -139,7 +172,7 @@ def response(
         flat(V.imag),
         flat(W.real),
         flat(W.imag),
-        float(eps),
+        flat(eps),
         flat(r),
         times,
         flat(X0),

@@ -2,8 +2,8 @@
 //!
 //! In a basis V of eigenvectors of A(c), B(p) = V^-1 A(p) V has a nearly
 //! diagonal centre, so the remainders of exp(B t) do not wrap rotations
-//! when multiplied by magnitudes. V^-1 is W + Delta with |Delta| <= eps, an
-//! interval enclosure the caller verified.
+//! when multiplied by magnitudes. V^-1 is W + Delta with |Delta| <= eps
+//! entrywise, an enclosure the caller verified.
 //!
 //! The models of exp(B t_k) come from a chain of time steps:
 //! exp(B t_k) = exp(B t_(k-1)) exp(B h_k) holds exactly, since h_k =
@@ -32,10 +32,11 @@ pub struct Problem<'a> {
     /// (each n x n row-major, laid out as [`Space`] says) and R (n x n).
     pub a: &'a [f64],
     pub a_rem: &'a [f64],
-    /// V (real and imaginary parts), and W with |V^-1 - W| <= eps entrywise.
+    /// V (real and imaginary parts), and W with |V^-1 - W| <= eps entrywise
+    /// (eps n x n).
     pub v: (&'a [f64], &'a [f64]),
     pub w: (&'a [f64], &'a [f64]),
-    pub eps: f64,
+    pub eps: &'a [f64],
     /// Non-decreasing, finite times.
     pub times: &'a [f64],
     /// X0, n x q row-major.
@@ -88,16 +89,19 @@ pub fn response(p: &Problem<'_>) -> Result<Option<Response>, Error> {
     }
     let all_finite = |x: &[f64]| x.iter().all(|v| v.is_finite());
     if !(all_finite(p.a) && all_finite(p.v.0) && all_finite(p.v.1) && all_finite(p.w.0))
-        || !(all_finite(p.w.1) && all_finite(p.x0) && p.eps.is_finite() && p.eps >= 0.0)
+        || !(all_finite(p.w.1) && all_finite(p.x0) && all_finite(p.eps))
     {
         return Ok(None);
     }
-    if !p.a_rem.iter().all(|&x| x >= 0.0) {
-        return Err(shape("A's remainder bound must be >= 0"));
+    if !sized(p.eps, b) {
+        return Err(shape("eps must be n x n"));
+    }
+    if !(p.a_rem.iter().all(|&x| x >= 0.0) && p.eps.iter().all(|&x| x >= 0.0)) {
+        return Err(shape("A's remainder bound and eps must be >= 0"));
     }
     let a = space.model(p.a.to_vec(), vec![0.0; nc * b], p.a_rem.to_vec());
     let vm = space.constant(p.v.0, p.v.1, vec![0.0; b]);
-    let wm = space.constant(p.w.0, p.w.1, vec![p.eps; b]);
+    let wm = space.constant(p.w.0, p.w.1, p.eps.to_vec());
     let bm = space.mul(&wm, &space.mul(&a, &vm));
     Ok(Chain::new(&space, bm).run(p))
 }
@@ -216,14 +220,13 @@ impl<'s> Projection<'s> {
                 .map(|(&a, &b)| modulus(a, b))
                 .collect();
         let x_abs: Vec<f64> = p.x0.iter().map(|x| x.abs()).collect();
-        // ew = kappa(n) |W| |X0| + eps (column sums of |X0|).
+        // ew = kappa(n) |W| |X0| + eps |X0|.
         let mut ew = vec![0.0; n * q];
         real_mul_add(n, n, q, &w_mod, &x_abs, &mut ew);
-        for i in 0..n {
-            for c in 0..q {
-                let col: f64 = (0..n).map(|m| x_abs[m * q + c]).sum();
-                ew[i * q + c] = up(kappa * ew[i * q + c] + p.eps * col);
-            }
+        let mut inverse = vec![0.0; n * q];
+        real_mul_add(n, n, q, p.eps, &x_abs, &mut inverse);
+        for (e, extra) in ew.iter_mut().zip(&inverse) {
+            *e = up(kappa * *e + extra);
         }
         let w_mag = w.0.iter().zip(&w.1).map(|(&a, &b)| modulus(a, b)).collect();
         let v = (p.v.0.to_vec(), p.v.1.to_vec());
@@ -349,7 +352,7 @@ mod tests {
             a_rem: &[0.0; 4],
             v: (&[1.0, 1.0, 0.0, 0.0], &[0.0, 0.0, 1.0, -1.0]),
             w: (&[0.5, 0.0, 0.5, 0.0], &[0.0, -0.5, 0.0, 0.5]),
-            eps: 0.0,
+            eps: &[0.0; 4],
             times: &times,
             x0: &[1.0, 0.0],
         };
@@ -401,7 +404,7 @@ mod tests {
             a_rem: &[0.0],
             v: (&[1.0], &[0.0]),
             w: (&[1.0], &[0.0]),
-            eps: 0.0,
+            eps: &[0.0],
             times: &[1.0, 0.5],
             x0: &[1.0],
         };
