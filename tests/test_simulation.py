@@ -195,13 +195,14 @@ def _power_mp(E: list[list[mpf]], k: int) -> list[list[mpf]]:
     "m", [MacPherson.paper_uncertain(), MacPherson.paper_active(True)], ids=["passive", "active"]
 )
 def test_taylor_model_pieces_contain_oracle_states_of_box_points(m: MacPherson) -> None:
-    """The envelope from Taylor models on 2^2 pieces of the paper box contains the
-    states of its vertices and of random points (40-digit matrices, 45-digit
-    exponentials), late in the transient, and is no wider in total than the one
-    from a single model. (The active box has one parameter, c_sky, halved twice.)"""
+    """The envelope from Taylor models on 2^2 pieces of the paper box, halved further
+    where they limit it (up to 16 pieces), contains the states of its vertices and
+    of random points (40-digit matrices, 45-digit exponentials), late in the
+    transient, and is no wider in total than the one from a single model. (The
+    active box has one parameter, c_sky, halved again and again.)"""
     times = [0.0, 3.0, 6.0, 9.0]  # multiples of H
-    env = simulate(m, times, x0=SNAP, taylor_levels=2)
-    whole = simulate(m, times, x0=SNAP, taylor_levels=0)
+    env = simulate(m, times, x0=SNAP, taylor_levels=2, taylor_pieces=16)
+    whole = simulate(m, times, x0=SNAP, taylor_levels=0, taylor_pieces=1)
     assert env.width[1:].sum() <= whole.width[1:].sum()
     names = list(m.uncertain)
     rng = np.random.default_rng(3)
@@ -309,6 +310,7 @@ def test_default_grid_and_progress_bar() -> None:
         ({"method": "pade"}, "unknown method 'pade'"),
         ({"splits": -1}, "splits must be non-negative"),
         ({"taylor_levels": -1}, "taylor_levels must be non-negative"),
+        ({"taylor_pieces": -2}, "taylor_pieces must be non-negative"),
     ],
 )
 def test_bad_simulation_arguments(kwargs: dict, match: str) -> None:
@@ -329,6 +331,8 @@ def test_bad_systems() -> None:
         simulate(MacPherson.paper(), splits=1.5)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="taylor_levels must be"):
         simulate(MacPherson.paper(), taylor_levels=True)
+    with pytest.raises(TypeError, match="taylor_pieces must be"):
+        simulate(MacPherson.paper(), taylor_pieces=4.0)  # type: ignore[arg-type]
 
 
 def test_bad_inputs() -> None:

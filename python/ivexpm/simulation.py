@@ -119,6 +119,7 @@ def simulate(
     second_order: bool | None = None,
     splits: int | None = None,
     taylor_levels: int | None = None,
+    taylor_pieces: int | None = None,
     tube: bool = False,
     progress: bool = False,
 ) -> Envelope:
@@ -159,6 +160,12 @@ def simulate(
         parameters that weigh most in their second-order terms. Each level
         roughly halves their remainder and doubles their cost. Default:
         :data:`ivexpm.tight.TAYLOR_LEVELS` (2); 0 models the whole box at once.
+    taylor_pieces : int, optional
+        For ``method="tight"``: then, while a piece limits the envelope at some
+        (time, state) point with twice its remainder above 0.2 % of the width
+        there, the worst such piece is halved, up to this many pieces in all.
+        Default: :data:`ivexpm.tight.TAYLOR_MAX_PIECES`; at most
+        2^taylor_levels turns it off.
     tube : bool
         Also bound every time between grid points (see :mod:`ivexpm.tube`):
         the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
@@ -183,7 +190,12 @@ def simulate(
         known = ", ".join(SIMULATION_METHODS)
         raise ValueError(f"unknown method {method!r}; expected one of {known}")
     t = check_times(times)
-    for name, value in (("splits", splits), ("taylor_levels", taylor_levels)):
+    counts = (
+        ("splits", splits),
+        ("taylor_levels", taylor_levels),
+        ("taylor_pieces", taylor_pieces),
+    )
+    for name, value in counts:
         if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
             raise TypeError(
                 f"{name} must be a non-negative integer or None, got {type(value).__name__}"
@@ -219,6 +231,7 @@ def simulate(
                 splits=splits,
                 second_order=second_order,
                 taylor_levels=taylor_levels,
+                taylor_pieces=taylor_pieces,
             )
             lo[sl], hi[sl] = ylo[:, :, 0], yhi[:, :, 0]
         else:

@@ -100,6 +100,25 @@ def _exact_complex_residual(W: ComplexArray, V: ComplexArray) -> ComplexArray:
     return out
 
 
+# V, and W with |V^-1 - W| <= eps entrywise.
+Basis = tuple[ComplexArray, ComplexArray, FloatArray]
+
+
+def eigenbasis(a: FloatArray) -> Basis | None:
+    """The complex eigenvector basis V of ``a`` with a verified inverse, or None."""
+    if not np.isfinite(a).all():
+        return None
+    try:
+        _, V = np.linalg.eig(a)
+    except np.linalg.LinAlgError:
+        return None
+    V = V.astype(np.complex128)
+    inv = verified_inverse_bound(V)
+    if inv is None:
+        return None
+    return V, inv[0], inv[1]
+
+
 class Response:
     """Taylor models of x(t_k; p) = exp(A(p) t_k) X0, real, for each time:
     ``q0`` (k, N, q), ``g`` (k, d, N, q), ``c`` (k, pairs, N, q), ``R`` (k, N, q)."""
@@ -115,6 +134,7 @@ def response(
     r: FloatArray,
     times: FloatArray,
     X0: FloatArray,
+    basis: Basis | None = None,
 ) -> Response | None:
     """Taylor models of exp(A(p) t) X0 over the box |p - c| <= r.
 
@@ -122,6 +142,8 @@ def response(
     ``second[(j, k)]`` bounds d2A/dp_j dp_k over the whole box (missing pairs are
     zero). By Taylor's theorem with the Lagrange remainder, entry by entry,
     A(c + d) = A(c) + sum_j A_j(c) d_j + 1/2 d^T A''(xi) d with xi in the box.
+    ``basis`` is the one to work in (default: :func:`eigenbasis` of A(c); any
+    verified one is rigorous, a nearby matrix's eigenbasis nearly as tight).
     Returns None where the basis cannot be verified or a bound is not finite.
     """
     d = r.size
@@ -138,15 +160,11 @@ def response(
     a0 = mid(A_c)
     if not np.isfinite(a0).all():
         return None
-    try:
-        _, V = np.linalg.eig(a0)
-    except np.linalg.LinAlgError:
-        return None
-    V = V.astype(np.complex128)
-    inv = verified_inverse_bound(V)
-    if inv is None:
-        return None
-    W, eps = inv
+    if basis is None:
+        basis = eigenbasis(a0)
+        if basis is None:
+            return None
+    V, W, eps = basis
     zero = (np.zeros((n, n)), np.zeros((n, n)))
     # A(p) as a Taylor model in the original coordinates.
     c2_bounds = []

@@ -37,7 +37,7 @@ the README the measured tightness and cost.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -276,6 +276,7 @@ def enclose(
     second_order: bool | None = None,
     taylor: bool = True,
     taylor_levels: int | None = None,
+    taylor_pieces: int | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Bounds (lo, hi) of exp(A(p) t_k) R for all p in the box, shape (k, N, q).
 
@@ -289,7 +290,9 @@ def enclose(
     d <= :data:`SECOND_ORDER_MAX`. With it, ``taylor`` adds the bounds of
     order-2 Taylor models in p (:mod:`ivexpm.taylor_model`), computed on
     2^``taylor_levels`` pieces of the box (default :data:`TAYLOR_LEVELS`; see
-    :func:`_taylor_pieces`); the halves of a bisection skip them, since the
+    :func:`_taylor_pieces`), and then halved where they limit the envelope, up
+    to ``taylor_pieces`` pieces (default :data:`TAYLOR_MAX_PIECES`; see
+    :func:`_taylor_bounds`); the halves of a bisection skip them, since the
     models have their own pieces.
     """
     times = np.asarray(times, dtype=np.float64)
@@ -300,7 +303,7 @@ def enclose(
         lo[zero] = hi[zero] = R
         if not zero.all():
             lo[~zero], hi[~zero] = enclose(
-                family, times[~zero], R, splits, second_order, taylor, taylor_levels
+                family, times[~zero], R, splits, second_order, taylor, taylor_levels, taylor_pieces
             )
         return lo, hi
     d = int(np.size(family.radius))
@@ -309,7 +312,10 @@ def enclose(
     if splits is None:
         splits = default_splits(d, second_order)
     levels = TAYLOR_LEVELS if taylor_levels is None else taylor_levels
-    lo, hi, free_spread = _enclose_once(family, times, R, second_order, taylor, levels)
+    pieces = TAYLOR_MAX_PIECES if taylor_pieces is None else taylor_pieces
+    lo, hi, free_spread = _enclose_once(
+        family, times, R, second_order, taylor, levels, max(pieces, 2**levels)
+    )
     if splits <= 0 or family.split is None or free_spread is None:
         return lo, hi
     width = hi - lo
@@ -332,6 +338,7 @@ def _enclose_once(
     second_order: bool,
     taylor: bool = True,
     taylor_levels: int = 0,
+    max_pieces: int = 0,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """One pass: bounds, and each free parameter's share of them, (k, N, q, d)."""
     times = np.asarray(times, dtype=np.float64)
@@ -398,20 +405,11 @@ def _enclose_once(
 
     # Faces: fix each monotone parameter at its minimising (maximising) end.
     free_spread = _spread(g_lo, g_hi, r, free)
-    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
+    patterns = []
     for side, sign in (("lo", -1.0), ("hi", 1.0)):
         # +1: the parameter sits at its upper end, -1: lower, 0: centre.
         pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
-        if pieces:
-            # The Taylor models' quadratic on the same faces (see taylor_model.py and
-            # _taylor_pieces). Its minimum is found per entry, so the whole box, a
-            # superset of each face, gives no tighter bound (but for the slack of
-            # the faces' ends, at rounding level).
-            bound = _taylor_face_bounds(pieces, pattern, side == "lo")
-            if side == "lo":
-                lo = np.maximum(lo, bound)
-            else:
-                hi = np.minimum(hi, bound)
+        patterns.append(pattern)
         flat = pattern.reshape(-1, d)
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
@@ -448,6 +446,17 @@ def _enclose_once(
                 bound = _up(Y.hi + free_spread[rows])
                 cur = hi[rows]
                 hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
+    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
+    if pieces:
+        # The Taylor models' quadratic on the same faces (see taylor_model.py and
+        # _taylor_pieces), after the other bounds, which tell where the pieces
+        # limit the envelope. Its minimum is found per entry, so the whole box, a
+        # superset of each face, gives no tighter bound (but for the slack of the
+        # faces' ends, at rounding level).
+        tm_lo, tm_hi = _taylor_bounds(
+            pieces, (patterns[0], patterns[1]), lo, hi, times, R, max_pieces
+        )
+        lo, hi = np.maximum(lo, tm_lo), np.minimum(hi, tm_hi)
     shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
     return lo, hi, shares
 
@@ -466,12 +475,19 @@ TAYLOR_LEVELS = 2
 @dataclass(frozen=True)
 class _Piece:
     """The Taylor models over one piece of the box: the half along each parameter
-    j of ``sides`` given by its side, -1 the lower and +1 the upper (none: all)."""
+    j of ``sides`` given by its side, -1 the lower and +1 the upper (none: all).
+    The piece is |d - m| <= r in the offsets d from the centre of ``base``, the
+    family its data came from; ``low`` and ``high`` are its bounds over its parts
+    of the two faces (+-inf where it holds none), once computed."""
 
     resp: taylor_model.Response
     tau: tuple[FloatArray, FloatArray]
     r: FloatArray
     sides: tuple[tuple[int, int], ...]
+    base: ParametricMatrix
+    m: FloatArray
+    low: FloatArray | None = None
+    high: FloatArray | None = None
 
 
 # The first levels of pieces come from halves of the family itself, whose data
@@ -523,9 +539,11 @@ def _shifted_pieces(
     sides: tuple[tuple[int, int], ...],
     times: FloatArray,
     R: FloatArray,
+    start: tuple[FloatArray, FloatArray] | None = None,
 ) -> list[_Piece]:
-    """Taylor models over the pieces of the family's box halved along ``order``
-    (``sides`` already says where the box lies in the whole one); [] without.
+    """Taylor models over the pieces of the family's box (or of its part
+    |d - m| <= rho, ``start`` = (m, rho)) halved along ``order`` (``sides``
+    already says where that box lies in the whole one); [] without.
 
     A piece is the box |d - m| <= rho in the offsets d = p - c from the centre,
     m and rho binary fractions of r, so exact. Its data come from the box's by
@@ -538,9 +556,8 @@ def _shifted_pieces(
         return []
     d = int(np.size(family.radius))
     r = np.asarray(family.radius, dtype=np.float64)
-    boxes: list[tuple[FloatArray, FloatArray, tuple[tuple[int, int], ...]]] = [
-        (np.zeros(d), r.copy(), sides)
-    ]
+    m0, rho0 = (np.zeros(d), r.copy()) if start is None else start
+    boxes: list[tuple[FloatArray, FloatArray, tuple[tuple[int, int], ...]]] = [(m0, rho0, sides)]
     for j in order:
         halved = []
         for m, rho, where in boxes:
@@ -578,11 +595,16 @@ def _shifted_pieces(
                     g = g + H[min(j, k), max(j, k)] * mi[k]
                 grads.append(g)
         resp = taylor_model.response(
-            (at.lo, at.hi), [(g.lo, g.hi) for g in grads], second, rho, times, np.asarray(R)
+            (at.lo, at.hi),
+            [(g.lo, g.hi) for g in grads],
+            second,
+            rho,
+            times,
+            np.asarray(R),
         )
         if resp is None:
             return []
-        pieces.append(_Piece(resp, tau, rho, where))
+        pieces.append(_Piece(resp, tau, rho, where, family, m))
     return pieces
 
 
@@ -617,33 +639,99 @@ def _heaviest_second(
     return order
 
 
-def _taylor_face_bounds(pieces: list[_Piece], pattern: FloatArray, lower: bool) -> FloatArray:
-    """The pieces' bound of x over the face ``pattern`` (see taylor_model.face_bounds).
+def _piece_bound(
+    piece: _Piece, pattern: FloatArray, lower: bool, where: NDArray[np.bool_] | None = None
+) -> FloatArray:
+    """The piece's bound of x over its part of the face ``pattern`` (see
+    taylor_model.face_bounds), +inf (-inf for an upper bound) where it holds none
+    and, if ``where`` is given, outside ``where`` (not computed there).
 
     A piece holds the part of the face on its side of each of its halvings: all
     of it along j where the face fixes p_j at the piece's outer end, nothing
-    where at the other end, and its half where p_j is free. The bound is the
-    weakest over the pieces that hold a part.
+    where at the other end, and its part where p_j is free.
     """
-    out = None
-    for piece in pieces:
-        faces = pattern
-        excluded = np.zeros(pattern.shape[:-1], dtype=bool)
-        if piece.sides:
-            faces = pattern.copy()
-            for j, side in piece.sides:
-                pj = pattern[..., j]
-                out_of = pj == -side  # the face lies in the other half
-                excluded |= out_of
-                faces[..., j] = np.where(out_of, 0.0, pj)
-        bound = taylor_model.face_bounds(piece.resp, faces, piece.r, piece.tau, lower)
-        bound = np.where(excluded, np.inf if lower else -np.inf, bound)
-        if out is None:
-            out = bound
-        else:
-            out = np.minimum(out, bound) if lower else np.maximum(out, bound)
-    assert out is not None
-    return out
+    faces = pattern.copy()
+    excluded = np.zeros(pattern.shape[:-1], dtype=bool) if where is None else ~where
+    for j, side in piece.sides:
+        pj = pattern[..., j]
+        out_of = pj == -side  # the face lies in the other half
+        excluded |= out_of
+        faces[..., j] = np.where(out_of, 0.0, pj)
+    faces[excluded] = np.nan  # the core skips these entries
+    bound = taylor_model.face_bounds(piece.resp, faces, piece.r, piece.tau, lower)
+    return np.where(excluded, np.inf if lower else -np.inf, bound)
+
+
+# Adaptive pieces: while a piece whose bound is the one that holds for some
+# (time, state) entry has 2 R above this share of the envelope's width there,
+# the worst such piece is halved (along its own heaviest parameter), up to
+# TAYLOR_MAX_PIECES pieces in all.
+TAYLOR_REFINE_SHARE = 2e-3
+TAYLOR_MAX_PIECES = 16
+
+
+def _taylor_bounds(
+    pieces: list[_Piece],
+    patterns: tuple[FloatArray, FloatArray],
+    lo: FloatArray,
+    hi: FloatArray,
+    times: FloatArray,
+    R: FloatArray,
+    max_pieces: int,
+) -> tuple[FloatArray, FloatArray]:
+    """The weakest bound over the pieces on each face (lower with ``patterns[0]``,
+    upper with ``patterns[1]``), after halving the pieces that limit it (see
+    TAYLOR_REFINE_SHARE); ``lo`` and ``hi`` are the other bounds, for the widths.
+    """
+
+    Near = tuple[NDArray[np.bool_], NDArray[np.bool_]]
+
+    def bounded(p: _Piece, parent: _Piece | None = None, near: Near | None = None) -> _Piece:
+        """``p`` with its bounds; a half of ``parent`` computes them only where
+        the parent's bound was near the one that holds (``near``, per side),
+        and keeps the parent's elsewhere (valid on the half too)."""
+        if parent is None or near is None:
+            low = _piece_bound(p, patterns[0], True)
+            return replace(p, low=low, high=_piece_bound(p, patterns[1], False))
+        assert parent.low is not None and parent.high is not None
+        low = _piece_bound(p, patterns[0], True, near[0])
+        low = np.minimum(low, np.where(near[0], np.inf, parent.low))
+        high = _piece_bound(p, patterns[1], False, near[1])
+        high = np.maximum(high, np.where(near[1], -np.inf, parent.high))
+        return replace(p, low=low, high=high)
+
+    pieces = [bounded(p) for p in pieces]
+    scale = np.maximum(np.abs(lo), np.abs(hi))
+    scale = np.where(np.isfinite(scale), scale, 0.0).max(axis=0, keepdims=True)
+    while True:
+        lows = np.array([p.low for p in pieces])
+        highs = np.array([p.high for p in pieces])
+        tm_lo, tm_hi = lows.min(axis=0), highs.max(axis=0)
+        if len(pieces) >= max_pieces:
+            return tm_lo, tm_hi
+        width = np.minimum(hi, tm_hi) - np.maximum(lo, tm_lo)
+        counted = np.isfinite(width) & (width > 1e-9 * scale)
+        scores = []
+        for u, p in enumerate(pieces):
+            binding = counted & (
+                ((lows[u] <= tm_lo) & (tm_lo >= lo)) | ((highs[u] >= tm_hi) & (tm_hi <= hi))
+            )
+            share = np.where(binding, 2.0 * p.resp.R / np.where(binding, width, 1.0), 0.0)
+            scores.append(float(share.max()) if share.size else 0.0)
+        worst = int(np.argmax(scores))
+        if scores[worst] <= TAYLOR_REFINE_SHARE:
+            return tm_lo, tm_hi
+        p = pieces[worst]
+        d = p.r.size
+        j = 0 if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)[0]
+        halves = _shifted_pieces(p.base, [j], p.sides, times, R, start=(p.m, p.r))
+        if len(halves) != 2:
+            return tm_lo, tm_hi
+        # Where the parent's bound was more than 2 R short of the one that holds,
+        # the halves' bounds are unlikely to hold either: they keep the parent's.
+        slack = 2.0 * p.resp.R
+        near = (lows[worst] <= tm_lo + slack, highs[worst] >= tm_hi - slack)
+        pieces[worst : worst + 1] = [bounded(h, p, near) for h in halves]
 
 
 def _second_order(

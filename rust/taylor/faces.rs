@@ -16,7 +16,9 @@ use super::quadratic::{all_pairs, lower_bound, margin, Refinement, Scratch};
 use rayon::prelude::*;
 
 /// One output's model over the box for each entry e: `q0[e]`, `g` (E, d),
-/// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1.
+/// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1. An
+/// entry whose pattern holds a NaN is skipped: its bound is -inf (+inf for
+/// an upper bound), which says nothing.
 pub struct Faces<'a> {
     pub q0: &'a [f64],
     pub g: &'a [f64],
@@ -66,6 +68,9 @@ fn entry_bound(
     let s = if lower { 1.0 } else { -1.0 };
     let (g, c) = (&f.g[e * d..(e + 1) * d], &f.c[e * np..(e + 1) * np]);
     let pattern = &f.pattern[e * d..(e + 1) * d];
+    if pattern.iter().any(|p| p.is_nan()) {
+        return f64::NEG_INFINITY;
+    }
     let delta: Vec<f64> = pattern.iter().zip(f.r).map(|(p, r)| p * r).collect();
     let fixed = |j: usize| pattern[j] != 0.0;
     let mut value = s * f.q0[e];
