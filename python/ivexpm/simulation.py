@@ -328,7 +328,7 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
     derivatives = [
         augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in first.values()
     ]
-    at_centre, _ = model.nominal.second_derivatives(names)
+    at_centre = model.nominal.derivatives(names)
     centre_derivatives = [
         augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in at_centre.values()
     ]

@@ -665,7 +665,11 @@ def _piece_bound(
 # Adaptive pieces: while a piece whose bound is the one that holds for some
 # (time, state) entry has 2 R above this share of the envelope's width there,
 # the worst such piece is halved (along its own heaviest parameter), up to
-# TAYLOR_MAX_PIECES pieces in all.
+# TAYLOR_MAX_PIECES pieces in all. On the paper's passive transient 4 / 8 / 16 /
+# 32 pieces give a worst ratio to the sampled hull of 1.020 / 1.017 / 1.015 /
+# 1.014 (where the refinement stops by itself), and on the 10x box's transient
+# 2.8 / 1.73 / 1.46 / 1.30 (64: 1.26) and harmonic 6.3 / 2.6 / 1.79 / 1.46
+# (64: 1.29), each doubling for about 1.5x the time.
 TAYLOR_REFINE_SHARE = 2e-3
 TAYLOR_MAX_PIECES = 16
 
@@ -724,7 +728,16 @@ def _taylor_bounds(
         p = pieces[worst]
         d = p.r.size
         j = 0 if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)[0]
-        halves = _shifted_pieces(p.base, [j], p.sides, times, R, start=(p.m, p.r))
+        if p.base.split is not None and not p.m.any():
+            # A piece that is a whole family is split exactly (its halves' data
+            # are their own: 1.79 against 5.4 on the 10x box's harmonic case).
+            halves = [
+                h
+                for side, half in zip((-1, 1), p.base.split(j))
+                for h in _shifted_pieces(half, [], (*p.sides, (j, side)), times, R)
+            ]
+        else:
+            halves = _shifted_pieces(p.base, [j], p.sides, times, R, start=(p.m, p.r))
         if len(halves) != 2:
             return tm_lo, tm_hi
         # Where the parent's bound was more than 2 R short of the one that holds,
