@@ -1,6 +1,6 @@
 """Tightness of the envelopes against the Monte Carlo hull, and speed, in one run.
 
-Run:  python benches/tightness.py [--samples 200] [--quick]
+Run:  python benches/tightness.py [--samples 2000] [--polish 60] [--quick]
       (needs `pip install ".[plot]"`; python-flint is used when installed)
 
 For every case it prints, per method, the worst ratio of envelope width to
@@ -10,13 +10,14 @@ within the target, and the wall time. The hull is the box's vertices plus
 random points, solved with scipy; it is an inner approximation of the true
 range, so these ratios are upper bounds of the true overestimation.
 
-Where an extreme lies inside the box, a few hundred random points in five
-dimensions miss it by up to a percent or so. So for the tight method the run
-also polishes the hull at the worst entries (--polish of them): a local
-optimisation (scipy's L-BFGS-B) of the state over the box, from the best
-sample, can only widen the hull towards the true range. The "polished"
-columns give the ratios against that hull, still upper bounds of the true
-overestimation. Nothing is asserted: the figures go in the README.
+Where an extreme lies inside the box, random points in five dimensions miss
+it: 200 of them by up to 1.4 % late in the passive transient (so no rigorous
+enclosure could be within 1.01x of their hull there), hence 2000 by default.
+For the tight method the run also polishes the hull at the worst entries
+(--polish of them): a local optimisation (scipy's L-BFGS-B) of the state over
+the box, from the best sample, can only widen the hull towards the true range.
+The "polished" columns give the ratios against that hull, still upper bounds
+of the true overestimation. Nothing is asserted: the figures go in the README.
 """
 
 from __future__ import annotations
@@ -252,7 +253,10 @@ def suspension_peers() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=200)
+    # The target asks for >= 200 random points; more bring the sampled hull
+    # closer to the true range, where interior extremes lie (200 miss them by up
+    # to 1.4 % late in the passive transient, 2000 by a few tenths of a percent).
+    parser.add_argument("--samples", type=int, default=2000)
     parser.add_argument("--quick", action="store_true", help="skip the first-order runs")
     parser.add_argument(
         "--polish", type=int, default=60, help="entries whose hull is polished, per case"
