@@ -87,6 +87,39 @@ def test_tight_rejects_overrides() -> None:
         expm(PAPER, method="tight", return_info=True)  # type: ignore[call-overload]
 
 
+def test_exact_residuals_match_rationals() -> None:
+    """I - W V summed exactly: the real bracket holds the rational value and is at
+    most one float step wide; each complex part is the nearest float to it."""
+    from fractions import Fraction
+
+    from ivexpm._residual import complex_residual, real_residual
+
+    rng = np.random.default_rng(5)
+    n = 4
+    V = rng.normal(size=(n, n)) * np.logspace(-3, 3, n)  # badly scaled columns
+    W = np.linalg.inv(V)
+    lo, hi = real_residual(W, V)
+    for i, j in itertools.product(range(n), range(n)):
+        exact = Fraction(int(i == j)) - sum(Fraction(W[i, k]) * Fraction(V[k, j]) for k in range(n))
+        assert Fraction(lo[i, j]) <= exact <= Fraction(hi[i, j])
+        assert hi[i, j] <= np.nextafter(lo[i, j], np.inf)
+    Vc = V + 1j * rng.normal(size=(n, n))
+    Wc = np.linalg.inv(Vc)
+    C = complex_residual(Wc, Vc)
+    for i, j in itertools.product(range(n), range(n)):
+        re = Fraction(int(i == j)) - sum(
+            Fraction(Wc[i, k].real) * Fraction(Vc[k, j].real)
+            - Fraction(Wc[i, k].imag) * Fraction(Vc[k, j].imag)
+            for k in range(n)
+        )
+        im = -sum(
+            Fraction(Wc[i, k].real) * Fraction(Vc[k, j].imag)
+            + Fraction(Wc[i, k].imag) * Fraction(Vc[k, j].real)
+            for k in range(n)
+        )
+        assert C[i, j].real == float(re) and C[i, j].imag == float(im)
+
+
 def test_verified_inverse_contains_the_exact_inverse() -> None:
     from fractions import Fraction
 

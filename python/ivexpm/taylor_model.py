@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ivexpm import _core
+from ivexpm._residual import complex_residual
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -63,7 +64,7 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, FloatArray] |
         return None
     if not (np.isfinite(W0).all() and np.isfinite(V).all()):
         return None
-    C = _exact_complex_residual(W0, V)
+    C = complex_residual(W0, V)
     C_err = _up(2.0 * _U * np.abs(C))  # the rounding of C's parts, with room
     norm_c = float(np.max((np.abs(C) + C_err).sum(axis=1))) * _INFLATE
     if not norm_c < 0.5:
@@ -74,30 +75,6 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, FloatArray] |
     eps = (C_err + gamma * np.abs(C)) @ np.abs(W0) + 2.0 * _U * np.abs(W)
     tail = norm_c * norm_c * norm_w / (1.0 - norm_c) * _INFLATE
     return W, _up(_up(eps) + tail)
-
-
-def _exact_complex_residual(W: ComplexArray, V: ComplexArray) -> ComplexArray:
-    """I - W V with each part summed exactly over the rationals and rounded to
-    nearest (within u of each part)."""
-    from fractions import Fraction
-
-    n = V.shape[0]
-
-    def parts(M: ComplexArray) -> tuple[list[list[Fraction]], list[list[Fraction]]]:
-        return (
-            [[Fraction(float(x.real)) for x in row] for row in M],
-            [[Fraction(float(x.imag)) for x in row] for row in M],
-        )
-
-    (wr, wi), (vr, vi) = parts(W), parts(V)
-    out = np.empty((n, n), dtype=np.complex128)
-    for i in range(n):
-        for j in range(n):
-            re = sum(wr[i][k] * vr[k][j] - wi[i][k] * vi[k][j] for k in range(n))
-            im = sum(wr[i][k] * vi[k][j] + wi[i][k] * vr[k][j] for k in range(n))
-            re, im = Fraction(int(i == j)) - re, -im
-            out[i, j] = complex(float(re), float(im))
-    return out
 
 
 # V, and W with |V^-1 - W| <= eps entrywise.

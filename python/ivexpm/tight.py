@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from ivexpm import _core, taylor_model
 from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2
+from ivexpm._residual import real_residual
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.taylor_model import quadratic_min
@@ -135,7 +136,7 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
         return None
     if not (np.isfinite(r).all() and np.isfinite(t).all()):
         return None
-    c_lo, c_hi = _exact_residual(np.asarray(r, dtype=np.float64), t)
+    c_lo, c_hi = real_residual(np.asarray(r, dtype=np.float64), t)
     C = IntervalMatrix(c_lo, c_hi)
     mag = np.maximum(np.abs(c_lo), np.abs(c_hi))
     slack = 1.0 + 4.0 * n * np.finfo(float).eps  # covers the float sums below
@@ -150,25 +151,6 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
         + C @ IntervalMatrix(r)
         + IntervalMatrix(np.full((n, n), -err), np.full((n, n), err))
     )
-
-
-def _exact_residual(r: FloatArray, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Bounds of I - r t, each entry summed exactly over the rationals and rounded
-    outward (float() rounds to nearest, then one step out)."""
-    from fractions import Fraction
-
-    n = t.shape[0]
-    R = [[Fraction(float(x)) for x in row] for row in r]
-    T = [[Fraction(float(x)) for x in row] for row in t]
-    lo = np.empty((n, n))
-    hi = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            exact = Fraction(int(i == j)) - sum(R[i][k] * T[k][j] for k in range(n))
-            near = float(exact)
-            lo[i, j] = near if Fraction(near) <= exact else np.nextafter(near, -np.inf)
-            hi[i, j] = near if Fraction(near) >= exact else np.nextafter(near, np.inf)
-    return lo, hi
 
 
 def sensitivities(
@@ -403,13 +385,25 @@ def _enclose_once(
     lo = np.maximum(lo, _down(centre.lo - spread))
     hi = np.minimum(hi, _up(centre.hi + spread))
 
-    # Faces: fix each monotone parameter at its minimising (maximising) end.
+    # Faces: fix each monotone parameter at its minimising (maximising) end;
+    # +1: the parameter sits at its upper end, -1: lower, 0: free.
     free_spread = _spread(g_lo, g_hi, r, free)
-    patterns = []
-    for side, sign in (("lo", -1.0), ("hi", 1.0)):
-        # +1: the parameter sits at its upper end, -1: lower, 0: centre.
-        pattern = np.where(increasing, sign, np.where(decreasing, -sign, 0.0))
-        patterns.append(pattern)
+    patterns = [
+        np.where(increasing, sign, np.where(decreasing, -sign, 0.0)) for sign in (-1.0, 1.0)
+    ]
+    # The Taylor models' quadratic on these faces (see taylor_model.py and
+    # _taylor_pieces). Its minimum is found per entry, so the whole box, a
+    # superset of each face, gives no tighter bound (but for the slack of the
+    # faces' ends, at rounding level).
+    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
+    settled = (np.zeros(lo.shape, dtype=bool), np.zeros(lo.shape, dtype=bool))
+    if pieces:
+        tm_lo, tm_hi, done_lo, done_hi = _taylor_bounds(
+            pieces, (patterns[0], patterns[1]), lo, hi, times, R, max_pieces
+        )
+        lo, hi = np.maximum(lo, tm_lo), np.minimum(hi, tm_hi)
+        settled = (done_lo, done_hi)
+    for side, pattern, done in zip(("lo", "hi"), patterns, settled):
         flat = pattern.reshape(-1, d)
         keys, inverse = np.unique(flat, axis=0, return_inverse=True)
         inverse = inverse.reshape(pattern.shape[:-1])
@@ -420,6 +414,13 @@ def _enclose_once(
             where = inverse == u
             rows = np.flatnonzero(where.any(axis=(1, 2)))
             free_u = np.flatnonzero(keys[u] == 0)
+            if free_u.size:
+                # A face with free parameters costs a pass with gradients: only
+                # where the Taylor models have not settled the bound already.
+                where = where & ~done
+                rows = np.flatnonzero(where.any(axis=(1, 2)))
+                if rows.size == 0:
+                    continue
             sel = where[rows]
             if slopes is not None and hess is not None and free_u.size:
                 # The point exponential and its gradients at the face centre, in one pass.
@@ -446,17 +447,6 @@ def _enclose_once(
                 bound = _up(Y.hi + free_spread[rows])
                 cur = hi[rows]
                 hi[rows] = np.where(sel, np.minimum(cur, bound), cur)
-    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
-    if pieces:
-        # The Taylor models' quadratic on the same faces (see taylor_model.py and
-        # _taylor_pieces), after the other bounds, which tell where the pieces
-        # limit the envelope. Its minimum is found per entry, so the whole box, a
-        # superset of each face, gives no tighter bound (but for the slack of the
-        # faces' ends, at rounding level).
-        tm_lo, tm_hi = _taylor_bounds(
-            pieces, (patterns[0], patterns[1]), lo, hi, times, R, max_pieces
-        )
-        lo, hi = np.maximum(lo, tm_lo), np.minimum(hi, tm_hi)
     shares = np.where(free, np.maximum(np.abs(g_lo), np.abs(g_hi)) * r, 0.0)
     return lo, hi, shares
 
@@ -682,10 +672,12 @@ def _taylor_bounds(
     times: FloatArray,
     R: FloatArray,
     max_pieces: int,
-) -> tuple[FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
     """The weakest bound over the pieces on each face (lower with ``patterns[0]``,
     upper with ``patterns[1]``), after halving the pieces that limit it (see
     TAYLOR_REFINE_SHARE); ``lo`` and ``hi`` are the other bounds, for the widths.
+    Also where each is settled: at least as tight as ``lo`` (``hi``), from a piece
+    with 2 R within TAYLOR_REFINE_SHARE of the width there.
     """
 
     Near = tuple[NDArray[np.bool_], NDArray[np.bool_]]
@@ -707,13 +699,26 @@ def _taylor_bounds(
     pieces = [bounded(p) for p in pieces]
     scale = np.maximum(np.abs(lo), np.abs(hi))
     scale = np.where(np.isfinite(scale), scale, 0.0).max(axis=0, keepdims=True)
+
+    def settled(
+        lows: FloatArray, highs: FloatArray, width: FloatArray
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
+        tm_lo, tm_hi = lows.min(axis=0), highs.max(axis=0)
+        Rs = np.array([p.resp.R for p in pieces])
+        r_lo = np.take_along_axis(Rs, lows.argmin(axis=0)[None], axis=0)[0]
+        r_hi = np.take_along_axis(Rs, highs.argmax(axis=0)[None], axis=0)[0]
+        with np.errstate(invalid="ignore"):
+            done_lo = (tm_lo >= lo) & (2.0 * r_lo <= TAYLOR_REFINE_SHARE * width)
+            done_hi = (tm_hi <= hi) & (2.0 * r_hi <= TAYLOR_REFINE_SHARE * width)
+        return tm_lo, tm_hi, done_lo, done_hi
+
     while True:
         lows = np.array([p.low for p in pieces])
         highs = np.array([p.high for p in pieces])
         tm_lo, tm_hi = lows.min(axis=0), highs.max(axis=0)
-        if len(pieces) >= max_pieces:
-            return tm_lo, tm_hi
         width = np.minimum(hi, tm_hi) - np.maximum(lo, tm_lo)
+        if len(pieces) >= max_pieces:
+            return settled(lows, highs, width)
         counted = np.isfinite(width) & (width > 1e-9 * scale)
         scores = []
         for u, p in enumerate(pieces):
@@ -724,7 +729,7 @@ def _taylor_bounds(
             scores.append(float(share.max()) if share.size else 0.0)
         worst = int(np.argmax(scores))
         if scores[worst] <= TAYLOR_REFINE_SHARE:
-            return tm_lo, tm_hi
+            return settled(lows, highs, width)
         p = pieces[worst]
         d = p.r.size
         j = 0 if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)[0]
@@ -739,7 +744,7 @@ def _taylor_bounds(
         else:
             halves = _shifted_pieces(p.base, [j], p.sides, times, R, start=(p.m, p.r))
         if len(halves) != 2:
-            return tm_lo, tm_hi
+            return settled(lows, highs, width)
         # Where the parent's bound was more than 2 R short of the one that holds,
         # the halves' bounds are unlikely to hold either: they keep the parent's.
         slack = 2.0 * p.resp.R
