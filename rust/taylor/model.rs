@@ -301,15 +301,43 @@ cpu_dispatched!(
         oi: &mut [f64],
     ) {
         match n {
-            2 => complex_kernel(2, 2, 2, xr, xi, yr, yi, or, oi),
-            3 => complex_kernel(3, 3, 3, xr, xi, yr, yi, or, oi),
-            4 => complex_kernel(4, 4, 4, xr, xi, yr, yi, or, oi),
-            5 => complex_kernel(5, 5, 5, xr, xi, yr, yi, or, oi),
-            6 => complex_kernel(6, 6, 6, xr, xi, yr, yi, or, oi),
+            2 => complex_block::<2>(xr, xi, yr, yi, or, oi),
+            3 => complex_block::<3>(xr, xi, yr, yi, or, oi),
+            4 => complex_block::<4>(xr, xi, yr, yi, or, oi),
+            5 => complex_block::<5>(xr, xi, yr, yi, or, oi),
+            6 => complex_block::<6>(xr, xi, yr, yi, or, oi),
             _ => complex_kernel(n, n, n, xr, xi, yr, yi, or, oi),
         }
     }
 );
+
+/// The complex kernel for a constant size, with each output row held in
+/// registers over the inner loop (the same operations in the same order).
+#[inline(always)]
+fn complex_block<const N: usize>(
+    xr: &[f64],
+    xi: &[f64],
+    yr: &[f64],
+    yi: &[f64],
+    or: &mut [f64],
+    oi: &mut [f64],
+) {
+    for i in 0..N {
+        let mut zr: [f64; N] = or[i * N..(i + 1) * N].try_into().expect("a block row");
+        let mut zi: [f64; N] = oi[i * N..(i + 1) * N].try_into().expect("a block row");
+        for m in 0..N {
+            let (ar, ai) = (xr[i * N + m], xi[i * N + m]);
+            let br: &[f64; N] = yr[m * N..(m + 1) * N].try_into().expect("a block row");
+            let bi: &[f64; N] = yi[m * N..(m + 1) * N].try_into().expect("a block row");
+            for j in 0..N {
+                zr[j] += ar * br[j] - ai * bi[j];
+                zi[j] += ar * bi[j] + ai * br[j];
+            }
+        }
+        or[i * N..(i + 1) * N].copy_from_slice(&zr);
+        oi[i * N..(i + 1) * N].copy_from_slice(&zi);
+    }
+}
 
 /// out += x y for a complex (rows x inner) x (inner x cols) product of
 /// row-major blocks held as real and imaginary parts.
@@ -325,6 +353,24 @@ pub(super) fn complex_mul_add_rect(
     or: &mut [f64],
     oi: &mut [f64],
 ) {
+    if cols == 1 {
+        // A matrix times a vector: each row a dot product, in the same order
+        // of operations as the kernel (so with the same rounding bound).
+        for i in 0..rows {
+            let (ar, ai) = (
+                &xr[i * inner..(i + 1) * inner],
+                &xi[i * inner..(i + 1) * inner],
+            );
+            let (mut zr, mut zi) = (or[i], oi[i]);
+            for m in 0..inner {
+                zr += ar[m] * yr[m] - ai[m] * yi[m];
+                zi += ar[m] * yi[m] + ai[m] * yr[m];
+            }
+            or[i] = zr;
+            oi[i] = zi;
+        }
+        return;
+    }
     complex_kernel(rows, inner, cols, xr, xi, yr, yi, or, oi);
 }
 

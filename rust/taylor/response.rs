@@ -162,7 +162,8 @@ impl<'s> Chain<'s> {
         let mut by_time: HashMap<u64, Model> = HashMap::new();
         let mut previous = 0.0f64;
         let mut since = RESTART;
-        let mut last: Option<Model> = None;
+        // The previous time's model, kept in by_time (for the squares) only.
+        let mut last: Option<u64> = None;
         for &t in p.times {
             if !(t >= previous && t.is_finite()) {
                 return None;
@@ -170,7 +171,8 @@ impl<'s> Chain<'s> {
             let half = by_time.get(&(t / 2.0).to_bits());
             let double = half.is_some() && since >= RESTART / 2;
             let stepping = since < RESTART && !double;
-            let e = match (&last, half) {
+            let prev = last.and_then(|key| by_time.get(&key));
+            let e = match (prev, half) {
                 (Some(prev), _) if stepping && previous > 0.0 && t <= 2.0 * previous => {
                     since += 1;
                     let i = self.step(t - previous)?;
@@ -187,8 +189,8 @@ impl<'s> Chain<'s> {
                 }
             };
             proj.apply(&e, &mut out);
-            by_time.insert(t.to_bits(), e.clone());
-            last = Some(e);
+            by_time.insert(t.to_bits(), e);
+            last = Some(t.to_bits());
             previous = t;
         }
         out.rem.iter().all(|x| x.is_finite()).then_some(out)
@@ -248,23 +250,21 @@ impl<'s> Projection<'s> {
         let (n, q, d) = (space.n, self.q, space.d);
         let kappa = kappa(n);
         let (b, bq, nc) = (n * n, n * q, space.blocks());
-        // y = E w, block by block.
+        // y = E w for every block at once: the blocks, one under the other, are a
+        // (blocks n) x n matrix.
         let mut yr = vec![0.0; nc * bq];
         let mut yi = vec![0.0; nc * bq];
-        for k in 0..nc {
-            let (es, ys) = (k * b..(k + 1) * b, k * bq..(k + 1) * bq);
-            complex_mul_add_rect(
-                n,
-                n,
-                q,
-                &e.re[es.clone()],
-                &e.im[es],
-                &self.w.0,
-                &self.w.1,
-                &mut yr[ys.clone()],
-                &mut yi[ys],
-            );
-        }
+        complex_mul_add_rect(
+            nc * n,
+            n,
+            q,
+            &e.re,
+            &e.im,
+            &self.w.0,
+            &self.w.1,
+            &mut yr,
+            &mut yi,
+        );
         // R_y = R_E |w| + |E(p)| ew + kappa(n) (|E0| + first + second) |w|.
         let mag = space.magnitude(e);
         let poly: Vec<f64> = (0..b)
@@ -292,30 +292,34 @@ impl<'s> Projection<'s> {
                 y_poly[i] += weight * modulus(yr[k * bq + i], yi[k * bq + i]);
             }
         }
-        // x = V y; R_x = |V| R_y + kappa(n) |V| |y| (y's polynomial over the box).
-        let zero = vec![0.0; bq];
+        // x = Re(V y) = V_re y_re - V_im y_im for every block at once, with the
+        // blocks side by side: an n x (blocks q) matrix. Each entry is a float
+        // sum of 2 n products, so its rounding is below kappa(2 n) |V| |y|.
+        let wide = nc * q;
+        let (mut wr, mut wi) = (vec![0.0; n * wide], vec![0.0; n * wide]);
         for k in 0..nc {
-            let mut xr = zero.clone();
-            let mut xi = zero.clone();
-            let ys = k * bq..(k + 1) * bq;
-            complex_mul_add_rect(
-                n,
-                n,
-                q,
-                &self.v.0,
-                &self.v.1,
-                &yr[ys.clone()],
-                &yi[ys],
-                &mut xr,
-                &mut xi,
-            );
+            for i in 0..n {
+                for c in 0..q {
+                    wr[i * wide + k * q + c] = yr[k * bq + i * q + c];
+                    wi[i * wide + k * q + c] = -yi[k * bq + i * q + c];
+                }
+            }
+        }
+        let mut x = vec![0.0; n * wide];
+        real_mul_add(n, n, wide, &self.v.0, &wr, &mut x);
+        real_mul_add(n, n, wide, &self.v.1, &wi, &mut x);
+        for k in 0..nc {
             let target = match k {
                 0 => &mut out.q0,
                 k if k <= d => &mut out.g,
                 _ => &mut out.c,
             };
-            target.extend_from_slice(&xr);
+            for i in 0..n {
+                target.extend_from_slice(&x[i * wide + k * q..i * wide + (k + 1) * q]);
+            }
         }
+        // R_x = |V| R_y + kappa(2 n) |V| |y| (y's polynomial over the box).
+        let kappa2 = super::model::kappa(2 * n);
         let mut rx = vec![0.0; bq];
         real_mul_add(n, n, q, &self.v_mag, &ry, &mut rx);
         let mut rounding = vec![0.0; bq];
@@ -323,7 +327,7 @@ impl<'s> Projection<'s> {
         out.rem.extend(
             rx.iter()
                 .zip(&rounding)
-                .map(|(&x, &y)| up(up(x) + kappa * up(y))),
+                .map(|(&x, &y)| up(up(x) + kappa2 * up(y))),
         );
     }
 }
