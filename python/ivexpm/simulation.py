@@ -162,7 +162,7 @@ def simulate(
         :data:`ivexpm.tight.TAYLOR_LEVELS` (2); 0 models the whole box at once.
     taylor_pieces : int, optional
         For ``method="tight"``: then, while a piece limits the envelope at some
-        (time, state) point with twice its remainder above 0.2 % of the width
+        (time, state) point with twice its remainder above 0.4 % of the width
         there, the worst such piece is halved, up to this many pieces in all.
         Default: :data:`ivexpm.tight.TAYLOR_MAX_PIECES`; at most
         2^taylor_levels turns it off.

@@ -655,13 +655,15 @@ def _piece_bound(
 # Adaptive pieces: while a piece whose bound is the one that holds for some
 # (time, state) entry has 2 R above this share of the envelope's width there,
 # the worst such piece is halved (along its own heaviest parameter), up to
-# TAYLOR_MAX_PIECES pieces in all. On the paper's passive transient 4 / 8 / 16 /
-# 32 pieces give a worst ratio to the sampled hull of 1.020 / 1.017 / 1.015 /
-# 1.014 (where the refinement stops by itself), and on the 10x box's transient
-# 2.8 / 1.73 / 1.46 / 1.30 (64: 1.26) and harmonic 6.3 / 2.6 / 1.79 / 1.46
-# (64: 1.29), each doubling for about 1.5x the time.
-TAYLOR_REFINE_SHARE = 2e-3
-TAYLOR_MAX_PIECES = 16
+# TAYLOR_MAX_PIECES pieces in all. With a share of 2e-3, 4 / 8 / 16 / 32 pieces
+# give a worst ratio to the 200-point hull of 1.020 / 1.017 / 1.015 / 1.014 on
+# the paper's passive transient (the refinement stops by itself before 32), and
+# on the 10x box's transient 2.8 / 1.73 / 1.46 / 1.30 (64: 1.26) and harmonic
+# 6.3 / 2.6 / 1.79 / 1.46 (64: 1.29), each doubling for about 1.5x the time. A
+# share of 4e-3 stops the paper box's refinement earlier (1.0156 in 0.7 s
+# against 1.0151 in 1.2 s) and lets the wide box go on to 64 pieces.
+TAYLOR_REFINE_SHARE = 4e-3
+TAYLOR_MAX_PIECES = 64
 
 
 def _taylor_bounds(
