@@ -3,13 +3,13 @@
 An interval matrix forgets that its entries come from a few parameters p, and
 interval products of wide matrices wrap: in the suspension's own coordinates
 the envelope of plain scaling and squaring is 10^12 times the true hull after
-10 s. Three measures keep the dependency and stop the wrapping:
+10 s. These measures keep the dependency and stop the wrapping:
 
 1. **Modal coordinates.** With T the real eigenvector basis of the centre
    matrix A(c), exp(A t) = T exp(B t) T^-1 for B = T^-1 A T, which is nearly
    block diagonal. Interval squarings of B do not wrap the way squarings of a
    rotating, badly scaled A do. T^-1 is enclosed rigorously; T is any float
-   matrix.
+   matrix. Its inverse comes from the exact residual, about an ulp wide.
 2. **Sensitivities and monotonicity.** d/dp_j exp(A t) is the upper right
    block of exp([[A, A_j], [0, A]] t), with A_j = dA/dp_j, enclosed over the
    whole box (in modal coordinates too). Where the derivative of an output
@@ -26,7 +26,12 @@ the envelope of plain scaling and squaring is 10^12 times the true hull after
 
 4. **Second order** (optional): the Hessian over the box, from 3x3-block
    exponentials, tightens the gradients and gives a second Taylor bound.
-5. **Bisection** of the heaviest parameter whose sign is not fixed.
+5. **Taylor models in p** (with second order; :mod:`ivexpm.taylor_model`):
+   order-2 models of the response on pieces of the box, bounded on the same
+   faces; pieces that limit the envelope are halved again (_taylor_bounds),
+   and the point passes at faces with free parameters run only where the
+   models leave a bound unsettled.
+6. **Bisection** of the heaviest parameter whose sign is not fixed.
 
 Each bound is also intersected with the plain mean-value form and with the
 modal-coordinates enclosure of exp(A(box) t) R; all of them are rigorous, so
@@ -126,8 +131,8 @@ def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
     then rounded outward), t^-1 = (I - C)^-1 R = R + C R + C^2 (I - C)^-1 R.
     If ||C|| < 1/2 the last term is at most ||C||^2 ||R|| / (1 - ||C||)
     entrywise (infinity norms, rounded up). The width is then about an ulp of
-    R, not u cond(t) ||R|| as from a residual in interval arithmetic (a
-    hundred times tighter for the suspension's modal basis, cond 400).
+    R, not u cond(t) ||R|| as from a residual in interval arithmetic (40 times
+    tighter for the suspension's modal basis, cond 400).
     """
     n = t.shape[0]
     try:
@@ -578,12 +583,7 @@ def _shifted_pieces(
                 at = at + slopes[j] * mi[j] + H[j, j] * (mi[j] * mi[j] * 0.5)
                 for k in range(j + 1, d):
                     at = at + H[j, k] * (mi[j] * mi[k])
-            grads = []
-            for j in range(d):
-                g = slopes[j]
-                for k in range(d):
-                    g = g + H[min(j, k), max(j, k)] * mi[k]
-                grads.append(g)
+            grads = _moved_gradients(slopes, H, mi)
         resp = taylor_model.response(
             (at.lo, at.hi),
             [(g.lo, g.hi) for g in grads],
@@ -734,7 +734,10 @@ def _taylor_bounds(
             return settled(lows, highs, width)
         p = pieces[worst]
         d = p.r.size
-        j = 0 if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)[0]
+        order = [0] if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)
+        if not order:  # no second-order terms: halving would not shrink R
+            return settled(lows, highs, width)
+        j = order[0]
         if p.base.split is not None and not p.m.any():
             # A piece that is a whole family is split exactly (its halves' data
             # are their own: 1.79 against 5.4 on the 10x box's harmonic case).
@@ -796,12 +799,7 @@ def _second_order(
     if not all(h.is_bounded for h in H.values()):
         return None
     rad = [Interval(-x, x) for x in r]
-    grads = []
-    for j in range(d):
-        gj = g_c[j]
-        for k in range(d):
-            gj = gj + H[min(j, k), max(j, k)] * rad[k]
-        grads.append(gj)
+    grads = _moved_gradients(g_c, H, rad)
     inc = g_c[0] * rad[0]
     for j in range(1, d):
         inc = inc + g_c[j] * rad[j]
@@ -813,6 +811,23 @@ def _second_order(
     c_lo = np.stack([g.lo for g in grads], axis=-1)
     c_hi = np.stack([g.hi for g in grads], axis=-1)
     return c_lo, c_hi, inc.lo, inc.hi, HS
+
+
+def _moved_gradients(
+    g: Sequence[IntervalMatrix],
+    H: dict[tuple[int, int], IntervalMatrix],
+    delta: Sequence[Interval],
+) -> list[IntervalMatrix]:
+    """g_j + sum_k H_jk delta_k for each j (H keyed by (min, max)): by the mean-value
+    theorem, the gradients at the points c + delta, with g at c and H over a box
+    that holds the segments."""
+    out = []
+    for j in range(len(g)):
+        gj = g[j]
+        for k, dk in enumerate(delta):
+            gj = gj + H[min(j, k), max(j, k)] * dk
+        out.append(gj)
+    return out
 
 
 def _pair_index(j: int, k: int, d: int) -> int:

@@ -227,16 +227,7 @@ impl Space {
             }
         }
         let rem = self.product_remainder(s, o);
-        let mut m = Model {
-            re,
-            im,
-            rem,
-            mag0: vec![0.0; b],
-            first: vec![0.0; b],
-            second: vec![0.0; b],
-        };
-        self.refresh_bounds(&mut m);
-        m
+        self.model(re, im, rem)
     }
 
     /// R of S O: with P = |c0| + first + second of each factor,
