@@ -71,7 +71,8 @@ def _pick(
     for row, key in ((1, "b2_2"), (3, "b2_4")):
         g = part(cells[key])
         dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
-    return IntervalMatrix(*dA), IntervalMatrix(*dB)
+    # The bounds of Intervals, valid by construction: no checks needed.
+    return IntervalMatrix._trusted(*dA), IntervalMatrix._trusted(*dB)
 
 
 @dataclass(frozen=True)

@@ -321,7 +321,8 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         if not constant:  # the input's own dynamics do not depend on p
             lo[4:, 4:] = 0.0
             hi[4:, 4:] = 0.0
-        return IntervalMatrix(lo, hi)
+        # Bounds of valid interval matrices, placed in a larger one: still valid.
+        return IntervalMatrix._trusted(lo, hi)
 
     ss = model.state_space()
     first, second = model.second_derivatives(names)
