@@ -365,8 +365,8 @@ pub(super) fn complex_mul_add_rect(
     complex_kernel(rows, inner, cols, xr, xi, yr, yi, or, oi);
 }
 
-/// The body of the complex products; inlined with constant sizes for the
-/// small square blocks, so that its loops unroll.
+/// The body of the complex products for any sizes (the small square blocks
+/// have [`complex_block`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn complex_kernel(
