@@ -6,7 +6,7 @@
 //! the dropped terms of degree 3 and 4, bounded by magnitudes over the box,
 //! and the roundings go into its remainder bound. [`model`] gives the
 //! arithmetic and its rounding argument, [`series`] the exponential,
-//! [`response`] the chain of time steps and the projection to the states,
+//! [`response`](mod@response) the chain of time steps and the projection to the states,
 //! [`quadratic`] the bounds of the models' quadratics over boxes, and
 //! [`faces`] those of the models over the faces of their box.
 

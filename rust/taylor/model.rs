@@ -17,14 +17,14 @@
 //! * Every stored bound (`mag0`, `first`, `second`, `rem`) is an upper bound
 //!   of what it names. A bound is computed from other bounds by float sums
 //!   and products of non-negative numbers, at most a few times 16 n roundings
-//!   deep, and then inflated once by [`up`]: a relative 2^-40 (far above
+//!   deep, and then inflated once by `up`: a relative 2^-40 (far above
 //!   (16 n + 16) u for n <= [`MAX_N`]) plus 1e-300 for underflow.
 //! * A coefficient of a product accumulates L complex terms x y (L = n for
 //!   c0, 2 n for c1 and 4 n for c2: up to four block products). Each
 //!   component is a float sum of L terms, each term (a b - c d) rounded
 //!   twice; its error is at most gamma_(L+1) times the sum of |a b| + |c d|
 //!   <= |x| |y|. For the complex entry that is sqrt(2) gamma_(L+1) sum |x| |y|,
-//!   below [`kappa`]`(L)` = 1.5 (L + 1) u times the magnitudes' product.
+//!   below `kappa(L)` = 1.5 (L + 1) u times the magnitudes' product.
 
 /// The relative rounding bound of a complex sum of `terms` products (see the
 /// module documentation): 1.5 > sqrt(2) / (1 - (terms + 1) u).
@@ -34,7 +34,7 @@ pub(super) fn kappa(terms: usize) -> f64 {
 
 /// The unit roundoff of f64, 2^-53.
 pub(super) const U: f64 = f64::EPSILON / 2.0;
-/// The largest matrix dimension: the inflation of [`up`] covers the roundings
+/// The largest matrix dimension: the inflation of `up` covers the roundings
 /// of the bound computations up to it.
 pub const MAX_N: usize = 64;
 const INFLATE: f64 = 1.0 + 1.0 / (1u64 << 40) as f64;
@@ -59,7 +59,7 @@ pub(super) fn modulus(re: f64, im: f64) -> f64 {
 }
 
 /// The box |p - c| <= r and the layout of a model's coefficient blocks:
-/// c0, then c1[j] for j < d, then c2 for the pairs (0, 0), (0, 1), ..., (1, 1), ...
+/// c0, then `c1[j]` for j < d, then c2 for the pairs (0, 0), (0, 1), ..., (1, 1), ...
 pub struct Space {
     pub(super) n: usize,
     pub(super) d: usize,

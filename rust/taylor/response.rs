@@ -28,7 +28,7 @@ pub struct Problem<'a> {
     pub q: usize,
     /// The box radii r (d).
     pub r: &'a [f64],
-    /// A(p) in the original coordinates, real: the blocks c0, c1[j], c2[jk]
+    /// A(p) in the original coordinates, real: the blocks c0, `c1[j]`, `c2[jk]`
     /// (each n x n row-major, laid out as [`Space`] says) and R (n x n).
     pub a: &'a [f64],
     pub a_rem: &'a [f64],
