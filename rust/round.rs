@@ -14,7 +14,7 @@
 //! the neighbouring float on the requested side. The residuals are exact only
 //! away from underflow, so tiny operands are normalised to mantissas in [1, 2)
 //! first and the final power-of-two scaling is rounded once (see
-//! [`round_scaled`]). Overflow follows IEEE 754: a finite result beyond
+//! `round_scaled`). Overflow follows IEEE 754: a finite result beyond
 //! `f64::MAX` rounds down to `MAX` and up to `+inf`.
 //!
 //! Operands must not be NaN. Products treat `0 * inf` as `0`, as the interval
