@@ -152,8 +152,8 @@ def simulate(
     splits : int, optional
         For ``method="tight"``: levels of bisection of the parameter box where
         parameters of unknown sign still weigh on a bound. Default:
-        :func:`ivexpm.tight.default_splits` (6 for up to 2 parameters, else 0;
-        2 for one parameter with second order).
+        :func:`ivexpm.tight.default_splits` (none with second order; in
+        first order 6 for up to 2 parameters, else none).
     taylor_levels : int, optional
         For ``method="tight"``: the order-2 Taylor models in the parameters
         are computed on 2^taylor_levels pieces of the box, halved along the

@@ -238,20 +238,20 @@ SECOND_ORDER_MAX = 6
 
 
 def default_splits(d: int, second_order: bool = True) -> int:
-    """Bisection levels used when none are given: 6 for d <= 2, else 0; but 2
-    for d = 1 with second order.
+    """Bisection levels used when none are given: none with second order (the
+    Taylor-model pieces do that work), else 6 for d <= 2 and none for more.
 
-    One parameter with second order already has 2^TAYLOR_LEVELS Taylor-model
-    pieces along it, and bisection adds little: on the paper's active harmonic
-    case (c_sky only) 2 levels give a worst ratio to the sampled hull of 1.0072
-    in about 1 s, 6 levels 1.0001 in 14 s. First order needs the 6 levels there,
-    and so do two parameters (an interval matrix with two uncertain entries,
-    such as the damped oscillator: at t = 20, 1.021, against 1.22 with 3
-    levels). With five parameters one level moved the share of points within
+    With second order, bisection now adds little for its cost: on the damped
+    oscillator (two uncertain entries) 0 and 6 levels give 1.0041 and 1.0015 of
+    the sampled hull at t = 5 and 1.013 at t = 20 either way, in 10 and 300 ms
+    (29 and 550 ms at t = 20); on the paper's active cases (c_sky only), 0 and
+    2 levels give 1.0030 and 1.0009 (transient), 1.0019 and 1.0017 (harmonic),
+    in 0.12 and 0.22 s, and 0.39 and 1.3 s. First order needs the bisection for
+    d <= 2; with five parameters one level moved the share of points within
     1 % by 2 to 3 points for 2.8x the time.
     """
-    if d == 1 and second_order:
-        return 2
+    if second_order:
+        return 0
     return 6 if d <= 2 else 0
 
 
