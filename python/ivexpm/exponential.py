@@ -98,9 +98,10 @@ def expm(
         powers, its Horner form (eq. 3), or Horner on ``A t / 2^s`` followed by
         ``s`` exact squarings (eq. 4, the default). ``"tight"`` treats each
         entry of nonzero width as a parameter and uses :mod:`ivexpm.tight`:
-        modal coordinates, sensitivities, monotonicity and bisection, so it
-        reaches the exact hull where the signs of the derivatives can be
-        certified. It is slower, and takes no ``order``/``squarings``.
+        modal coordinates, sensitivities, monotonicity and, for up to 6
+        uncertain entries, Taylor models in them, so it reaches the exact hull
+        where the signs of the derivatives can be certified. It is slower, and
+        takes no ``order``/``squarings``.
     order, squarings : int, optional
         Override the series order K and the number of squarings s, which are
         otherwise chosen from ``||A t||``. An override that leaves no rigorous
