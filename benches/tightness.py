@@ -163,20 +163,35 @@ def suspension(samples: int, quick: bool, polish: int) -> None:
     print()
 
 
-def speed() -> None:
+def speed(rounds: int = 5) -> None:
+    """The Monte Carlo and ours back to back, ``rounds`` times after a warm-up run:
+    the host's speed drifts, so each ratio pairs two timings taken together."""
     model = MacPherson.paper_uncertain()
-    t0 = time.perf_counter()
-    sample(model, x0=SNAP, n_random=1000 - 32)
-    mc = time.perf_counter() - t0
-    print("## Speed: paper-box passive transient, 1001 times, one core")
-    print(f"scipy Monte Carlo of 1000 samples: {mc * 1e3:.0f} ms")
-    for label, kwargs in (("tight (default)", {}), ("tight, first order", {"second_order": False})):
-        t0 = time.perf_counter()
+    configs = (("tight (default)", {}), ("tight, first order", {"second_order": False}))
+    for _, kwargs in configs:  # warm-up: imports, caches
         simulate(model, x0=SNAP, **kwargs)
-        ours = time.perf_counter() - t0
+    times: dict[str, list[float]] = {"mc": []}
+    ratios: dict[str, list[float]] = {}
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        sample(model, x0=SNAP, n_random=1000 - 32)
+        mc = time.perf_counter() - t0
+        times["mc"].append(mc)
+        for label, kwargs in configs:
+            t0 = time.perf_counter()
+            simulate(model, x0=SNAP, **kwargs)
+            ours = time.perf_counter() - t0
+            times.setdefault(label, []).append(ours)
+            ratios.setdefault(label, []).append(mc / ours)
+    print(f"## Speed: paper-box passive transient, 1001 times, one core ({rounds} paired rounds)")
+    mc_ms = sorted(1e3 * t for t in times["mc"])
+    print(f"scipy Monte Carlo of 1000 samples: {mc_ms[0]:.0f}-{mc_ms[-1]:.0f} ms")
+    for label, _ in configs:
+        ms = sorted(1e3 * t for t in times[label])
+        r = float(np.median(ratios[label]))
         print(
-            f"{label}: {ours * 1e3:.0f} ms (target <= 100 ms); MC / ours = {mc / ours:.2f}x"
-            " (target >= 10x)"
+            f"{label}: {ms[0]:.0f}-{ms[-1]:.0f} ms, median {np.median(ms):.0f} ms"
+            f" (target <= 100 ms); MC / ours, median of the pairs = {r:.2f}x (target >= 10x)"
         )
     print()
 
