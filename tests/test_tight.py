@@ -333,6 +333,36 @@ def test_function_family_contains_30_digit_samples_and_names_bad_functions() -> 
         function_family(f, [4.2, 0.9], [3.8, 1.1])
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_adaptive_pieces_contain_30_digit_states_of_random_affine_families(seed: int) -> None:
+    """enclose with refined Taylor-model pieces (up to 16) on a random 3x3 affine
+    family A0 + p_0 A_1 + p_1 A_2 contains exp(A(p) t) e_1 at the box's vertices and
+    at random points (40-digit matrices, 30-digit exponentials)."""
+    from ivexpm.tight import affine_family, enclose
+
+    rng = np.random.default_rng(seed)
+    n, d = 3, 2
+    A0 = rng.normal(size=(n, n)) - 1.5 * np.eye(n)
+    terms = [rng.normal(size=(n, n)) * 0.3 for _ in range(d)]
+    hi = rng.uniform(0.05, 0.4, size=d)
+    lo = -hi
+    times = np.array([0.5, 1.0, 2.0, 3.0])
+    low, high = enclose(affine_family(A0, terms, lo, hi), times, np.eye(n)[:, :1], taylor_pieces=16)
+    points = list(itertools.product(*zip(lo, hi))) + [tuple(rng.uniform(lo, hi)) for _ in range(4)]
+    for p in points:
+        with mp.workdps(40):
+            P = [mpf(float(v)) for v in p]
+            T = [[[mpf(float(x)) for x in row] for row in Ak] for Ak in terms]
+            M = [
+                [mpf(float(A0[i, j])) + sum(P[k] * T[k][i][j] for k in range(d)) for j in range(n)]
+                for i in range(n)
+            ]
+        for s, t in enumerate(times):
+            E = expm_mp(M, float(t), digits=30)
+            for i in range(n):
+                assert mpf(float(low[s, i, 0])) <= E[i][0] <= mpf(float(high[s, i, 0])), (p, t, i)
+
+
 def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
     """exp(A(p) t) X0 - Q(p - c) lies within R for sampled p (the oracle at 30 digits),
     and the face bounds hold at the faces' points."""
