@@ -16,9 +16,8 @@
 //! roundings (the same margin decides which sub-boxes are dropped).
 
 use super::model::U;
-use rayon::prelude::*;
 
-/// How far [`lower_bounds`] refines.
+/// How far [`lower_bound`] refines.
 #[derive(Clone, Copy, Debug)]
 pub struct Refinement {
     pub splits: usize,
@@ -247,28 +246,6 @@ pub(super) fn lower_bound(
     best
 }
 
-/// Lower bounds of many quadratics over one box: `lin` (E, d) and `quad`
-/// (E, pairs) row-major, the pairs (j, k), j <= k, in order.
-pub fn lower_bounds(lin: &[f64], quad: &[f64], r: &[f64], how: Refinement) -> Vec<f64> {
-    let d = r.len();
-    let pairs = all_pairs(d);
-    let p = pairs.len();
-    let entries = lin.len().checked_div(d).unwrap_or(0);
-    (0..entries)
-        .into_par_iter()
-        .map_init(Scratch::default, |w, e| {
-            lower_bound(
-                &lin[e * d..(e + 1) * d],
-                &quad[e * p..(e + 1) * p],
-                &pairs,
-                r,
-                how,
-                w,
-            )
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,12 +270,27 @@ mod tests {
             gap: 1e-4,
             max_boxes: 1 << 13,
         };
-        let low = lower_bounds(&[0.0, 0.0], &[0.0, 1.0, 0.0], &[1.0, 1.0], how);
-        assert!(low[0] <= -1.0 && low[0] > -1.0 - 1e-12);
+        let (pairs, mut w) = (all_pairs(2), Scratch::default());
+        let low = lower_bound(
+            &[0.0, 0.0],
+            &[0.0, 1.0, 0.0],
+            &pairs,
+            &[1.0, 1.0],
+            how,
+            &mut w,
+        );
+        assert!(low <= -1.0 && low > -1.0 - 1e-12);
         // x^2 + y^2 + 1.9 x y - x is convex, its stationary point (2 / 0.39, ...)
         // lies outside the box, and on the edges its minimum is -0.9025, at
         // (1, -0.95). The bound lies below it and closes in on it.
-        let low = lower_bounds(&[-1.0, 0.0], &[1.0, 1.9, 1.0], &[1.0, 1.0], how)[0];
+        let low = lower_bound(
+            &[-1.0, 0.0],
+            &[1.0, 1.9, 1.0],
+            &pairs,
+            &[1.0, 1.0],
+            how,
+            &mut w,
+        );
         assert!(low <= -0.9025, "{low}");
         assert!(low > -0.9025 - 1e-3, "{low}");
     }
