@@ -111,7 +111,6 @@ def response(
     r: FloatArray,
     times: FloatArray,
     X0: FloatArray,
-    basis: Basis | None = None,
 ) -> Response | None:
     """Taylor models of exp(A(p) t) X0 over the box |p - c| <= r.
 
@@ -119,8 +118,6 @@ def response(
     ``second[(j, k)]`` bounds d2A/dp_j dp_k over the whole box (missing pairs are
     zero). By Taylor's theorem with the Lagrange remainder, entry by entry,
     A(c + d) = A(c) + sum_j A_j(c) d_j + 1/2 d^T A''(xi) d with xi in the box.
-    ``basis`` is the one to work in (default: :func:`eigenbasis` of A(c); any
-    verified one is rigorous, a nearby matrix's eigenbasis nearly as tight).
     Returns None where the basis cannot be verified or a bound is not finite.
     """
     d = r.size
@@ -135,12 +132,9 @@ def response(
         return _up(0.5 * (b[1] - b[0]) + 2 * _U * np.abs(mid(b)))
 
     a0 = mid(A_c)
-    if not np.isfinite(a0).all():
-        return None
+    basis = eigenbasis(a0)  # None for a non-finite a0 too
     if basis is None:
-        basis = eigenbasis(a0)
-        if basis is None:
-            return None
+        return None
     V, W, eps = basis
     zero = (np.zeros((n, n)), np.zeros((n, n)))
     # A(p) as a Taylor model in the original coordinates.
