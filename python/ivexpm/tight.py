@@ -507,7 +507,8 @@ def _taylor_pieces(
     d = int(np.size(family.radius))
     r = np.asarray(family.radius, dtype=np.float64)
     # One parameter is the only choice, at every level.
-    order = [0] * levels if d == 1 else _heaviest_second(hess, r, d, levels)
+    mag = None if hess is None else np.maximum(np.abs(hess[0]), np.abs(hess[1]))
+    order = [0] * levels if d == 1 else _heaviest_second(mag, r, d, levels)
     boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
     exact = 0
     for j in order[:EXACT_PIECE_LEVELS]:
@@ -598,18 +599,16 @@ def _shifted_pieces(
     return pieces
 
 
-def _heaviest_second(
-    hess: tuple[FloatArray, FloatArray] | None, r: FloatArray, d: int, levels: int
-) -> list[int]:
+def _heaviest_second(mag: FloatArray | None, r: FloatArray, d: int, levels: int) -> list[int]:
     """The parameter to halve at each of ``levels`` levels, greedily: the one of
-    largest weight in the second-order terms at the pieces' current radii. The
-    weight of the pair (j, k) is the sum, over the entries, of |H_jk| r_j r_k
-    relative to the entry's whole second-order size; halving p_j halves the
-    terms of its pairs (and quarters its own). Empty without a Hessian."""
-    if hess is None:
+    largest weight in the second-order terms at the pieces' current radii. ``mag``
+    (k, pairs, N, q) bounds the terms' coefficients |H_jk|; the weight of the pair
+    (j, k) is the sum, over the entries, of |H_jk| r_j r_k relative to the entry's
+    whole second-order size. Halving p_j halves the terms of its pairs (and
+    quarters its own). Empty without coefficients."""
+    if mag is None:
         return []
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
-    mag = np.maximum(np.abs(hess[0]), np.abs(hess[1]))  # (k, pairs, N, q)
     rr = np.array([r[j] * r[k] for j, k in pairs])
     terms = mag * rr[None, :, None, None]
     total = terms.sum(axis=1)
@@ -734,7 +733,7 @@ def _taylor_bounds(
             return settled(lows, highs, width)
         p = pieces[worst]
         d = p.r.size
-        order = [0] if d == 1 else _heaviest_second((p.resp.c, p.resp.c), p.r, d, 1)
+        order = [0] if d == 1 else _heaviest_second(np.abs(p.resp.c), p.r, d, 1)
         if not order:  # no second-order terms: halving would not shrink R
             return settled(lows, highs, width)
         j = order[0]
