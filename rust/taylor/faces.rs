@@ -71,14 +71,15 @@ fn entry_bound(
     if pattern.iter().any(|p| p.is_nan()) {
         return f64::NEG_INFINITY;
     }
-    let delta: Vec<f64> = pattern.iter().zip(f.r).map(|(p, r)| p * r).collect();
+    // The fixed offsets (0 where free), derived when needed: no allocation per entry.
+    let delta = |j: usize| pattern[j] * f.r[j];
     let fixed = |j: usize| pattern[j] != 0.0;
     let mut value = s * f.q0[e];
     let mut size = f.q0[e].abs();
     for j in 0..d {
         size += g[j].abs() * f.r[j];
         if fixed(j) {
-            value += s * g[j] * delta[j];
+            value += s * g[j] * delta(j);
             lin[j] = 0.0;
         } else {
             lin[j] = s * g[j];
@@ -89,9 +90,9 @@ fn entry_bound(
         size += c[p].abs() * f.r[j] * f.r[k];
         quad[p] = 0.0;
         match (fixed(j), fixed(k)) {
-            (true, true) => value += cp * delta[j] * delta[k],
-            (true, false) => lin[k] += cp * delta[j],
-            (false, true) => lin[j] += cp * delta[k],
+            (true, true) => value += cp * delta(j) * delta(k),
+            (true, false) => lin[k] += cp * delta(j),
+            (false, true) => lin[j] += cp * delta(k),
             (false, false) => quad[p] = cp,
         }
     }
