@@ -292,8 +292,7 @@ def _augmented_family(
         return _augmented_family(left, B, road), _augmented_family(right, B, road)
 
     return tight.ParametricMatrix(
-        pad(family.box, True),
-        [pad(D, False) for D in family.derivatives],
+        lambda: (pad(family.box, True), [pad(D, False) for D in family.derivatives]),
         family.radius,
         lambda keys: pad(family.at(keys), True),
         None if split is None else halves,
@@ -324,7 +323,6 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         # Bounds of valid interval matrices, placed in a larger one: still valid.
         return IntervalMatrix._trusted(lo, hi)
 
-    ss = model.state_space()
     first, second = model.second_derivatives(names)
     derivatives = [
         augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in first.values()
@@ -373,10 +371,14 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
             _model_family(model.replace(**{name: (m, b)}), road),
         )
 
-    box_matrix = augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True)
+    def whole() -> tuple[IntervalMatrix, list[IntervalMatrix]]:
+        # The box enclosure costs more than the rest of the family together
+        # (monotone enclosures of each entry), and Taylor-model pieces never use it.
+        ss = model.state_space()
+        return augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True), derivatives
+
     return tight.ParametricMatrix(
-        box_matrix,
-        derivatives,
+        whole,
         radius,
         at,
         split,

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -67,16 +68,17 @@ _MAX_CONDITION = 1e10
 class ParametricMatrix:
     """A(p) for p in a box of d parameters, as :func:`enclose` needs it.
 
-    - ``box``: an enclosure of A(p) over the whole box, (N, N).
-    - ``derivatives``: enclosures of dA/dp_j over the whole box, each (N, N).
+    - ``whole()``: (an enclosure of A(p) over the whole box, (N, N), and
+      enclosures of each dA/dp_j over the whole box), as :attr:`box` and
+      :attr:`derivatives` give them. It is called on first use only: the
+      halves that only serve as Taylor-model pieces never need it.
     - ``radius``: r_j >= the distance from the centre to either end of p_j.
     - ``at(keys)``: rigorous thin enclosures of A at the points whose
       coordinates are coded -1 (the lower end), 0 (the centre) or +1 (the
       upper end); ``keys`` has shape (P, d), the result (P, N, N).
     """
 
-    box: IntervalMatrix
-    derivatives: Sequence[IntervalMatrix]
+    whole: Callable[[], tuple[IntervalMatrix, Sequence[IntervalMatrix]]]
     radius: FloatArray
     at: Callable[[FloatArray], IntervalMatrix]
     # The two halves of the box along parameter j, for bisection (optional).
@@ -92,6 +94,22 @@ class ParametricMatrix:
     # The box as (lo, centre, hi) floats, the centre being the one ``at`` uses
     # (optional): the Taylor-model bounds need the exact offsets of the faces.
     ends: tuple[FloatArray, FloatArray, FloatArray] | None = None
+
+    # cached_property writes the instance's __dict__ directly, which a frozen
+    # dataclass allows.
+    @cached_property
+    def _whole(self) -> tuple[IntervalMatrix, Sequence[IntervalMatrix]]:
+        return self.whole()
+
+    @property
+    def box(self) -> IntervalMatrix:
+        """An enclosure of A(p) over the whole box, (N, N)."""
+        return self._whole[0]
+
+    @property
+    def derivatives(self) -> Sequence[IntervalMatrix]:
+        """Enclosures of dA/dp_j over the whole box, each (N, N)."""
+        return self._whole[1]
 
 
 def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
@@ -972,8 +990,7 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
     # Affine in its entries: the derivatives are constant, the second ones zero.
     sel = lo < hi
     return ParametricMatrix(
-        M,
-        derivatives,
+        lambda: (M, derivatives),
         radius,
         at,
         split,
@@ -1076,8 +1093,7 @@ def function_family(
         return function_family(f, plo, left_hi), function_family(f, right_lo, phi)
 
     return ParametricMatrix(
-        box,
-        derivatives,
+        lambda: (box, derivatives),
         radius,
         at,
         split,
@@ -1159,5 +1175,12 @@ def affine_family(
         return affine_family(a0, mats, a, left_hi), affine_family(a0, mats, right_lo, b)
 
     return ParametricMatrix(
-        box, terms_I, radius, at, split, terms_I, {}, _constant(terms_I), (plo, centre, phi)
+        lambda: (box, terms_I),
+        radius,
+        at,
+        split,
+        terms_I,
+        {},
+        _constant(terms_I),
+        (plo, centre, phi),
     )
