@@ -26,6 +26,8 @@ the envelope of plain scaling and squaring is 10^12 times the true hull after
 
 4. **Second order** (optional): the Hessian over the box, from 3x3-block
    exponentials, tightens the gradients and gives a second Taylor bound.
+   With the Taylor models it runs only for few parameters
+   (HESSIAN_PASS_MAX_D), where it costs little.
 5. **Taylor models in p** (with second order; :mod:`ivexpm.taylor_model`):
    order-2 models of the response on pieces of the box, bounded on the same
    faces; pieces that limit the envelope are halved again (_taylor_bounds),
@@ -254,6 +256,15 @@ SPLIT_FRACTION = 1e-3
 # and the gradients, so it costs about 3x the first order for d = 5.
 SECOND_ORDER_MAX = 6
 
+# With the Taylor models, the interval Hessian over the box (d (d + 1) / 2 more
+# 3x3-block kernels per squaring) runs only up to this many parameters. Beyond,
+# the models do its work: on the paper box (d = 5) every case keeps its ratio to
+# the hull to 4 digits without it, and the passive transient saves 0.13 s of
+# its 0.6. For d = 2 it costs nothing measurable and keeps the damped
+# oscillator at t = 1 at 1.0000 of the hull (1.0013 without: the gradients of
+# the first-order pass alone leave one more entry without a fixed sign).
+HESSIAN_PASS_MAX_D = 2
+
 
 def default_splits(d: int, second_order: bool = True) -> int:
     """Bisection levels used when none are given: none with second order (the
@@ -366,11 +377,13 @@ def _enclose_once(
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
     # all directions in one pass that shares exp(B t), the plain modal enclosure.
     second = second_order and family.center_derivatives is not None
-    pairs = [(j, k) for j in range(d) for k in range(j, d)] if second else []
+    models = second and taylor
+    hessian_pass = second and (not models or d <= HESSIAN_PASS_MAX_D)
+    pairs = [(j, k) for j in range(d) for k in range(j, d)] if hessian_pass else []
     zero = IntervalMatrix(np.zeros((B.shape[0], B.shape[0])))
     Z = [(family.second or {}).get(p) for p in pairs]
     B_jks = [_modal(T, Ti, z) if z is not None else zero for z in Z]
-    E, F, S = sensitivities(B, B_js, times, B_jks if second else None)
+    E, F, S = sensitivities(B, B_js, times, B_jks if hessian_pass else None)
     plain = T @ (E @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
     grads = T @ (F @ Ti_R)  # (k, d, N, q), all directions in two products
@@ -418,7 +431,7 @@ def _enclose_once(
     # _taylor_pieces). Its minimum is found per entry, so the whole box, a
     # superset of each face, gives no tighter bound (but for the slack of the
     # faces' ends, at rounding level).
-    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if second and taylor else []
+    pieces = _taylor_pieces(family, times, R, hess, taylor_levels) if models else []
     settled = (np.zeros(lo.shape, dtype=bool), np.zeros(lo.shape, dtype=bool))
     if pieces:
         tm_lo, tm_hi, done_lo, done_hi = _taylor_bounds(
@@ -524,8 +537,16 @@ def _taylor_pieces(
     the others are taken within each half by _shifted_pieces."""
     d = int(np.size(family.radius))
     r = np.asarray(family.radius, dtype=np.float64)
+    if hess is not None:
+        mag = np.maximum(np.abs(hess[0]), np.abs(hess[1]))
+    elif levels and d > 1:
+        # Without the interval Hessian, the whole box's model says where the
+        # second-order terms weigh: its coefficients c_jk ~ H_jk / (1 + [j = k]).
+        whole = _shifted_pieces(family, [], (), times, R)
+        mag = np.abs(whole[0].resp.c) if whole else None
+    else:
+        mag = None
     # One parameter is the only choice, at every level.
-    mag = None if hess is None else np.maximum(np.abs(hess[0]), np.abs(hess[1]))
     order = [0] * levels if d == 1 else _heaviest_second(mag, r, d, levels)
     boxes: list[tuple[ParametricMatrix, tuple[tuple[int, int], ...]]] = [(family, ())]
     exact = 0
