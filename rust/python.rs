@@ -641,9 +641,10 @@ fn taylor_response<'py>(
 /// Bounds of Taylor models over faces of their box (see the crate's
 /// `taylor::faces`): for each entry e, the model `q0[e]`, `g` (E, d),
 /// `c` (E, pairs), `rem[e]`, the face `pattern` (E, d) of -1, 0, +1, the
-/// radii, the ends' offset slack `tau_lo`, `tau_hi`, and the branch and
-/// bound's `splits`, `refine`, `gap` and `max_boxes`. Returns lower bounds,
-/// or upper bounds for `lower = False`.
+/// radii, the ends' offset slack `tau_lo`, `tau_hi`, the `cutoff` (E,) past
+/// which a bound need not be refined, and the branch and bound's `splits`,
+/// `refine`, `gap` and `max_boxes`. Returns lower bounds (or upper bounds for
+/// `lower = False`) and the values the output reaches on the faces.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 fn face_bounds<'py>(
@@ -656,12 +657,13 @@ fn face_bounds<'py>(
     r: PyReadonlyArray1<'py, f64>,
     tau_lo: PyReadonlyArray1<'py, f64>,
     tau_hi: PyReadonlyArray1<'py, f64>,
+    cutoff: PyReadonlyArray1<'py, f64>,
     lower: bool,
     splits: usize,
     refine: usize,
     gap: f64,
     max_boxes: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+) -> PyResult<FaceOut<'py>> {
     let faces = crate::taylor::faces::Faces {
         q0: read(&q0, "q0")?,
         g: read(&g, "g")?,
@@ -670,16 +672,18 @@ fn face_bounds<'py>(
         pattern: read(&pattern, "pattern")?,
         r: read(&r, "r")?,
         tau: (read(&tau_lo, "tau_lo")?, read(&tau_hi, "tau_hi")?),
+        cutoff: read(&cutoff, "cutoff")?,
     };
     let (e, d) = (faces.q0.len(), faces.r.len());
     let sized = |x: &[f64], per: usize| x.len() == e * per;
     if d == 0
         || !(sized(faces.g, d) && sized(faces.c, d * (d + 1) / 2) && sized(faces.rem, 1))
         || !(sized(faces.pattern, d) && faces.tau.0.len() == d && faces.tau.1.len() == d)
+        || !sized(faces.cutoff, 1)
     {
         return Err(PyValueError::new_err(format!(
             "face_bounds: for {e} entries and d = {d} > 0 parameters, g and pattern need \
-             (E, d), c (E, d (d + 1) / 2), rem (E,), tau_lo and tau_hi (d,)"
+             (E, d), c (E, d (d + 1) / 2), rem and cutoff (E,), tau_lo and tau_hi (d,)"
         )));
     }
     if !faces.r.iter().all(|x| x.is_finite() && *x >= 0.0) || gap.is_nan() || gap < 0.0 {
@@ -695,8 +699,10 @@ fn face_bounds<'py>(
     };
     let out =
         py.detach(|| guarded(|| Ok(crate::taylor::faces::face_bounds(&faces, lower, how))))?;
-    Ok(out.into_pyarray(py))
+    Ok((out.bound.into_pyarray(py), out.reach.into_pyarray(py)))
 }
+
+type FaceOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 
 type TaylorOut<'py> = (
     Bound<'py, PyArray1<f64>>,

@@ -481,3 +481,48 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
     # Branch and bound closes the gap to the smallest sampled value.
     refined = bound(2, 8)
     assert (refined >= split - 1e-9 * np.abs(split)).mean() > 0.9
+
+
+def test_bounds_with_a_cutoff_stay_below_the_quadratic_and_reach_lies_above_its_minimum() -> None:
+    """reached_bounds: each reach is at or above the branch and bound's own bound
+    (it is a value the quadratic takes, up to the roundings), and with a cutoff
+    the bound is either the one found without it or has passed the cutoff; it
+    stays below the quadratic's value at every sampled point (exact rationals)."""
+    from fractions import Fraction
+
+    from ivexpm.taylor_model import Response, reached_bounds
+
+    rng = np.random.default_rng(17)
+    d = 3
+    pairs = [(j, k) for j in range(d) for k in range(j, d)]
+    r = np.array([0.5, 1.0, 2.0])
+    count = 40
+    lin = rng.normal(size=(count, d))
+    quad = rng.normal(size=(count, len(pairs))) * 3.0
+    model = Response(
+        np.zeros((1, 1, count)),
+        lin.T.reshape(1, d, 1, count),
+        quad.T.reshape(1, len(pairs), 1, count),
+        np.zeros((1, 1, count)),
+    )
+    free = np.zeros((1, 1, count, d))
+    no_slack = (np.zeros(d), np.zeros(d))
+    full, reach = reached_bounds(model, free, r, no_slack, True)
+    assert (reach >= full).all()
+    # Cutoffs on both sides of the bound.
+    cutoff = full + rng.uniform(-2.0, 2.0, size=full.shape)
+    cut, _ = reached_bounds(model, free, r, no_slack, True, cutoff)
+    assert ((cut == full) | (cut >= cutoff - 1e-12)).all()
+    assert (cut > full).any() and (cut == full).any()  # some stopped early, some not
+    corners = [np.array(c) * r for c in itertools.product((-1.0, 1.0), repeat=d)]
+    for e in range(count):
+        for x in corners + [rng.uniform(-r, r) for _ in range(100)]:
+            X = [Fraction(float(v)) for v in x]
+            value = sum(Fraction(float(lin[e, j])) * X[j] for j in range(d))
+            value += sum(
+                Fraction(float(quad[e, p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)
+            )
+            assert Fraction(float(cut[0, 0, e])) <= value
+    # Upper bounds: the mirror image.
+    high, top = reached_bounds(model, free, r, no_slack, False, -cutoff)
+    assert (top <= high).all()

@@ -150,9 +150,10 @@ def face_bounds(
     r: NDArray[np.float64],
     tau_lo: NDArray[np.float64],
     tau_hi: NDArray[np.float64],
+    cutoff: NDArray[np.float64],
     lower: bool,
     splits: int,
     refine: int,
     gap: float,
     max_boxes: int,
-) -> NDArray[np.float64]: ...
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...

@@ -225,9 +225,31 @@ def face_bounds(
     quadratic is re-centred, each parameter's own terms bounded exactly and
     the cross terms by magnitudes; the box is halved ``splits`` times, then up
     to ``refine`` more times where the bound is more than QUADRATIC_GAP of the
-    quadratic's size below a value it takes, dropping the sub-boxes that cannot
-    hold the minimum. R bounds the rest. This runs in the core
-    (``taylor::faces``), which also gives the rounding margin.
+    quadratic's size (or a quarter of R) below a value it takes, dropping the
+    sub-boxes that cannot hold the minimum. R bounds the rest. This runs in
+    the core (``taylor::faces``), which also gives the rounding margin.
+    """
+    return reached_bounds(model, pattern, r, tau, lower, None, splits, refine)[0]
+
+
+def reached_bounds(
+    model: Response,
+    pattern: FloatArray,
+    r: FloatArray,
+    tau: tuple[FloatArray, FloatArray],
+    lower: bool,
+    cutoff: FloatArray | None = None,
+    splits: int = QUADRATIC_SPLITS,
+    refine: int = QUADRATIC_REFINE,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`face_bounds`, and the values ``reach`` the output takes on the
+    faces up to the roundings (at or above its minimum for a lower bound, at or
+    below its maximum for an upper one): no valid bound lies beyond them.
+
+    Where the bound passes ``cutoff`` (k, N, q) (above it for a lower bound,
+    below for an upper one), the branch and bound stops: a caller that takes
+    the weakest bound over several pieces passes the others' reach, since a
+    bound past it cannot be the weakest.
     """
     d = r.size
 
@@ -235,7 +257,9 @@ def face_bounds(
         return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
     shape = model.q0.shape
-    out = _core.face_bounds(
+    if cutoff is None:
+        cutoff = np.full(shape, np.inf if lower else -np.inf)
+    bound, reach = _core.face_bounds(
         flat(model.q0),
         flat(np.moveaxis(model.g, 1, -1)),  # (k, N, q, d)
         flat(np.moveaxis(model.c, 1, -1)),  # (k, N, q, pairs)
@@ -244,10 +268,14 @@ def face_bounds(
         flat(r),
         flat(tau[0]),
         flat(tau[1]),
+        flat(cutoff),
         lower,
         splits,
         refine,
         QUADRATIC_GAP,
         _MAX_BOXES,
     )
-    return np.asarray(out.reshape(shape), dtype=np.float64)
+    return (
+        np.asarray(bound.reshape(shape), dtype=np.float64),
+        np.asarray(reach.reshape(shape), dtype=np.float64),
+    )

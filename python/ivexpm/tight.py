@@ -668,11 +668,20 @@ def _heaviest_second(mag: FloatArray | None, r: FloatArray, d: int, levels: int)
 
 
 def _piece_bound(
-    piece: _Piece, pattern: FloatArray, lower: bool, where: NDArray[np.bool_] | None = None
+    piece: _Piece,
+    pattern: FloatArray,
+    lower: bool,
+    reach: FloatArray,
+    where: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
     """The piece's bound of x over its part of the face ``pattern`` (see
     taylor_model.face_bounds), +inf (-inf for an upper bound) where it holds none
     and, if ``where`` is given, outside ``where`` (not computed there).
+
+    ``reach`` holds values x takes on the face, as far as known: the smallest
+    (for a lower bound; the largest for an upper one) is updated in place with
+    the piece's own, and the piece's bound is not refined past it, since the
+    weakest bound over the pieces cannot pass it.
 
     A piece holds the part of the face on its side of each of its halvings: all
     of it along j where the face fixes p_j at the piece's outer end, nothing
@@ -686,7 +695,10 @@ def _piece_bound(
         excluded |= out_of
         faces[..., j] = np.where(out_of, 0.0, pj)
     faces[excluded] = np.nan  # the core skips these entries
-    bound = taylor_model.face_bounds(piece.resp, faces, piece.r, piece.tau, lower)
+    bound, reached = taylor_model.reached_bounds(
+        piece.resp, faces, piece.r, piece.tau, lower, reach
+    )
+    (np.minimum if lower else np.maximum)(reach, reached, out=reach)
     return np.where(excluded, np.inf if lower else -np.inf, bound)
 
 
@@ -721,18 +733,21 @@ def _taylor_bounds(
     """
 
     Near = tuple[NDArray[np.bool_], NDArray[np.bool_]]
+    # Values x takes on each face (the smallest on the lower one, the largest on
+    # the upper), from every piece computed so far.
+    reach = (np.full(lo.shape, np.inf), np.full(hi.shape, -np.inf))
 
     def bounded(p: _Piece, parent: _Piece | None = None, near: Near | None = None) -> _Piece:
         """``p`` with its bounds; a half of ``parent`` computes them only where
         the parent's bound was near the one that holds (``near``, per side),
         and keeps the parent's elsewhere (valid on the half too)."""
         if parent is None or near is None:
-            low = _piece_bound(p, patterns[0], True)
-            return replace(p, low=low, high=_piece_bound(p, patterns[1], False))
+            low = _piece_bound(p, patterns[0], True, reach[0])
+            return replace(p, low=low, high=_piece_bound(p, patterns[1], False, reach[1]))
         assert parent.low is not None and parent.high is not None
-        low = _piece_bound(p, patterns[0], True, near[0])
+        low = _piece_bound(p, patterns[0], True, reach[0], near[0])
         low = np.minimum(low, np.where(near[0], np.inf, parent.low))
-        high = _piece_bound(p, patterns[1], False, near[1])
+        high = _piece_bound(p, patterns[1], False, reach[1], near[1])
         high = np.maximum(high, np.where(near[1], -np.inf, parent.high))
         return replace(p, low=low, high=high)
 

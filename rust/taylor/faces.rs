@@ -15,6 +15,10 @@ use super::model::up;
 use super::quadratic::{all_pairs, lower_bound, margin, Refinement, Scratch};
 use rayon::prelude::*;
 
+/// The branch and bound stops refining an entry's quadratic once its gap is
+/// below this share of the entry's R.
+pub const GAP_OF_REM: f64 = 0.25;
+
 /// One output's model over the box for each entry e: `q0[e]`, `g` (E, d),
 /// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1. An
 /// entry whose pattern holds a NaN is skipped: its bound is -inf (+inf for
@@ -28,31 +32,44 @@ pub struct Faces<'a> {
     pub r: &'a [f64],
     /// The distance from r_j to the exact offset of the lower and upper end.
     pub tau: (&'a [f64], &'a [f64]),
+    /// Per entry, a bound it is enough to know that the output's bound lies
+    /// beyond (above it for a lower bound, below for an upper one; -inf and
+    /// +inf for none): past it the branch and bound stops. The callers pass
+    /// what other pieces' [`Reached::reach`] says, which no valid bound can pass.
+    pub cutoff: &'a [f64],
+}
+
+/// Per entry, a bound of the output over its face, and a value `reach` it
+/// takes there up to the roundings: at or above its minimum for a lower
+/// bound, at or below its maximum for an upper one.
+pub struct Reached {
+    pub bound: Vec<f64>,
+    pub reach: Vec<f64>,
 }
 
 /// Lower bounds (or upper bounds, for `lower = false`) of each entry's output
 /// over its face.
-pub fn face_bounds(f: &Faces<'_>, lower: bool, how: Refinement) -> Vec<f64> {
+pub fn face_bounds(f: &Faces<'_>, lower: bool, how: Refinement) -> Reached {
     let d = f.r.len();
     let pairs = all_pairs(d);
     let entries = f.q0.len();
-    (0..entries)
+    let s = if lower { 1.0 } else { -1.0 };
+    let both: Vec<(f64, f64)> = (0..entries)
         .into_par_iter()
         .map_init(
             || (Scratch::default(), vec![0.0; d], vec![0.0; pairs.len()]),
             |(w, lin, quad), e| {
-                let bound = entry_bound(f, &pairs, e, lower, how, w, lin, quad);
-                if lower {
-                    bound
-                } else {
-                    -bound
-                }
+                let (bound, reach) = entry_bound(f, &pairs, e, lower, how, w, lin, quad);
+                (s * bound, s * reach)
             },
         )
-        .collect()
+        .collect();
+    let (bound, reach) = both.into_iter().unzip();
+    Reached { bound, reach }
 }
 
-/// The lower bound of s x over entry e's face, s = +1 (`lower`) or -1.
+/// The lower bound of s x over entry e's face, s = +1 (`lower`) or -1, and a
+/// value s x takes there (up to the roundings) at or above its minimum.
 #[allow(clippy::too_many_arguments)]
 fn entry_bound(
     f: &Faces<'_>,
@@ -63,13 +80,13 @@ fn entry_bound(
     w: &mut Scratch,
     lin: &mut [f64],
     quad: &mut [f64],
-) -> f64 {
+) -> (f64, f64) {
     let (d, np) = (f.r.len(), pairs.len());
     let s = if lower { 1.0 } else { -1.0 };
     let (g, c) = (&f.g[e * d..(e + 1) * d], &f.c[e * np..(e + 1) * np]);
     let pattern = &f.pattern[e * d..(e + 1) * d];
     if pattern.iter().any(|p| p.is_nan()) {
-        return f64::NEG_INFINITY;
+        return (f64::NEG_INFINITY, f64::INFINITY);
     }
     // The fixed offsets (0 where free), derived when needed: no allocation per entry.
     let delta = |j: usize| pattern[j] * f.r[j];
@@ -96,16 +113,11 @@ fn entry_bound(
             (false, false) => quad[p] = cp,
         }
     }
-    let free_min = lower_bound(lin, quad, pairs, f.r, how, w);
     // Moving a fixed d_j from +-r_j to the exact end changes the model by at
-    // most tau_j L_j.
-    let mut slack = 0.0;
+    // most tau_j L_j (`slack`); moving any d_j into the box, by at most
+    // max(tau) L_j (`inward`, for `reach`).
+    let (mut slack, mut inward) = (0.0, 0.0);
     for j in 0..d {
-        let tau = match pattern[j] {
-            p if p < 0.0 => f.tau.0[j],
-            p if p > 0.0 => f.tau.1[j],
-            _ => continue,
-        };
         let mut slope = g[j].abs();
         for (p, &(u, v)) in pairs.iter().enumerate() {
             if u == j || v == j {
@@ -113,9 +125,24 @@ fn entry_bound(
                 slope += c[p].abs() * if u == v { 2.0 } else { 1.0 } * f.r[other];
             }
         }
+        inward += up(slope * f.tau.0[j].max(f.tau.1[j]));
+        let tau = match pattern[j] {
+            p if p < 0.0 => f.tau.0[j],
+            p if p > 0.0 => f.tau.1[j],
+            _ => continue,
+        };
         slack += up(slope * tau);
     }
     let levels = how.splits + how.refine;
-    let bound = value + free_min - f.rem[e] - margin(d, levels, size) - up(slack);
-    bound.next_down()
+    let below = f.rem[e] + margin(d, levels, size) + up(slack);
+    // The quadratic's bound that would put the output's past the cutoff. A gap
+    // well below R changes the bound by little: the model is only known to R.
+    let stop = s * f.cutoff[e] - value + below;
+    let free = lower_bound(lin, quad, pairs, f.r, how, GAP_OF_REM * f.rem[e], stop, w);
+    let bound = (value + free.low - below).next_down();
+    // The model at the point where the quadratic took `taken`, moved into the
+    // face, plus R: a value of s x there, and so at or above its minimum (the
+    // margin, for a quadratic of this size, covers the roundings of the sum).
+    let reach = (value + free.taken + f.rem[e] + margin(d, levels, size) + inward).next_up();
+    (bound, reach)
 }

@@ -155,16 +155,30 @@ pub(super) fn all_pairs(d: usize) -> Vec<(usize, usize)> {
     (0..d).flat_map(|j| (j..d).map(move |k| (j, k))).collect()
 }
 
+/// What [`lower_bound`] finds: a lower bound of the quadratic over the box,
+/// and the smallest value it found the quadratic to take there, both in floats.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Minimum {
+    pub low: f64,
+    pub taken: f64,
+}
+
 /// A lower bound, in floats, of one quadratic over |x| <= r (see the module
-/// documentation; the caller subtracts the rounding margin).
+/// documentation; the caller subtracts the rounding margin). The refinement
+/// also stops once the gap is below `floor`, an absolute tolerance, or once
+/// the bound reaches `stop`: a caller that only needs to know the minimum is
+/// at least `stop` passes it (+inf for none).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn lower_bound(
     lin: &[f64],
     quad: &[f64],
     pairs: &[(usize, usize)],
     r: &[f64],
     how: Refinement,
+    floor: f64,
+    stop: f64,
     w: &mut Scratch,
-) -> f64 {
+) -> Minimum {
     let q = Quadratic { lin, quad, pairs };
     let d = r.len();
     let levels = how.splits + how.refine;
@@ -177,7 +191,9 @@ pub(super) fn lower_bound(
     w.centres.resize(d, 0.0);
     w.radii.clear();
     w.radii.extend_from_slice(r);
+    // The bound of the sub-boxes already settled, and the smallest value seen.
     let mut best = f64::INFINITY;
+    let mut found = f64::INFINITY;
     for level in 0..=levels {
         let count = w.radii.len() / d;
         w.bounds.clear();
@@ -193,14 +209,21 @@ pub(super) fn lower_bound(
             w.bounds.push(bound);
         }
         w.keep.clear();
+        let top = w
+            .bounds
+            .iter()
+            .map(|b| b.taken)
+            .fold(f64::INFINITY, f64::min);
+        let bottom = w.bounds.iter().map(|b| b.low).fold(f64::INFINITY, f64::min);
+        found = found.min(top);
+        if best.min(bottom) >= stop {
+            return Minimum {
+                low: best.min(bottom),
+                taken: found,
+            };
+        }
         if level >= how.splits {
-            let top = w
-                .bounds
-                .iter()
-                .map(|b| b.taken)
-                .fold(f64::INFINITY, f64::min);
-            let bottom = w.bounds.iter().map(|b| b.low).fold(f64::INFINITY, f64::min);
-            let open = top - bottom > how.gap * size;
+            let open = top - bottom > (how.gap * size).max(floor);
             for (b, bound) in w.bounds.iter().enumerate() {
                 if bound.low > top + slack {
                     continue; // cannot hold the minimum
@@ -212,7 +235,10 @@ pub(super) fn lower_bound(
                 }
             }
             if level == levels || 2 * w.keep.len() > how.max_boxes || w.keep.is_empty() {
-                return w.keep.iter().fold(best, |m, &b| m.min(w.bounds[b].low));
+                return Minimum {
+                    low: w.keep.iter().fold(best, |m, &b| m.min(w.bounds[b].low)),
+                    taken: found,
+                };
             }
         } else {
             w.keep.extend(0..count);
@@ -243,7 +269,10 @@ pub(super) fn lower_bound(
         std::mem::swap(&mut w.centres, &mut w.next_c);
         std::mem::swap(&mut w.radii, &mut w.next_r);
     }
-    best
+    Minimum {
+        low: best,
+        taken: found,
+    }
 }
 
 #[cfg(test)]
@@ -277,8 +306,11 @@ mod tests {
             &pairs,
             &[1.0, 1.0],
             how,
+            0.0,
+            f64::INFINITY,
             &mut w,
-        );
+        )
+        .low;
         assert!(low <= -1.0 && low > -1.0 - 1e-12);
         // x^2 + y^2 + 1.9 x y - x is convex, its stationary point (2 / 0.39, ...)
         // lies outside the box, and on the edges its minimum is -0.9025, at
@@ -289,8 +321,11 @@ mod tests {
             &pairs,
             &[1.0, 1.0],
             how,
+            0.0,
+            f64::INFINITY,
             &mut w,
-        );
+        )
+        .low;
         assert!(low <= -0.9025, "{low}");
         assert!(low > -0.9025 - 1e-3, "{low}");
     }
