@@ -313,6 +313,9 @@ fn complex_block<const N: usize>(
     or: &mut [f64],
     oi: &mut [f64],
 ) {
+    // Each slice cut to its block once, so that the row slices below need no checks.
+    let (xr, xi, yr, yi) = (&xr[..N * N], &xi[..N * N], &yr[..N * N], &yi[..N * N]);
+    let (or, oi) = (&mut or[..N * N], &mut oi[..N * N]);
     for i in 0..N {
         let mut zr: [f64; N] = or[i * N..(i + 1) * N].try_into().expect("a block row");
         let mut zi: [f64; N] = oi[i * N..(i + 1) * N].try_into().expect("a block row");
@@ -405,6 +408,21 @@ pub(super) fn real_mul_add(
     y: &[f64],
     out: &mut [f64],
 ) {
+    if rows == inner && inner == cols {
+        match rows {
+            2 => return real_block::<2>(x, y, out),
+            3 => return real_block::<3>(x, y, out),
+            4 => return real_block::<4>(x, y, out),
+            5 => return real_block::<5>(x, y, out),
+            6 => return real_block::<6>(x, y, out),
+            _ => {}
+        }
+    }
+    let (x, y, out) = (
+        &x[..rows * inner],
+        &y[..inner * cols],
+        &mut out[..rows * cols],
+    );
     for i in 0..rows {
         let row = &mut out[i * cols..(i + 1) * cols];
         for m in 0..inner {
@@ -413,5 +431,23 @@ pub(super) fn real_mul_add(
                 *o += a * v;
             }
         }
+    }
+}
+
+/// [`real_mul_add`] for square blocks of a constant size, each output row
+/// held in registers (the same operations in the same order).
+#[inline(always)]
+fn real_block<const N: usize>(x: &[f64], y: &[f64], out: &mut [f64]) {
+    let (x, y, out) = (&x[..N * N], &y[..N * N], &mut out[..N * N]);
+    for i in 0..N {
+        let mut z: [f64; N] = out[i * N..(i + 1) * N].try_into().expect("a block row");
+        for m in 0..N {
+            let a = x[i * N + m];
+            let b: &[f64; N] = y[m * N..(m + 1) * N].try_into().expect("a block row");
+            for j in 0..N {
+                z[j] += a * b[j];
+            }
+        }
+        out[i * N..(i + 1) * N].copy_from_slice(&z);
     }
 }
