@@ -16,8 +16,11 @@ use super::quadratic::{all_pairs, lower_bound, margin, Refinement, Scratch};
 use rayon::prelude::*;
 
 /// The branch and bound stops refining an entry's quadratic once its gap is
-/// below this share of the entry's R.
-pub const GAP_OF_REM: f64 = 0.25;
+/// below this share of the entry's R, which the bound loses anyway. On the
+/// paper's passive transient 0 / 0.05 / 0.25 give the same ratio to the hull
+/// (1.0156, 1.0156, 1.0158) for 5.42 / 5.00 / 4.75 G instructions; on the 10x
+/// box, where R is most of the excess, 1.2557 / 1.2587 / 1.2745.
+pub const GAP_OF_REM: f64 = 0.05;
 
 /// One output's model over the box for each entry e: `q0[e]`, `g` (E, d),
 /// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1. An
