@@ -225,7 +225,7 @@ def face_bounds(
     quadratic is re-centred, each parameter's own terms bounded exactly and
     the cross terms by magnitudes; the box is halved ``splits`` times, then up
     to ``refine`` more times where the bound is more than QUADRATIC_GAP of the
-    quadratic's size (or a quarter of R) below a value it takes, dropping the
+    quadratic's size below a value it takes, dropping the
     sub-boxes that cannot hold the minimum. R bounds the rest. This runs in
     the core (``taylor::faces``), which also gives the rounding margin.
     """

@@ -15,13 +15,6 @@ use super::model::up;
 use super::quadratic::{all_pairs, lower_bound, margin, Refinement, Scratch};
 use rayon::prelude::*;
 
-/// The branch and bound stops refining an entry's quadratic once its gap is
-/// below this share of the entry's R, which the bound loses anyway. On the
-/// paper's passive transient 0 / 0.05 / 0.25 give the same ratio to the hull
-/// (1.0156, 1.0156, 1.0158) for 5.42 / 5.00 / 4.75 G instructions; on the 10x
-/// box, where R is most of the excess, 1.2557 / 1.2587 / 1.2745.
-pub const GAP_OF_REM: f64 = 0.05;
-
 /// One output's model over the box for each entry e: `q0[e]`, `g` (E, d),
 /// `c` (E, pairs), `rem[e]`, and the face `pattern` (E, d) of -1, 0, +1. An
 /// entry whose pattern holds a NaN is skipped: its bound is -inf (+inf for
@@ -138,10 +131,9 @@ fn entry_bound(
     }
     let levels = how.splits + how.refine;
     let below = f.rem[e] + margin(d, levels, size) + up(slack);
-    // The quadratic's bound that would put the output's past the cutoff. A gap
-    // well below R changes the bound by little: the model is only known to R.
+    // The quadratic's bound that would put the output's past the cutoff.
     let stop = s * f.cutoff[e] - value + below;
-    let free = lower_bound(lin, quad, pairs, f.r, how, GAP_OF_REM * f.rem[e], stop, w);
+    let free = lower_bound(lin, quad, pairs, f.r, how, stop, w);
     let bound = (value + free.low - below).next_down();
     // The model at the point where the quadratic took `taken`, moved into the
     // face, plus R: a value of s x there, and so at or above its minimum (the

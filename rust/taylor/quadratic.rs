@@ -165,17 +165,14 @@ pub(super) struct Minimum {
 
 /// A lower bound, in floats, of one quadratic over |x| <= r (see the module
 /// documentation; the caller subtracts the rounding margin). The refinement
-/// also stops once the gap is below `floor`, an absolute tolerance, or once
-/// the bound reaches `stop`: a caller that only needs to know the minimum is
-/// at least `stop` passes it (+inf for none).
-#[allow(clippy::too_many_arguments)]
+/// also stops once the bound reaches `stop`: a caller that only needs to know
+/// the minimum is at least `stop` passes it (+inf for none).
 pub(super) fn lower_bound(
     lin: &[f64],
     quad: &[f64],
     pairs: &[(usize, usize)],
     r: &[f64],
     how: Refinement,
-    floor: f64,
     stop: f64,
     w: &mut Scratch,
 ) -> Minimum {
@@ -223,7 +220,7 @@ pub(super) fn lower_bound(
             };
         }
         if level >= how.splits {
-            let open = top - bottom > (how.gap * size).max(floor);
+            let open = top - bottom > how.gap * size;
             for (b, bound) in w.bounds.iter().enumerate() {
                 if bound.low > top + slack {
                     continue; // cannot hold the minimum
@@ -306,7 +303,6 @@ mod tests {
             &pairs,
             &[1.0, 1.0],
             how,
-            0.0,
             f64::INFINITY,
             &mut w,
         )
@@ -321,7 +317,6 @@ mod tests {
             &pairs,
             &[1.0, 1.0],
             how,
-            0.0,
             f64::INFINITY,
             &mut w,
         )
