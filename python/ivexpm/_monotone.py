@@ -183,15 +183,14 @@ class Dual2:
         return Dual2(
             a.value * b.value,
             tuple(a.grad[j] * b.value + a.value * b.grad[j] for j in range(d)),
-            tuple(
-                tuple(
+            _symmetric(
+                d,
+                lambda j, k: (
                     a.hess[j][k] * b.value
                     + a.grad[j] * b.grad[k]
                     + a.grad[k] * b.grad[j]
                     + a.value * b.hess[j][k]
-                    for k in range(d)
-                )
-                for j in range(d)
+                ),
             ),
         )
 
@@ -202,15 +201,12 @@ class Dual2:
         inv = 1.0 / v
         inv2 = inv * inv
         d = len(self.grad)
+        inv3 = inv2 * inv
         return Dual2(
             inv,
             tuple(-(g * inv2) for g in self.grad),
-            tuple(
-                tuple(
-                    2.0 * (self.grad[j] * self.grad[k]) * (inv2 * inv) - self.hess[j][k] * inv2
-                    for k in range(d)
-                )
-                for j in range(d)
+            _symmetric(
+                d, lambda j, k: 2.0 * (self.grad[j] * self.grad[k]) * inv3 - self.hess[j][k] * inv2
             ),
         )
 
@@ -219,3 +215,14 @@ class Dual2:
 
     def __rtruediv__(self, other: Dual2 | Scalar) -> Dual2:
         return self._lift(other) * self.reciprocal()
+
+
+def _symmetric(d: int, entry: Callable[[int, int], Interval]) -> tuple[tuple[Interval, ...], ...]:
+    """The d x d symmetric matrix of ``entry(j, k)``, evaluated for j <= k only:
+    the second derivatives of a product or reciprocal are symmetric in (j, k)
+    when the operands' are, as every Dual2 made by ``variable`` and these
+    operations is (half the interval operations)."""
+    upper = [[entry(j, k) for k in range(j, d)] for j in range(d)]
+    return tuple(
+        tuple(upper[j][k - j] if k >= j else upper[k][j - k] for k in range(d)) for j in range(d)
+    )
