@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import itertools
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 from mpmath import mp, mpf
 
 from ivexpm import IntervalMatrix, expm
+from ivexpm.taylor_model import Response
 from ivexpm.tight import modal_basis, sensitivities, verified_inverse
 from oracle import expm_mp
 
@@ -90,8 +92,6 @@ def test_tight_rejects_overrides() -> None:
 def test_exact_residuals_match_rationals() -> None:
     """I - W V summed exactly: the real bracket holds the rational value and is at
     most one float step wide; each complex part is the nearest float to it."""
-    from fractions import Fraction
-
     from ivexpm._residual import complex_residual, real_residual
 
     rng = np.random.default_rng(5)
@@ -121,8 +121,6 @@ def test_exact_residuals_match_rationals() -> None:
 
 
 def test_verified_inverse_contains_the_exact_inverse() -> None:
-    from fractions import Fraction
-
     t = np.array([[2.0, 1.0, 0.5], [0.1, 3.0, 1.0], [1.0, 0.0, 1.5]])
     inv = verified_inverse(t)
     assert inv is not None
@@ -234,8 +232,6 @@ def test_sensitivities_name_bad_entries() -> None:
 
 def test_quadratic_min_bounds_the_exact_minimum() -> None:
     """min of a x + b x^2 over |x| <= r, against the exact rational minimum."""
-    from fractions import Fraction
-
     from ivexpm.taylor_model import quadratic_min
 
     rng = np.random.default_rng(11)
@@ -259,8 +255,6 @@ def test_quadratic_min_bounds_the_exact_minimum() -> None:
 def test_face_quadratic_contains_sampled_increments() -> None:
     """Every g . x + 1/2 x^T H x with g, H inside their enclosures and |x_j| <= r_j
     lies inside the bounds, including at the vertices of the box."""
-    from fractions import Fraction
-
     from ivexpm.tight import _face_quadratic, _pair_index
 
     rng = np.random.default_rng(3)
@@ -430,28 +424,46 @@ def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
                 assert mpf(float(low[s, i, q])) <= exact <= mpf(float(high[s, i, q]))
 
 
-def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
-    """The branch-and-bound bound of sum lin d + sum quad d d over |d| <= r, through
-    face_bounds on the whole box (every parameter free), is at most the quadratic's
-    value at every sampled point and vertex (exact rationals)."""
-    from fractions import Fraction
-
-    from ivexpm.taylor_model import Response, face_bounds
-
-    rng = np.random.default_rng(13)
-    d = 3
+def _random_quadratics(
+    rng: np.random.Generator, d: int, count: int
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]], Response]:
+    """``count`` random quadratics sum lin d + sum quad d d in d parameters, as a
+    Taylor-model response of one time, one state and ``count`` columns (q0 = 0,
+    g = lin, c = quad, R = 0): (lin, quad, pairs, response)."""
     pairs = [(j, k) for j in range(d) for k in range(j, d)]
-    r = np.array([0.3, 1.0, 2.5])
-    count = 50
     lin = rng.normal(size=(count, d))
     quad = rng.normal(size=(count, len(pairs))) * 3.0
-    # One time, one state, `count` columns: q0 = 0, g = lin, c = quad, R = 0.
     model = Response(
         np.zeros((1, 1, count)),
         lin.T.reshape(1, d, 1, count),
         quad.T.reshape(1, len(pairs), 1, count),
         np.zeros((1, 1, count)),
     )
+    return lin, quad, pairs, model
+
+
+def _exact_quadratic(
+    lin: np.ndarray, quad: np.ndarray, pairs: list[tuple[int, int]], x: np.ndarray
+) -> Fraction:
+    """The quadratic's value at the float point x, in exact rationals."""
+    X = [Fraction(float(v)) for v in x]
+    linear = sum((Fraction(float(a)) * X[j] for j, a in enumerate(lin)), Fraction(0))
+    square = sum(
+        (Fraction(float(quad[p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)), Fraction(0)
+    )
+    return linear + square
+
+
+def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
+    """The branch-and-bound bound of sum lin d + sum quad d d over |d| <= r, through
+    face_bounds on the whole box (every parameter free), is at most the quadratic's
+    value at every sampled point and vertex (exact rationals)."""
+    from ivexpm.taylor_model import face_bounds
+
+    rng = np.random.default_rng(13)
+    r = np.array([0.3, 1.0, 2.5])
+    d, count = r.size, 50
+    lin, quad, pairs, model = _random_quadratics(rng, d, count)
     free = np.zeros((1, 1, count, d))
     no_slack = (np.zeros(d), np.zeros(d))
 
@@ -464,11 +476,7 @@ def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:
         for e in range(count):
             points = [np.array(c) * r for c in corners] + [rng.uniform(-r, r) for _ in range(200)]
             for x in points:
-                X = [Fraction(float(v)) for v in x]
-                value = sum(Fraction(float(lin[e, j])) * X[j] for j in range(d))
-                value += sum(
-                    Fraction(float(quad[e, p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)
-                )
+                value = _exact_quadratic(lin[e], quad[e], pairs, x)
                 assert Fraction(float(low[e])) <= value
     # The upper bound is the lower one of the negated quadratic.
     high = face_bounds(model, free, r, no_slack, False, 2, 8)[0, 0]
@@ -488,23 +496,12 @@ def test_bounds_with_a_cutoff_stay_below_the_quadratic_and_reach_lies_above_its_
     (it is a value the quadratic takes, up to the roundings), and with a cutoff
     the bound is either the one found without it or has passed the cutoff; it
     stays below the quadratic's value at every sampled point (exact rationals)."""
-    from fractions import Fraction
-
-    from ivexpm.taylor_model import Response, reached_bounds
+    from ivexpm.taylor_model import reached_bounds
 
     rng = np.random.default_rng(17)
-    d = 3
-    pairs = [(j, k) for j in range(d) for k in range(j, d)]
     r = np.array([0.5, 1.0, 2.0])
-    count = 40
-    lin = rng.normal(size=(count, d))
-    quad = rng.normal(size=(count, len(pairs))) * 3.0
-    model = Response(
-        np.zeros((1, 1, count)),
-        lin.T.reshape(1, d, 1, count),
-        quad.T.reshape(1, len(pairs), 1, count),
-        np.zeros((1, 1, count)),
-    )
+    d, count = r.size, 40
+    lin, quad, pairs, model = _random_quadratics(rng, d, count)
     free = np.zeros((1, 1, count, d))
     no_slack = (np.zeros(d), np.zeros(d))
     full, reach = reached_bounds(model, free, r, no_slack, True)
@@ -517,11 +514,7 @@ def test_bounds_with_a_cutoff_stay_below_the_quadratic_and_reach_lies_above_its_
     corners = [np.array(c) * r for c in itertools.product((-1.0, 1.0), repeat=d)]
     for e in range(count):
         for x in corners + [rng.uniform(-r, r) for _ in range(100)]:
-            X = [Fraction(float(v)) for v in x]
-            value = sum(Fraction(float(lin[e, j])) * X[j] for j in range(d))
-            value += sum(
-                Fraction(float(quad[e, p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)
-            )
+            value = _exact_quadratic(lin[e], quad[e], pairs, x)
             assert Fraction(float(cut[0, 0, e])) <= value
     # Upper bounds: the mirror image.
     high, top = reached_bounds(model, free, r, no_slack, False, -cutoff)
