@@ -537,6 +537,7 @@ def _taylor_pieces(
     the others are taken within each half by _shifted_pieces."""
     d = int(np.size(family.radius))
     r = np.asarray(family.radius, dtype=np.float64)
+    mag: FloatArray | None
     if hess is not None:
         mag = np.maximum(np.abs(hess[0]), np.abs(hess[1]))
     elif levels and d > 1:
