@@ -89,15 +89,20 @@ def test_tight_rejects_overrides() -> None:
         expm(PAPER, method="tight", return_info=True)  # type: ignore[call-overload]
 
 
-def test_exact_residuals_match_rationals() -> None:
+@pytest.mark.parametrize("tiny", [False, True])
+def test_exact_residuals_match_rationals(tiny: bool) -> None:
     """I - W V summed exactly: the real bracket holds the rational value and is at
-    most one float step wide; each complex part is the nearest float to it."""
-    from ivexpm._residual import complex_residual, real_residual
+    most one float step wide; each complex part is the nearest float to it. With
+    a tiny entry (below 2^-400) the integer path runs instead of the split one."""
+    from ivexpm._residual import _splittable, complex_residual, real_residual
 
     rng = np.random.default_rng(5)
     n = 4
     V = rng.normal(size=(n, n)) * np.logspace(-3, 3, n)  # badly scaled columns
+    if tiny:
+        V[1, 2] = 1e-130
     W = np.linalg.inv(V)
+    assert _splittable(W, V) is not tiny
     lo, hi = real_residual(W, V)
     for i, j in itertools.product(range(n), range(n)):
         exact = Fraction(int(i == j)) - sum(Fraction(W[i, k]) * Fraction(V[k, j]) for k in range(n))

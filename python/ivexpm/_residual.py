@@ -3,9 +3,22 @@
 A residual computed in floats (or in interval arithmetic) is off by about
 u |W| |V|, which is u cond(V) where the residual itself is that small; the
 verified inverse then carries u cond(V) ||W|| of width. Summed exactly, the
-residual is known to an ulp of itself. Every float is an integer times a power
-of two, so each entry's sum of products is an exact integer N times 2^e;
-only the final rounding to a float bracket is done on a fraction.
+residual is known to an ulp of itself.
+
+Two exact ways, the same results:
+
+- **Split products** (the fast path). Veltkamp's split writes each float as
+  hi + lo exactly, each half with at most 26 significant bits, so each of the
+  four half-products of a b is a float exactly, barring underflow and
+  overflow (the entries' magnitudes are checked first). ``math.fsum`` keeps
+  exact partial sums and rounds once: to nearest in CPython on IEEE doubles,
+  and in any case to one of the two floats around the exact sum, which is all
+  the bracket needs. The fsum of the same terms minus that float gives the
+  sign of the difference, exactly (the exact difference is a sum of floats, a
+  multiple of the smallest subnormal, so it does not round to zero).
+- **Integers** (any finite floats). Every float is an integer times a power of
+  two, so each entry's sum of products is an exact integer N times 2^e; only
+  the final rounding to a float bracket is done on a fraction.
 """
 
 from __future__ import annotations
@@ -50,11 +63,62 @@ def _bracket(x: Fraction) -> tuple[float, float]:
     return lo, hi
 
 
+# Veltkamp's constant for doubles, 2^27 + 1: x * it - (x * it - x) is x's top 26 bits.
+_SPLITTER = 134217729.0
+# Nonzero magnitudes in [2^-400, 2^500] keep the splits and the half-products
+# of every pair clear of underflow and overflow (products >= 2^-906 > 2^-1022).
+_SMALLEST, _LARGEST = 2.0**-400, 2.0**500
+
+
+def _splittable(*xs: FloatArray) -> bool:
+    for x in xs:
+        a = np.abs(x)
+        if not (np.isfinite(a).all() and (a <= _LARGEST).all()):
+            return False
+        if ((a > 0) & (a < _SMALLEST)).any():
+            return False
+    return True
+
+
+def _halves(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(hi, lo) with hi + lo = x exactly, each with at most 26 significant bits."""
+    c = _SPLITTER * x
+    hi = c - (c - x)
+    return hi, x - hi
+
+
+def _products(a: FloatArray, b: FloatArray) -> FloatArray:
+    """P[i, j] holds 4 n floats that sum exactly to sum_k a[i, k] b[k, j]."""
+    ah, al = _halves(a)
+    bh, bl = _halves(b)
+    parts = [x[:, :, None] * y[None, :, :] for x in (ah, al) for y in (bh, bl)]  # (n, k, n)
+    return np.concatenate(parts, axis=1).transpose(0, 2, 1)  # (n, n, 4 k)
+
+
+def _nearest_and_side(terms: list[float]) -> tuple[float, float]:
+    """The exact sum of ``terms`` rounded to nearest, and a float with the sign of
+    the exact sum minus that (0 where it is exact)."""
+    near = math.fsum(terms)
+    terms.append(-near)
+    side = math.fsum(terms)
+    terms.pop()
+    return near, side
+
+
 def real_residual(W: FloatArray, V: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Bounds (lo, hi) of I - W V, each entry one float step wide at most."""
     n = V.shape[0]
     lo = np.empty((n, n))
     hi = np.empty((n, n))
+    if _splittable(W, V):
+        P = -_products(W, V)  # negation is exact
+        for i in range(n):
+            for j in range(n):
+                terms = P[i, j].tolist() + ([1.0] if i == j else [])
+                near, side = _nearest_and_side(terms)
+                lo[i, j] = near if side >= 0 else math.nextafter(near, -math.inf)
+                hi[i, j] = near if side <= 0 else math.nextafter(near, math.inf)
+        return lo, hi
     for i in range(n):
         for j in range(n):
             terms = ((float(W[i, k]), float(V[k, j]), -1) for k in range(n))
@@ -63,9 +127,20 @@ def real_residual(W: FloatArray, V: FloatArray) -> tuple[FloatArray, FloatArray]
 
 
 def complex_residual(W: ComplexArray, V: ComplexArray) -> ComplexArray:
-    """I - W V, each part rounded to nearest from its exact value (so within u of it)."""
+    """I - W V, each part within one float step of its exact value (to nearest on
+    both paths, where fsum rounds to nearest as CPython's does)."""
     n = V.shape[0]
     out = np.empty((n, n), dtype=np.complex128)
+    Wr, Wi, Vr, Vi = W.real.copy(), W.imag.copy(), V.real.copy(), V.imag.copy()
+    if _splittable(Wr, Wi, Vr, Vi):
+        # Re = [I] - Wr Vr + Wi Vi, Im = -(Wr Vi + Wi Vr); every negation is exact.
+        re_terms = np.concatenate([-_products(Wr, Vr), _products(Wi, Vi)], axis=2)
+        im_terms = -np.concatenate([_products(Wr, Vi), _products(Wi, Vr)], axis=2)
+        for i in range(n):
+            for j in range(n):
+                real = math.fsum(re_terms[i, j].tolist() + ([1.0] if i == j else []))
+                out[i, j] = complex(real, math.fsum(im_terms[i, j].tolist()))
+        return out
     for i in range(n):
         for j in range(n):
             w = [(float(W[i, k].real), float(W[i, k].imag)) for k in range(n)]

@@ -52,7 +52,8 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, FloatArray] |
     With W0 ~ inv(V) and the residual C = I - W0 V computed exactly (rational
     real and imaginary parts), V^-1 = (I - C)^-1 W0 = W0 + C W0 + C^2 V^-1, and
     if ||C|| < 1/2 the last term is at most ||C||^2 ||W0|| / (1 - ||C||) (infinity
-    norms). W is W0 + C W0 in floats: the rounding of C, of the product (within
+    norms). W is W0 + C W0 in floats: the rounding of C (each part within a
+    float step of its exact value), of the product (within
     4 (n + 4) u |C| |W0|, complex included, with room to spare) and of the sum go
     into eps entry by entry. So eps is about an ulp of W, where the residual's
     norm alone gave u cond(V) ||W||, which the models' R carried from the start.
@@ -65,7 +66,8 @@ def verified_inverse_bound(V: ComplexArray) -> tuple[ComplexArray, FloatArray] |
     if not (np.isfinite(W0).all() and np.isfinite(V).all()):
         return None
     C = complex_residual(W0, V)
-    C_err = _up(2.0 * _U * np.abs(C))  # the rounding of C's parts, with room
+    # The rounding of C's parts: each within a float step, at most 2 u of itself.
+    C_err = _up(2.0 * _U * np.abs(C))
     norm_c = float(np.max((np.abs(C) + C_err).sum(axis=1))) * _INFLATE
     if not norm_c < 0.5:
         return None
