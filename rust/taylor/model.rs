@@ -193,39 +193,17 @@ impl Space {
 
     /// The product S O.
     pub fn mul(&self, s: &Model, o: &Model) -> Model {
-        let (n, d, b) = (self.n, self.d, self.block());
+        let b = self.block();
         let mut re = vec![0.0; self.blocks() * b];
         let mut im = vec![0.0; self.blocks() * b];
-        let mut acc = |out: usize, x: &Model, xb: usize, y: &Model, yb: usize| {
-            let (xs, ys, os) = (
-                xb * b..(xb + 1) * b,
-                yb * b..(yb + 1) * b,
-                out * b..(out + 1) * b,
-            );
-            complex_mul_add(
-                n,
-                &x.re[xs.clone()],
-                &x.im[xs],
-                &y.re[ys.clone()],
-                &y.im[ys],
-                &mut re[os.clone()],
-                &mut im[os],
-            );
-        };
-        acc(0, s, 0, o, 0);
-        for j in 1..=d {
-            acc(j, s, 0, o, j);
-            acc(j, s, j, o, 0);
-        }
-        for (p, &(j, k)) in self.pairs.iter().enumerate() {
-            let q = 1 + d + p;
-            acc(q, s, 0, o, q);
-            acc(q, s, q, o, 0);
-            acc(q, s, 1 + j, o, 1 + k);
-            if j != k {
-                acc(q, s, 1 + k, o, 1 + j);
-            }
-        }
+        product_coefficients(
+            self.n,
+            self.d,
+            &self.pairs,
+            (&s.re, &s.im),
+            (&o.re, &o.im),
+            (&mut re, &mut im),
+        );
         let rem = self.product_remainder(s, o);
         self.model(re, im, rem)
     }
@@ -279,28 +257,90 @@ pub struct Model {
     pub(super) second: Vec<f64>,
 }
 
+type Parts<'a> = (&'a [f64], &'a [f64]);
+
 cpu_dispatched!(
     ["avx2", "fma"],
-    /// out += x y for complex n x n blocks held as real and imaginary parts.
-    fn complex_mul_add(
+    /// The coefficients of the product S O, truncated to degree 2, added to
+    /// `out` (real and imaginary parts of every block, as [`Space`] lays them
+    /// out): c0 = s0 o0, c1[j] = s0 o1[j] + s1[j] o0, c2[jk] = s0 o2[jk] +
+    /// s2[jk] o0 + s1[j] o1[k] (+ s1[k] o1[j] for j != k). One call for all
+    /// the blocks, so the size is matched once and every block product inlined.
+    fn product_coefficients(
         n: usize,
-        xr: &[f64],
-        xi: &[f64],
-        yr: &[f64],
-        yi: &[f64],
-        or: &mut [f64],
-        oi: &mut [f64],
+        d: usize,
+        pairs: &[(usize, usize)],
+        s: Parts<'_>,
+        o: Parts<'_>,
+        out: (&mut [f64], &mut [f64]),
     ) {
         match n {
-            2 => complex_block::<2>(xr, xi, yr, yi, or, oi),
-            3 => complex_block::<3>(xr, xi, yr, yi, or, oi),
-            4 => complex_block::<4>(xr, xi, yr, yi, or, oi),
-            5 => complex_block::<5>(xr, xi, yr, yi, or, oi),
-            6 => complex_block::<6>(xr, xi, yr, yi, or, oi),
-            _ => complex_kernel(n, n, n, xr, xi, yr, yi, or, oi),
+            2 => coefficient_blocks::<2>(2, d, pairs, s, o, out),
+            3 => coefficient_blocks::<3>(3, d, pairs, s, o, out),
+            4 => coefficient_blocks::<4>(4, d, pairs, s, o, out),
+            5 => coefficient_blocks::<5>(5, d, pairs, s, o, out),
+            6 => coefficient_blocks::<6>(6, d, pairs, s, o, out),
+            _ => coefficient_blocks::<0>(n, d, pairs, s, o, out),
         }
     }
 );
+
+/// The block products of [`product_coefficients`], with the kernel for the
+/// size N (0: any size n). Plain functions, not closures, so that they are
+/// compiled inside the caller's target features.
+#[inline(always)]
+fn coefficient_blocks<const N: usize>(
+    n: usize,
+    d: usize,
+    pairs: &[(usize, usize)],
+    s: Parts<'_>,
+    o: Parts<'_>,
+    out: (&mut [f64], &mut [f64]),
+) {
+    let (re, im) = out;
+    one_block::<N>(n, s, o, re, im, 0, 0, 0);
+    for j in 1..=d {
+        one_block::<N>(n, s, o, re, im, j, 0, j);
+        one_block::<N>(n, s, o, re, im, j, j, 0);
+    }
+    for (p, &(j, k)) in pairs.iter().enumerate() {
+        let q = 1 + d + p;
+        one_block::<N>(n, s, o, re, im, q, 0, q);
+        one_block::<N>(n, s, o, re, im, q, q, 0);
+        one_block::<N>(n, s, o, re, im, q, 1 + j, 1 + k);
+        if j != k {
+            one_block::<N>(n, s, o, re, im, q, 1 + k, 1 + j);
+        }
+    }
+}
+
+/// Block `to` of the output += block `xb` of S times block `yb` of O.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn one_block<const N: usize>(
+    n: usize,
+    s: Parts<'_>,
+    o: Parts<'_>,
+    re: &mut [f64],
+    im: &mut [f64],
+    to: usize,
+    xb: usize,
+    yb: usize,
+) {
+    let b = n * n;
+    let (xs, ys, os) = (
+        xb * b..(xb + 1) * b,
+        yb * b..(yb + 1) * b,
+        to * b..(to + 1) * b,
+    );
+    let (xr, xi, yr, yi) = (&s.0[xs.clone()], &s.1[xs], &o.0[ys.clone()], &o.1[ys]);
+    let (or, oi) = (&mut re[os.clone()], &mut im[os]);
+    if N == 0 {
+        complex_kernel(n, n, n, xr, xi, yr, yi, or, oi);
+    } else {
+        complex_block::<N>(xr, xi, yr, yi, or, oi);
+    }
+}
 
 /// The complex kernel for a constant size, with each output row held in
 /// registers over the inner loop (the same operations in the same order).
