@@ -123,26 +123,15 @@ impl Space {
 
     /// Recomputes `mag0`, `first` and `second` from the coefficients.
     fn refresh_bounds(&self, m: &mut Model) {
-        let (b, d) = (self.block(), self.d);
-        for e in 0..b {
-            m.mag0[e] = modulus(m.re[e], m.im[e]);
-        }
-        m.first.fill(0.0);
-        for j in 0..d {
-            let at = (1 + j) * b;
-            for e in 0..b {
-                m.first[e] += self.r[j] * modulus(m.re[at + e], m.im[at + e]);
-            }
-        }
-        m.second.fill(0.0);
-        for (p, &w) in self.rr.iter().enumerate() {
-            let at = (1 + d + p) * b;
-            for e in 0..b {
-                m.second[e] += w * modulus(m.re[at + e], m.im[at + e]);
-            }
-        }
-        m.first.iter_mut().for_each(|x| *x = up(*x));
-        m.second.iter_mut().for_each(|x| *x = up(*x));
+        let Model {
+            re,
+            im,
+            mag0,
+            first,
+            second,
+            ..
+        } = m;
+        coefficient_bounds(self.d, &self.r, &self.rr, (re, im), (mag0, first, second));
     }
 
     /// >= |M(p)| over the box, entrywise.
@@ -216,31 +205,48 @@ impl Space {
     /// weighed by its monomial's bound over the box, summed over the pairs,
     /// gives these products of the bounds.
     fn product_remainder(&self, s: &Model, o: &Model) -> Vec<f64> {
-        let (n, b) = (self.n, self.block());
-        let sum =
-            |xs: &[&[f64]]| -> Vec<f64> { (0..b).map(|e| xs.iter().map(|x| x[e]).sum()).collect() };
-        let ps = sum(&[&s.mag0, &s.first, &s.second]);
-        let po = sum(&[&o.mag0, &o.first, &o.second]);
-        let po_ro = sum(&[&po, &o.rem]);
-        let o12 = sum(&[&o.first, &o.second]);
-        let s12 = sum(&[&s.first, &s.second]);
+        let b = self.block();
         let mut out = vec![0.0; b];
-        real_mul_add(n, n, n, &ps, &o.rem, &mut out);
-        real_mul_add(n, n, n, &s.rem, &po_ro, &mut out);
-        real_mul_add(n, n, n, &s.first, &o.second, &mut out);
-        real_mul_add(n, n, n, &s.second, &o12, &mut out);
-        let mut centre = vec![0.0; b];
-        real_mul_add(n, n, n, &s.mag0, &o.mag0, &mut centre);
-        let mut rest = vec![0.0; b];
-        real_mul_add(n, n, n, &s.mag0, &o12, &mut rest);
-        real_mul_add(n, n, n, &s12, &o.mag0, &mut rest);
-        real_mul_add(n, n, n, &s.first, &o.first, &mut rest);
-        let (k1, k4) = (kappa(n), kappa(4 * n));
-        (0..b)
-            .map(|e| up(out[e] + k1 * centre[e] + k4 * rest[e]))
-            .collect()
+        // The seven partial products' inputs and sums, in one allocation.
+        let mut work = vec![0.0; 8 * b];
+        remainder_bounds(self.n, s, o, &mut work, &mut out);
+        out
     }
 }
+
+cpu_dispatched!(
+    ["avx2", "fma"],
+    /// [`Space::product_remainder`]'s bounds into `out`, with `work` (8 blocks)
+    /// for the sums of the factors' bounds and the partial products.
+    fn remainder_bounds(n: usize, s: &Model, o: &Model, work: &mut [f64], out: &mut [f64]) {
+        let b = n * n;
+        let (ps, work) = work.split_at_mut(b);
+        let (po_ro, work) = work.split_at_mut(b);
+        let (o12, work) = work.split_at_mut(b);
+        let (s12, work) = work.split_at_mut(b);
+        let (acc, work) = work.split_at_mut(b);
+        let (centre, rest) = work.split_at_mut(b);
+        let rest = &mut rest[..b];
+        for e in 0..b {
+            ps[e] = s.mag0[e] + s.first[e] + s.second[e];
+            po_ro[e] = o.mag0[e] + o.first[e] + o.second[e] + o.rem[e];
+            o12[e] = o.first[e] + o.second[e];
+            s12[e] = s.first[e] + s.second[e];
+        }
+        real_mul_add(n, n, n, ps, &o.rem, acc);
+        real_mul_add(n, n, n, &s.rem, po_ro, acc);
+        real_mul_add(n, n, n, &s.first, &o.second, acc);
+        real_mul_add(n, n, n, &s.second, o12, acc);
+        real_mul_add(n, n, n, &s.mag0, &o.mag0, centre);
+        real_mul_add(n, n, n, &s.mag0, o12, rest);
+        real_mul_add(n, n, n, s12, &o.mag0, rest);
+        real_mul_add(n, n, n, &s.first, &o.first, rest);
+        let (k1, k4) = (kappa(n), kappa(4 * n));
+        for e in 0..b {
+            out[e] = up(acc[e] + k1 * centre[e] + k4 * rest[e]);
+        }
+    }
+);
 
 /// A Taylor model (see the module documentation): coefficient blocks as the
 /// [`Space`] lays them out, R, and the cached bounds of the polynomial parts.
@@ -258,6 +264,44 @@ pub struct Model {
 }
 
 type Parts<'a> = (&'a [f64], &'a [f64]);
+
+cpu_dispatched!(
+    ["avx2", "fma"],
+    /// `mag0` = |c0|, `first` = sum_j r_j |c1[j]| and `second` = sum_p rr_p |c2[p]|
+    /// entrywise, from the coefficient blocks (one block is `mag0.len()` long);
+    /// `first` and `second` inflated by `up` (their float sums).
+    fn coefficient_bounds(
+        d: usize,
+        r: &[f64],
+        rr: &[f64],
+        c: Parts<'_>,
+        bounds: (&mut [f64], &mut [f64], &mut [f64]),
+    ) {
+        let (mag0, first, second) = bounds;
+        let b = mag0.len();
+        let block = |k: usize| (&c.0[k * b..(k + 1) * b], &c.1[k * b..(k + 1) * b]);
+        let (c0r, c0i) = block(0);
+        for e in 0..b {
+            mag0[e] = modulus(c0r[e], c0i[e]);
+        }
+        first.fill(0.0);
+        for (j, &rj) in r.iter().enumerate().take(d) {
+            let (cr, ci) = block(1 + j);
+            for e in 0..b {
+                first[e] += rj * modulus(cr[e], ci[e]);
+            }
+        }
+        second.fill(0.0);
+        for (p, &w) in rr.iter().enumerate() {
+            let (cr, ci) = block(1 + d + p);
+            for e in 0..b {
+                second[e] += w * modulus(cr[e], ci[e]);
+            }
+        }
+        first.iter_mut().for_each(|x| *x = up(*x));
+        second.iter_mut().for_each(|x| *x = up(*x));
+    }
+);
 
 cpu_dispatched!(
     ["avx2", "fma"],
@@ -440,6 +484,7 @@ fn complex_kernel(
 }
 
 /// out += x y for real row-major (rows x inner) x (inner x cols) blocks.
+#[inline(always)]
 pub(super) fn real_mul_add(
     rows: usize,
     inner: usize,

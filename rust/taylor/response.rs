@@ -246,8 +246,16 @@ impl<'s> Projection<'s> {
 
     /// Appends the real parts of V E_k w for every coefficient block k, and R.
     fn apply(&self, e: &Model, out: &mut Response) {
-        let space = self.space;
-        let (n, q, d) = (space.n, self.q, space.d);
+        project(self, e, out);
+    }
+}
+
+cpu_dispatched!(
+    ["avx2", "fma"],
+    /// [`Projection::apply`], compiled for the CPU's vector units where it has them.
+    fn project(this: &Projection<'_>, e: &Model, out: &mut Response) {
+        let space = this.space;
+        let (n, q, d) = (space.n, this.q, space.d);
         let kappa = kappa(n);
         let (b, bq, nc) = (n * n, n * q, space.blocks());
         // y = E w for every block at once: the blocks, one under the other, are a
@@ -260,8 +268,8 @@ impl<'s> Projection<'s> {
             q,
             &e.re,
             &e.im,
-            &self.w.0,
-            &self.w.1,
+            &this.w.0,
+            &this.w.1,
             &mut yr,
             &mut yi,
         );
@@ -271,10 +279,10 @@ impl<'s> Projection<'s> {
             .map(|i| e.mag0[i] + e.first[i] + e.second[i])
             .collect();
         let mut ry = vec![0.0; bq];
-        real_mul_add(n, n, q, &e.rem, &self.w_mag, &mut ry);
-        real_mul_add(n, n, q, &mag, &self.ew, &mut ry);
+        real_mul_add(n, n, q, &e.rem, &this.w_mag, &mut ry);
+        real_mul_add(n, n, q, &mag, &this.ew, &mut ry);
         let mut rounding = vec![0.0; bq];
-        real_mul_add(n, n, q, &poly, &self.w_mag, &mut rounding);
+        real_mul_add(n, n, q, &poly, &this.w_mag, &mut rounding);
         let ry: Vec<f64> = ry
             .iter()
             .zip(&rounding)
@@ -306,8 +314,8 @@ impl<'s> Projection<'s> {
             }
         }
         let mut x = vec![0.0; n * wide];
-        real_mul_add(n, n, wide, &self.v.0, &wr, &mut x);
-        real_mul_add(n, n, wide, &self.v.1, &wi, &mut x);
+        real_mul_add(n, n, wide, &this.v.0, &wr, &mut x);
+        real_mul_add(n, n, wide, &this.v.1, &wi, &mut x);
         for k in 0..nc {
             let target = match k {
                 0 => &mut out.q0,
@@ -321,16 +329,16 @@ impl<'s> Projection<'s> {
         // R_x = |V| R_y + kappa(2 n) |V| |y| (y's polynomial over the box).
         let kappa2 = super::model::kappa(2 * n);
         let mut rx = vec![0.0; bq];
-        real_mul_add(n, n, q, &self.v_mag, &ry, &mut rx);
+        real_mul_add(n, n, q, &this.v_mag, &ry, &mut rx);
         let mut rounding = vec![0.0; bq];
-        real_mul_add(n, n, q, &self.v_mag, &y_poly, &mut rounding);
+        real_mul_add(n, n, q, &this.v_mag, &y_poly, &mut rounding);
         out.rem.extend(
             rx.iter()
                 .zip(&rounding)
                 .map(|(&x, &y)| up(up(x) + kappa2 * up(y))),
         );
     }
-}
+);
 
 #[cfg(test)]
 mod tests {
