@@ -64,80 +64,83 @@ pub fn face_bounds(f: &Faces<'_>, lower: bool, how: Refinement) -> Reached {
     Reached { bound, reach }
 }
 
-/// The lower bound of s x over entry e's face, s = +1 (`lower`) or -1, and a
-/// value s x takes there (up to the roundings) at or above its minimum.
-#[allow(clippy::too_many_arguments)]
-fn entry_bound(
-    f: &Faces<'_>,
-    pairs: &[(usize, usize)],
-    e: usize,
-    lower: bool,
-    how: Refinement,
-    w: &mut Scratch,
-    lin: &mut [f64],
-    quad: &mut [f64],
-) -> (f64, f64) {
-    let (d, np) = (f.r.len(), pairs.len());
-    let s = if lower { 1.0 } else { -1.0 };
-    let (g, c) = (&f.g[e * d..(e + 1) * d], &f.c[e * np..(e + 1) * np]);
-    let pattern = &f.pattern[e * d..(e + 1) * d];
-    if pattern.iter().any(|p| p.is_nan()) {
-        return (f64::NEG_INFINITY, f64::INFINITY);
-    }
-    // The fixed offsets (0 where free), derived when needed: no allocation per entry.
-    let delta = |j: usize| pattern[j] * f.r[j];
-    let fixed = |j: usize| pattern[j] != 0.0;
-    let mut value = s * f.q0[e];
-    let mut size = f.q0[e].abs();
-    for j in 0..d {
-        size += g[j].abs() * f.r[j];
-        if fixed(j) {
-            value += s * g[j] * delta(j);
-            lin[j] = 0.0;
-        } else {
-            lin[j] = s * g[j];
+cpu_dispatched!(
+    ["avx2", "fma"],
+    /// The lower bound of s x over entry e's face, s = +1 (`lower`) or -1, and a
+    /// value s x takes there (up to the roundings) at or above its minimum.
+    #[allow(clippy::too_many_arguments)]
+    fn entry_bound(
+        f: &Faces<'_>,
+        pairs: &[(usize, usize)],
+        e: usize,
+        lower: bool,
+        how: Refinement,
+        w: &mut Scratch,
+        lin: &mut [f64],
+        quad: &mut [f64],
+    ) -> (f64, f64) {
+        let (d, np) = (f.r.len(), pairs.len());
+        let s = if lower { 1.0 } else { -1.0 };
+        let (g, c) = (&f.g[e * d..(e + 1) * d], &f.c[e * np..(e + 1) * np]);
+        let pattern = &f.pattern[e * d..(e + 1) * d];
+        if pattern.iter().any(|p| p.is_nan()) {
+            return (f64::NEG_INFINITY, f64::INFINITY);
         }
-    }
-    for (p, &(j, k)) in pairs.iter().enumerate() {
-        let cp = s * c[p];
-        size += c[p].abs() * f.r[j] * f.r[k];
-        quad[p] = 0.0;
-        match (fixed(j), fixed(k)) {
-            (true, true) => value += cp * delta(j) * delta(k),
-            (true, false) => lin[k] += cp * delta(j),
-            (false, true) => lin[j] += cp * delta(k),
-            (false, false) => quad[p] = cp,
-        }
-    }
-    // Moving a fixed d_j from +-r_j to the exact end changes the model by at
-    // most tau_j L_j (`slack`); moving any d_j into the box, by at most
-    // max(tau) L_j (`inward`, for `reach`).
-    let (mut slack, mut inward) = (0.0, 0.0);
-    for j in 0..d {
-        let mut slope = g[j].abs();
-        for (p, &(u, v)) in pairs.iter().enumerate() {
-            if u == j || v == j {
-                let other = if u == j { v } else { u };
-                slope += c[p].abs() * if u == v { 2.0 } else { 1.0 } * f.r[other];
+        // The fixed offsets (0 where free), derived when needed: no allocation per entry.
+        let delta = |j: usize| pattern[j] * f.r[j];
+        let fixed = |j: usize| pattern[j] != 0.0;
+        let mut value = s * f.q0[e];
+        let mut size = f.q0[e].abs();
+        for j in 0..d {
+            size += g[j].abs() * f.r[j];
+            if fixed(j) {
+                value += s * g[j] * delta(j);
+                lin[j] = 0.0;
+            } else {
+                lin[j] = s * g[j];
             }
         }
-        inward += up(slope * f.tau.0[j].max(f.tau.1[j]));
-        let tau = match pattern[j] {
-            p if p < 0.0 => f.tau.0[j],
-            p if p > 0.0 => f.tau.1[j],
-            _ => continue,
-        };
-        slack += up(slope * tau);
+        for (p, &(j, k)) in pairs.iter().enumerate() {
+            let cp = s * c[p];
+            size += c[p].abs() * f.r[j] * f.r[k];
+            quad[p] = 0.0;
+            match (fixed(j), fixed(k)) {
+                (true, true) => value += cp * delta(j) * delta(k),
+                (true, false) => lin[k] += cp * delta(j),
+                (false, true) => lin[j] += cp * delta(k),
+                (false, false) => quad[p] = cp,
+            }
+        }
+        // Moving a fixed d_j from +-r_j to the exact end changes the model by at
+        // most tau_j L_j (`slack`); moving any d_j into the box, by at most
+        // max(tau) L_j (`inward`, for `reach`).
+        let (mut slack, mut inward) = (0.0, 0.0);
+        for j in 0..d {
+            let mut slope = g[j].abs();
+            for (p, &(u, v)) in pairs.iter().enumerate() {
+                if u == j || v == j {
+                    let other = if u == j { v } else { u };
+                    slope += c[p].abs() * if u == v { 2.0 } else { 1.0 } * f.r[other];
+                }
+            }
+            inward += up(slope * f.tau.0[j].max(f.tau.1[j]));
+            let tau = match pattern[j] {
+                p if p < 0.0 => f.tau.0[j],
+                p if p > 0.0 => f.tau.1[j],
+                _ => continue,
+            };
+            slack += up(slope * tau);
+        }
+        let levels = how.splits + how.refine;
+        let below = f.rem[e] + margin(d, levels, size) + up(slack);
+        // The quadratic's bound that would put the output's past the cutoff.
+        let stop = s * f.cutoff[e] - value + below;
+        let free = lower_bound(lin, quad, pairs, f.r, how, stop, w);
+        let bound = (value + free.low - below).next_down();
+        // The model at the point where the quadratic took `taken`, moved into the
+        // face, plus R: a value of s x there, and so at or above its minimum (the
+        // margin, for a quadratic of this size, covers the roundings of the sum).
+        let reach = (value + free.taken + f.rem[e] + margin(d, levels, size) + inward).next_up();
+        (bound, reach)
     }
-    let levels = how.splits + how.refine;
-    let below = f.rem[e] + margin(d, levels, size) + up(slack);
-    // The quadratic's bound that would put the output's past the cutoff.
-    let stop = s * f.cutoff[e] - value + below;
-    let free = lower_bound(lin, quad, pairs, f.r, how, stop, w);
-    let bound = (value + free.low - below).next_down();
-    // The model at the point where the quadratic took `taken`, moved into the
-    // face, plus R: a value of s x there, and so at or above its minimum (the
-    // margin, for a quadratic of this size, covers the roundings of the sum).
-    let reach = (value + free.taken + f.rem[e] + margin(d, levels, size) + inward).next_up();
-    (bound, reach)
-}
+);

@@ -29,7 +29,7 @@ pub struct Refinement {
 
 /// min of a x + b x^2 over |x| <= rho, in floats, and where it is taken:
 /// at an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
-#[inline]
+#[inline(always)]
 pub fn one_variable_min(a: f64, b: f64, rho: f64) -> (f64, f64) {
     let ends = (-a * rho).min(a * rho) + b * rho * rho;
     let mut x = if a > 0.0 { -rho } else { rho };
@@ -60,6 +60,7 @@ struct Bound {
 }
 
 impl Quadratic<'_> {
+    #[inline(always)]
     fn value(&self, x: &[f64]) -> f64 {
         let linear: f64 = self.lin.iter().zip(x).map(|(a, b)| a * b).sum();
         let square: f64 = self
@@ -71,6 +72,7 @@ impl Quadratic<'_> {
         linear + square
     }
 
+    #[inline(always)]
     fn bound(
         &self,
         m: &[f64],
@@ -119,6 +121,7 @@ impl Quadratic<'_> {
 }
 
 /// The size of the quadratic over the box: sum |lin_j| r_j + sum |quad_p| r_j r_k.
+#[inline(always)]
 fn size(q: &Quadratic<'_>, r: &[f64]) -> f64 {
     let linear: f64 = q.lin.iter().zip(r).map(|(a, b)| a.abs() * b).sum();
     let square: f64 = q
@@ -146,6 +149,7 @@ pub(super) struct Scratch {
 
 /// The rounding margin of a bound after `levels` halvings, for a quadratic
 /// of this size (see the module documentation).
+#[inline(always)]
 pub(super) fn margin(d: usize, levels: usize, size: f64) -> f64 {
     64.0 * ((d + 2) * (d + 2)) as f64 * (levels + 1) as f64 * U * size + 1e-300
 }
@@ -167,6 +171,7 @@ pub(super) struct Minimum {
 /// documentation; the caller subtracts the rounding margin). The refinement
 /// also stops once the bound reaches `stop`: a caller that only needs to know
 /// the minimum is at least `stop` passes it (+inf for none).
+#[inline(always)]
 pub(super) fn lower_bound(
     lin: &[f64],
     quad: &[f64],
