@@ -10,7 +10,8 @@
 //! * [`Interval`]: tightest IEEE 1788 interval arithmetic on `f64` bounds;
 //! * [`IntervalMatrix`]: products, the exact square and norms over nalgebra;
 //! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures;
-//! * [`taylor`]: order-2 Taylor models of exp(A(p) t) X0 over a parameter box.
+//! * [`taylor`]: order-2 Taylor models of exp(A(p) t) X0 over a parameter box;
+//! * [`hyperdual`]: intervals with interval first and second derivatives.
 //!
 //! Every result is an over-approximation of the exact set. The crate knows
 //! nothing about Python: the bindings live behind the `python` feature.
@@ -19,6 +20,7 @@
 mod dispatch;
 pub mod error;
 pub mod expm;
+pub mod hyperdual;
 pub mod interval;
 mod lanes;
 pub mod matrix;

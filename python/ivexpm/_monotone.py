@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Union
 
+from ivexpm._core import Dual2 as Dual2  # second derivatives, in the core
 from ivexpm._core import Interval
 
 Scalar = Union[float, Interval]
@@ -118,111 +119,3 @@ def _as_interval(x: object) -> Interval:
     if isinstance(x, Dual):
         return x.value
     return Interval(float(x))  # type: ignore[arg-type]
-
-
-class Dual2:
-    """An interval value with interval first and second partial derivatives.
-
-    ``hess[j][l]`` encloses d^2 f / dp_j dp_l over the box; the tight
-    simulation's second-order terms need them.
-    """
-
-    __slots__ = ("grad", "hess", "value")
-
-    def __init__(
-        self,
-        value: Interval,
-        grad: tuple[Interval, ...],
-        hess: tuple[tuple[Interval, ...], ...],
-    ) -> None:
-        self.value = value
-        self.grad = grad
-        self.hess = hess
-
-    @staticmethod
-    def variable(value: Interval, index: int, count: int) -> Dual2:
-        zero, one = Interval(0.0), Interval(1.0)
-        grad = tuple(one if j == index else zero for j in range(count))
-        return Dual2(value, grad, tuple(tuple(zero for _ in range(count)) for _ in range(count)))
-
-    def _lift(self, other: Dual2 | Scalar) -> Dual2:
-        if isinstance(other, Dual2):
-            return other
-        value = other if isinstance(other, Interval) else Interval(other)
-        zero = Interval(0.0)
-        d = len(self.grad)
-        return Dual2(value, (zero,) * d, tuple((zero,) * d for _ in range(d)))
-
-    def __add__(self, other: Dual2 | Scalar) -> Dual2:
-        o = self._lift(other)
-        return Dual2(
-            self.value + o.value,
-            tuple(a + b for a, b in zip(self.grad, o.grad)),
-            tuple(tuple(a + b for a, b in zip(r, s)) for r, s in zip(self.hess, o.hess)),
-        )
-
-    __radd__ = __add__
-
-    def __neg__(self) -> Dual2:
-        return Dual2(
-            -self.value,
-            tuple(-g for g in self.grad),
-            tuple(tuple(-h for h in r) for r in self.hess),
-        )
-
-    def __sub__(self, other: Dual2 | Scalar) -> Dual2:
-        return self + (-self._lift(other))
-
-    def __rsub__(self, other: Dual2 | Scalar) -> Dual2:
-        return self._lift(other) - self
-
-    def __mul__(self, other: Dual2 | Scalar) -> Dual2:
-        o = self._lift(other)
-        a, b = self, o
-        d = len(a.grad)
-        return Dual2(
-            a.value * b.value,
-            tuple(a.grad[j] * b.value + a.value * b.grad[j] for j in range(d)),
-            _symmetric(
-                d,
-                lambda j, k: (
-                    a.hess[j][k] * b.value
-                    + a.grad[j] * b.grad[k]
-                    + a.grad[k] * b.grad[j]
-                    + a.value * b.hess[j][k]
-                ),
-            ),
-        )
-
-    __rmul__ = __mul__
-
-    def reciprocal(self) -> Dual2:
-        v = self.value
-        inv = 1.0 / v
-        inv2 = inv * inv
-        d = len(self.grad)
-        inv3 = inv2 * inv
-        return Dual2(
-            inv,
-            tuple(-(g * inv2) for g in self.grad),
-            _symmetric(
-                d, lambda j, k: 2.0 * (self.grad[j] * self.grad[k]) * inv3 - self.hess[j][k] * inv2
-            ),
-        )
-
-    def __truediv__(self, other: Dual2 | Scalar) -> Dual2:
-        return self * self._lift(other).reciprocal()
-
-    def __rtruediv__(self, other: Dual2 | Scalar) -> Dual2:
-        return self._lift(other) * self.reciprocal()
-
-
-def _symmetric(d: int, entry: Callable[[int, int], Interval]) -> tuple[tuple[Interval, ...], ...]:
-    """The d x d symmetric matrix of ``entry(j, k)``, evaluated for j <= k only:
-    the second derivatives of a product or reciprocal are symmetric in (j, k)
-    when the operands' are, as every Dual2 made by ``variable`` and these
-    operations is (half the interval operations)."""
-    upper = [[entry(j, k) for k in range(j, d)] for j in range(d)]
-    return tuple(
-        tuple(upper[j][k - j] if k >= j else upper[k][j - k] for k in range(d)) for j in range(d)
-    )

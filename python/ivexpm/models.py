@@ -333,7 +333,7 @@ class MacPherson:
             return lambda x: x.grad[k] if isinstance(x, Dual2) else zero
 
         def hess(j: int, k: int) -> Callable[[Any], Interval]:
-            return lambda x: x.hess[j][k] if isinstance(x, Dual2) else zero
+            return lambda x: x.second(j, k) if isinstance(x, Dual2) else zero
 
         first = {n: pick(grad(k)) for k, n in enumerate(names)}
         second = {

@@ -1100,7 +1100,7 @@ def function_family(
         return lambda x: x.grad[k] if isinstance(x, (Dual, Dual2)) else zero
 
     def hess(j: int, k: int) -> Callable[[Any], Interval]:
-        return lambda x: x.hess[j][k] if isinstance(x, Dual2) else zero
+        return lambda x: x.second(j, k) if isinstance(x, Dual2) else zero
 
     # Derivatives over the box: hyper-dual numbers on f.
     dual2 = _cells(f, [Dual2.variable(v, k, d) for k, v in enumerate(box_args)], "f")
