@@ -20,6 +20,7 @@ in the paper.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -410,22 +411,7 @@ class MacPherson:
 
     # -- internals ----------------------------------------------------------
     def _enclose_geometry(self) -> _Geometry:
-        lA, lB = Interval(self.lA), Interval(self.lB)
-        a = lA.sqr() + lB.sqr()
-        b = 2.0 * lA * lB
-        sin_b = _exact.sin(self.alpha, self.theta0)
-        cos_b = _exact.cos(self.alpha, self.theta0)
-        strut2 = a - b * cos_b
-        if strut2.lo <= 0.0:
-            raise ValueError("lA, lB and alpha + theta0 give a strut of zero length")
-        P = -(b * sin_b) / (2.0 * strut2.sqrt())
-        return _Geometry(
-            L=Interval(self.lC),
-            c=_exact.cos(self.theta0),
-            S=_exact.sin(self.theta0).sqr(),
-            P=P,
-            G=P.sqr(),
-        )
+        return _geometry(self.lA, self.lB, self.lC, self.alpha, self.theta0)
 
     def __repr__(self) -> str:
         changed = [
@@ -434,6 +420,28 @@ class MacPherson:
             if getattr(self, n) != DEFAULTS[n]
         ]
         return f"MacPherson({', '.join(changed)})"
+
+
+@functools.lru_cache(maxsize=64)
+def _geometry(lA_: float, lB_: float, lC: float, alpha: float, theta0: float) -> _Geometry:
+    """The geometric constants as tight intervals. Cached: the tight method builds
+    a model per half-box and per vertex, all with the same geometry."""
+    lA, lB = Interval(lA_), Interval(lB_)
+    a = lA.sqr() + lB.sqr()
+    b = 2.0 * lA * lB
+    sin_b = _exact.sin(alpha, theta0)
+    cos_b = _exact.cos(alpha, theta0)
+    strut2 = a - b * cos_b
+    if strut2.lo <= 0.0:
+        raise ValueError("lA, lB and alpha + theta0 give a strut of zero length")
+    P = -(b * sin_b) / (2.0 * strut2.sqrt())
+    return _Geometry(
+        L=Interval(lC),
+        c=_exact.cos(theta0),
+        S=_exact.sin(theta0).sqr(),
+        P=P,
+        G=P.sqr(),
+    )
 
 
 def _relative_box(rel: Mapping[str, float]) -> dict[str, ParameterValue]:
