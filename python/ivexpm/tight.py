@@ -543,7 +543,9 @@ def _taylor_pieces(
     elif levels and d > 1:
         # Without the interval Hessian, the whole box's model says where the
         # second-order terms weigh: its coefficients c_jk ~ H_jk / (1 + [j = k]).
-        whole = _shifted_pieces(family, [], (), times, R)
+        # Every tenth time is enough for the weights (the same order, on every
+        # case of benches/tightness.py), at a tenth of the cost.
+        whole = _shifted_pieces(family, [], (), times[::10], R)
         mag = np.abs(whole[0].resp.c) if whole else None
     else:
         mag = None
