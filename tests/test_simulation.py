@@ -451,3 +451,15 @@ def test_user_family_simulates_with_and_without_a_road() -> None:
                 for i in range(2):
                     x = sum(E[i][j] * mpf(float(xa[j])) for j in range(len(xa)))
                     assert mpf(env.lo[s, i]) <= x <= mpf(env.hi[s, i])
+
+
+def test_threaded_taylor_pieces_give_the_same_envelope(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The pieces' responses run on several threads where RAYON_NUM_THREADS allows;
+    the envelope is the same to the last bit as on one."""
+    model = MacPherson.paper_active(uncertain=True)
+    times = np.linspace(0.0, 2.0, 51)
+    envs = []
+    for threads in ("1", "3"):
+        monkeypatch.setenv("RAYON_NUM_THREADS", threads)
+        envs.append(simulate(model, times, x0=SNAP))
+    assert np.array_equal(envs[0].lo, envs[1].lo) and np.array_equal(envs[0].hi, envs[1].hi)

@@ -43,7 +43,9 @@ the README the measured tightness and cost.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
@@ -562,13 +564,12 @@ def _taylor_pieces(
             for side, half in zip((-1, 1), f.split(j))  # type: ignore[misc]
         ]
         exact += 1
-    pieces = []
-    for f, sides in boxes:
-        more = _shifted_pieces(f, order[exact:], sides, times, R)
-        if not more:
-            return []
-        pieces += more
-    return pieces
+    per_box = _parallel_map(
+        lambda box: _shifted_pieces(box[0], order[exact:], box[1], times, R), boxes
+    )
+    if not all(per_box):
+        return []
+    return [p for more in per_box for p in more]
 
 
 def _shifted_pieces(
@@ -617,8 +618,9 @@ def _shifted_pieces(
         _up(np.maximum(0.0, r - _down(c - lo_p))),
         _up(np.maximum(0.0, r - _down(hi_p - c))),
     )
-    pieces = []
-    for m, rho, where in boxes:
+
+    def piece(box: tuple[FloatArray, FloatArray, tuple[tuple[int, int], ...]]) -> _Piece | None:
+        m, rho, where = box
         at, grads = A_c, slopes
         if m.any():
             mi = [Interval(float(x)) for x in m]
@@ -635,10 +637,32 @@ def _shifted_pieces(
             times,
             np.asarray(R),
         )
-        if resp is None:
-            return []
-        pieces.append(_Piece(resp, tau, rho, where, family, m))
-    return pieces
+        return None if resp is None else _Piece(resp, tau, rho, where, family, m)
+
+    found = _parallel_map(piece, boxes)
+    if any(p is None for p in found):
+        return []
+    return [p for p in found if p is not None]
+
+
+def _workers() -> int:
+    """Threads for independent Taylor-model responses (the core releases the
+    GIL for them): RAYON_NUM_THREADS where set, the core's own thread count
+    (benches/tightness.py sets 1 for its one-core figures), else the CPUs."""
+    try:
+        n = int(os.environ.get("RAYON_NUM_THREADS", "0"))
+    except ValueError:
+        n = 0
+    return n if n > 0 else (os.cpu_count() or 1)
+
+
+def _parallel_map(f: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    """[f(x) for x in items], on up to _workers() threads, in order."""
+    workers = min(_workers(), len(items))
+    if workers <= 1:
+        return [f(x) for x in items]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(f, items))
 
 
 def _heaviest_second(mag: FloatArray | None, r: FloatArray, d: int, levels: int) -> list[int]:
@@ -797,10 +821,13 @@ def _taylor_bounds(
         if p.base.split is not None and not p.m.any():
             # A piece that is a whole family is split exactly (its halves' data
             # are their own: 1.79 against 5.4 on the 10x box's harmonic case).
+            parts = [(half, (*p.sides, (j, side))) for side, half in zip((-1, 1), p.base.split(j))]
             halves = [
                 h
-                for side, half in zip((-1, 1), p.base.split(j))
-                for h in _shifted_pieces(half, [], (*p.sides, (j, side)), times, R)
+                for more in _parallel_map(
+                    lambda part: _shifted_pieces(part[0], [], part[1], times, R), parts
+                )
+                for h in more
             ]
         else:
             halves = _shifted_pieces(p.base, [j], p.sides, times, R, start=(p.m, p.r))
