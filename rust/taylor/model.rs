@@ -207,8 +207,8 @@ impl Space {
     fn product_remainder(&self, s: &Model, o: &Model) -> Vec<f64> {
         let b = self.block();
         let mut out = vec![0.0; b];
-        // The seven partial products' inputs and sums, in one allocation.
-        let mut work = vec![0.0; 8 * b];
+        // The sums of the factors' bounds and the partial products, in one allocation.
+        let mut work = vec![0.0; 7 * b];
         remainder_bounds(self.n, s, o, &mut work, &mut out);
         out
     }
@@ -216,7 +216,7 @@ impl Space {
 
 cpu_dispatched!(
     ["avx2", "fma"],
-    /// [`Space::product_remainder`]'s bounds into `out`, with `work` (8 blocks)
+    /// [`Space::product_remainder`]'s bounds into `out`, with `work` (7 blocks)
     /// for the sums of the factors' bounds and the partial products.
     fn remainder_bounds(n: usize, s: &Model, o: &Model, work: &mut [f64], out: &mut [f64]) {
         let b = n * n;
@@ -226,7 +226,6 @@ cpu_dispatched!(
         let (s12, work) = work.split_at_mut(b);
         let (acc, work) = work.split_at_mut(b);
         let (centre, rest) = work.split_at_mut(b);
-        let rest = &mut rest[..b];
         for e in 0..b {
             ps[e] = s.mag0[e] + s.first[e] + s.second[e];
             po_ro[e] = o.mag0[e] + o.first[e] + o.second[e] + o.rem[e];
