@@ -131,16 +131,17 @@ cpu_dispatched!(
             };
             slack += up(slope * tau);
         }
-        let levels = how.splits + how.refine;
-        let below = f.rem[e] + margin(d, levels, size) + up(slack);
-        // The quadratic's bound that would put the output's past the cutoff.
+        let rounding = margin(d, how.splits + how.refine, size);
+        let below = f.rem[e] + rounding + up(slack);
+        // The quadratic's bound that would put the output's past the cutoff (a
+        // float estimate: stopping only saves work, the bound holds either way).
         let stop = s * f.cutoff[e] - value + below;
         let free = lower_bound(lin, quad, pairs, f.r, how, stop, w);
         let bound = (value + free.low - below).next_down();
         // The model at the point where the quadratic took `taken`, moved into the
         // face, plus R: a value of s x there, and so at or above its minimum (the
         // margin, for a quadratic of this size, covers the roundings of the sum).
-        let reach = (value + free.taken + f.rem[e] + margin(d, levels, size) + inward).next_up();
+        let reach = (value + free.taken + f.rem[e] + rounding + inward).next_up();
         (bound, reach)
     }
 );
