@@ -7,6 +7,7 @@
 //!
 //! * [`round`]: directed rounding by error-free transformations, with no
 //!   change of the FPU rounding mode;
+//! * [`fpenv`]: round-to-nearest at the entry points, whatever the caller set;
 //! * [`Interval`]: tightest IEEE 1788 interval arithmetic on `f64` bounds;
 //! * [`IntervalMatrix`]: products, the exact square and norms over nalgebra;
 //! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures;
@@ -20,6 +21,7 @@
 mod dispatch;
 pub mod error;
 pub mod expm;
+pub mod fpenv;
 pub mod hyperdual;
 pub mod interval;
 mod lanes;

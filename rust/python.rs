@@ -5,9 +5,16 @@
 //! entries before calling in, and the core checks again. Core errors become
 //! `ValueError`; a panic, which would be a bug, is caught and reported as
 //! `RuntimeError` instead of reaching Python as `PanicException`.
+//!
+//! Every call into the numerics goes through [`in_core`]: it sets
+//! round-to-nearest for the call whatever mode the caller's thread uses
+//! (`fpenv`), releases the GIL, and runs on this process's own thread pool,
+//! which is rebuilt after a `fork` (the parent's worker threads do not exist in
+//! a child, and rayon's global pool would wait for them forever).
 
 use crate::error::Error;
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
+use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
 use crate::interval::Interval;
 use crate::matrix::mul_into;
@@ -17,7 +24,10 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
 use rayon::prelude::*;
+use std::hint::black_box;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 impl From<Error> for PyErr {
     fn from(e: Error) -> PyErr {
@@ -26,13 +36,54 @@ impl From<Error> for PyErr {
 }
 
 /// Runs `f` and turns a panic into `RuntimeError`.
-fn guarded<T>(f: impl FnOnce() -> Result<T, Error>) -> PyResult<T> {
+fn guarded<T, E: Into<PyErr>>(f: impl FnOnce() -> Result<T, E>) -> PyResult<T> {
     match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(r) => r.map_err(PyErr::from),
+        Ok(r) => r.map_err(Into::into),
         Err(_) => Err(PyRuntimeError::new_err(
             "internal error in ivexpm._core (a Rust panic); please report it",
         )),
     }
+}
+
+/// The worker threads of the process that built them, by process id.
+static POOL: Mutex<Option<(u32, Arc<rayon::ThreadPool>)>> = Mutex::new(None);
+
+/// This process's thread pool: built on first use, and again in a forked
+/// child. Its threads round to nearest from the start. The size is rayon's
+/// default: RAYON_NUM_THREADS where set, else one thread per CPU.
+fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
+    let pid = std::process::id();
+    // A poisoned lock only means that a thread panicked while holding it; the
+    // pool it guards is still whole.
+    let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((owner, pool)) = slot.as_ref() {
+        if *owner == pid {
+            return Ok(Arc::clone(pool));
+        }
+    }
+    if let Some((_, inherited)) = slot.take() {
+        // A fork copied the parent's pool but not its threads: dropping it
+        // would signal threads that are not there, so it is left alone.
+        std::mem::forget(inherited);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("ivexpm-{i}"))
+        .start_handler(|_| crate::fpenv::set_nearest())
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("ivexpm: cannot start threads: {e}")))?;
+    let pool = Arc::new(pool);
+    *slot = Some((pid, Arc::clone(&pool)));
+    Ok(pool)
+}
+
+/// Runs `f` on the thread pool, without the GIL, under round-to-nearest,
+/// with panics turned into `RuntimeError`.
+fn in_core<T: Send, E: Into<PyErr> + Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, E> + Send,
+) -> PyResult<T> {
+    let pool = pool()?;
+    py.detach(|| pool.install(|| guarded(f)))
 }
 
 /// A closed interval [lo, hi] with f64 bounds and tightest outward-rounded arithmetic.
@@ -42,34 +93,73 @@ pub struct PyInterval {
     inner: Interval,
 }
 
-/// Converts a Python number or Interval to an enclosing interval.
-/// Floats are taken exactly; integers that floats cannot hold exactly are
-/// enclosed by the two neighbouring floats.
+/// Converts a Python number or Interval to an enclosing interval, or `None`
+/// for other types (arithmetic then returns `NotImplemented`).
+///
+/// Floats are taken exactly, as are integers up to 2^53. Other integers,
+/// `Fraction`, `Decimal` and numpy scalars (`longdouble` among them) are
+/// enclosed outward by `ivexpm._enclose`: the interval holds the exact number
+/// given, and a magnitude beyond `f64::MAX` gives `[MAX, inf]` (or
+/// `[-inf, -MAX]`). Strings are not operands.
 fn operand(x: &Bound<'_, PyAny>) -> PyResult<Option<Interval>> {
     if let Ok(iv) = x.cast::<PyInterval>() {
         return Ok(Some(iv.get().inner));
     }
-    if x.is_instance_of::<PyInt>() && !x.is_instance_of::<pyo3::types::PyBool>() {
-        let f: f64 = x.extract()?;
-        let exact = match x.extract::<i64>() {
-            Ok(v) => f.is_finite() && (f as i128) == v as i128,
-            Err(_) => false,
-        };
-        return if exact {
-            Ok(Some(Interval::point(f)?))
-        } else {
-            Ok(Some(Interval::checked(
-                f.next_down(),
-                f.next_up(),
-                "integer operand",
-            )?))
-        };
+    if x.is_instance_of::<pyo3::types::PyString>() {
+        return Ok(None);
     }
-    if x.is_instance_of::<PyFloat>() || x.is_instance_of::<PyInt>() {
-        let f: f64 = x.extract()?;
-        return Ok(Some(Interval::checked(f, f, "operand")?));
+    match real_bounds(x, "operand")? {
+        Some((lo, hi)) => Ok(Some(Interval::checked(lo, hi, "operand")?)),
+        None => Ok(None),
     }
-    Ok(None)
+}
+
+/// Floats (lo, hi) around the exact value of a real number `x`, unchecked
+/// (NaN stays NaN), or `None` when `x` is not one: floats and integers up to
+/// 2^53 directly, anything else by `ivexpm._enclose.real_bounds`.
+fn real_bounds(x: &Bound<'_, PyAny>, what: &str) -> PyResult<Option<(f64, f64)>> {
+    if x.is_instance_of::<PyFloat>() {
+        let f: f64 = x.extract()?;
+        return Ok(Some((f, f)));
+    }
+    if x.is_instance_of::<PyInt>() {
+        if let Ok(v) = x.extract::<i64>() {
+            if v.unsigned_abs() <= 1 << 53 {
+                return Ok(Some((v as f64, v as f64)));
+            }
+        }
+    }
+    let found = x
+        .py()
+        .import("ivexpm._enclose")?
+        .getattr("real_bounds")?
+        .call1((x, what))?;
+    if found.is_none() {
+        return Ok(None);
+    }
+    Ok(Some(found.extract()?))
+}
+
+/// A constructor argument: a real number, or a decimal string such as "0.1",
+/// "1/3" or "[0.1, 0.2]" (IEEE 1788 interval literals), as outward (lo, hi).
+fn constructor_bounds(x: &Bound<'_, PyAny>, what: &str) -> PyResult<(f64, f64)> {
+    if let Ok(iv) = x.cast::<PyInterval>() {
+        let iv = iv.get().inner;
+        return Ok((iv.lo(), iv.hi()));
+    }
+    real_bounds(x, what)?.ok_or_else(|| {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "Interval: {what} must be a real number or a decimal string, got {}",
+            type_name(x)
+        ))
+    })
+}
+
+fn type_name(x: &Bound<'_, PyAny>) -> String {
+    x.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_default()
 }
 
 fn wrap(inner: Interval) -> PyInterval {
@@ -81,28 +171,13 @@ impl PyInterval {
     #[new]
     #[pyo3(signature = (lo, hi=None))]
     fn new(lo: &Bound<'_, PyAny>, hi: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let lo_f: f64 = lo.extract().map_err(|_| {
-            pyo3::exceptions::PyTypeError::new_err(format!(
-                "Interval: lo must be a real number, got {}",
-                lo.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
-            ))
-        })?;
-        let hi_f: f64 = match hi {
-            None => lo_f,
-            Some(h) => h.extract().map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err(format!(
-                    "Interval: hi must be a real number, got {}",
-                    h.get_type()
-                        .name()
-                        .map(|n| n.to_string())
-                        .unwrap_or_default()
-                ))
-            })?,
+        let _nearest = NearestRounding::new();
+        let low = constructor_bounds(lo, "lo")?;
+        let high = match hi {
+            None => low,
+            Some(h) => constructor_bounds(h, "hi")?,
         };
-        Ok(wrap(Interval::checked(lo_f, hi_f, "Interval")?))
+        Ok(wrap(Interval::checked(low.0, high.1, "Interval")?))
     }
 
     #[getter]
@@ -115,25 +190,30 @@ impl PyInterval {
     }
     #[getter]
     fn mid(&self) -> f64 {
-        self.inner.mid()
+        let _nearest = NearestRounding::new();
+        black_box(self.inner).mid()
     }
     #[getter]
     fn rad(&self) -> f64 {
-        self.inner.rad()
+        let _nearest = NearestRounding::new();
+        black_box(self.inner).rad()
     }
     #[getter]
     fn wid(&self) -> f64 {
-        self.inner.wid()
+        let _nearest = NearestRounding::new();
+        black_box(self.inner).wid()
     }
     #[getter]
     fn mag(&self) -> f64 {
         self.inner.mag()
     }
     fn sqr(&self) -> Self {
-        wrap(self.inner.sqr())
+        let _nearest = NearestRounding::new();
+        wrap(black_box(self.inner).sqr())
     }
     fn sqrt(&self) -> PyResult<Self> {
-        Ok(wrap(self.inner.sqrt()?))
+        let _nearest = NearestRounding::new();
+        Ok(wrap(black_box(self.inner).sqrt()?))
     }
     fn abs(&self) -> Self {
         wrap(self.inner.abs())
@@ -224,8 +304,9 @@ fn binop(
     o: &Bound<'_, PyAny>,
     f: impl FnOnce(Interval) -> PyResult<Interval>,
 ) -> PyResult<Py<PyAny>> {
+    let _nearest = NearestRounding::new();
     match operand(o)? {
-        Some(b) => Ok(Py::new(py, wrap(f(b)?))?.into_any()),
+        Some(b) => Ok(Py::new(py, wrap(f(black_box(b))?))?.into_any()),
         None => Ok(py.NotImplemented().into_any()),
     }
 }
@@ -240,10 +321,7 @@ fn require(x: &Bound<'_, PyAny>, op: &str) -> PyResult<Interval> {
     operand(x)?.ok_or_else(|| {
         pyo3::exceptions::PyTypeError::new_err(format!(
             "Interval.{op}: expected an Interval or a real number, got {}",
-            x.get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
+            type_name(x)
         ))
     })
 }
@@ -276,8 +354,15 @@ fn dual_binop(
     o: &Bound<'_, PyAny>,
     f: impl FnOnce(DualOperand) -> Result<HyperDual, Error>,
 ) -> PyResult<Py<PyAny>> {
+    let _nearest = NearestRounding::new();
     match dual_operand(o)? {
-        Some(b) => Ok(Py::new(py, PyDual2 { inner: f(b)? })?.into_any()),
+        Some(b) => Ok(Py::new(
+            py,
+            PyDual2 {
+                inner: f(black_box(b))?,
+            },
+        )?
+        .into_any()),
         None => Ok(py.NotImplemented().into_any()),
     }
 }
@@ -451,7 +536,9 @@ fn elementwise<'py>(
             )))
         }
     };
-    let out = py.detach(|| a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>());
+    let out = in_core(py, || {
+        Ok::<_, Error>(a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>())
+    })?;
     Ok(split(py, &out))
 }
 
@@ -463,8 +550,11 @@ fn midrad<'py>(
     hi: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Pair<'py>> {
     let a = intervals(read(&lo, "lo")?, read(&hi, "hi")?, "A")?;
-    let mid: Vec<f64> = a.iter().map(|x| x.mid()).collect();
-    let rad: Vec<f64> = a.iter().map(|x| x.rad()).collect();
+    let (mid, rad) = in_core(py, || {
+        let mid: Vec<f64> = a.iter().map(|x| x.mid()).collect();
+        let rad: Vec<f64> = a.iter().map(|x| x.rad()).collect();
+        Ok::<_, Error>((mid, rad))
+    })?;
     Ok((mid.into_pyarray(py), rad.into_pyarray(py)))
 }
 
@@ -489,24 +579,22 @@ fn matmul<'py>(
             "matmul: array sizes do not match the shapes",
         ));
     }
-    let out = py.detach(|| {
-        guarded(|| {
-            let mut out = vec![Interval::ZERO; batch * n * p];
-            for i in 0..batch {
-                // A row-major n x k buffer is the column-major buffer of A^T, and
-                // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T)
-                // writes A B in row-major order.
-                mul_into(
-                    &b[i * k * p..(i + 1) * k * p],
-                    &a[i * n * k..(i + 1) * n * k],
-                    &mut out[i * n * p..(i + 1) * n * p],
-                    p,
-                    k,
-                    n,
-                );
-            }
-            Ok(out)
-        })
+    let out = in_core(py, || {
+        let mut out = vec![Interval::ZERO; batch * n * p];
+        for i in 0..batch {
+            // A row-major n x k buffer is the column-major buffer of A^T, and
+            // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T)
+            // writes A B in row-major order.
+            mul_into(
+                &b[i * k * p..(i + 1) * k * p],
+                &a[i * n * k..(i + 1) * n * k],
+                &mut out[i * n * p..(i + 1) * n * p],
+                p,
+                k,
+                n,
+            );
+        }
+        Ok::<_, Error>(out)
     })?;
     Ok(split(py, &out))
 }
@@ -558,13 +646,16 @@ fn expm<'py>(
     }
     // The layout conversions run without the GIL too: for a large batch they
     // are a fifth of the work.
-    let (out_lo, out_hi, params) = py.detach(|| -> PyResult<_> {
-        let entries = column_major(lo, hi, n, "A")?;
-        let mut out = vec![Interval::ZERO; total * nn];
-        let params = guarded(|| expm_batch_into(&entries, n, &times, method, opts, &mut out))?;
-        let (out_lo, out_hi) = row_major(&out, n);
-        Ok((out_lo, out_hi, params))
-    })?;
+    let entries = in_core(py, || column_major(lo, hi, n, "A"))?;
+    let mut out = vec![Interval::ZERO; total * nn];
+    let params = if batch <= FIRST_CHUNK {
+        in_core(py, || {
+            expm_batch_into(&entries, n, &times, method, opts, &mut out)
+        })?
+    } else {
+        expm_in_chunks(py, &entries, n, &times, method, opts, &mut out)?
+    };
+    let (out_lo, out_hi) = in_core(py, || Ok::<_, Error>(row_major(&out, n)))?;
     let info: Vec<u64> = params
         .iter()
         .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])
@@ -578,6 +669,65 @@ fn expm<'py>(
         frozen(shaped(out_hi)?.into_pyarray(py)),
         info.into_pyarray(py),
     ))
+}
+
+/// Matrices in the first chunk of a batch (see [`expm_in_chunks`]).
+const FIRST_CHUNK: usize = 256;
+/// The time one chunk of a batch aims at: it bounds how long Ctrl-C waits.
+const CHUNK_TIME: Duration = Duration::from_millis(50);
+
+/// [`expm_batch_into`] over chunks of the batch's matrices, with Python's
+/// signal handlers run between chunks, so that Ctrl-C (KeyboardInterrupt)
+/// stops a large batch within about 0.1 s. The chunk size adapts to keep each
+/// chunk near [`CHUNK_TIME`]. A result does not depend on the chunking: each
+/// matrix is enclosed on its own.
+#[allow(clippy::too_many_arguments)]
+fn expm_in_chunks(
+    py: Python<'_>,
+    entries: &[Interval],
+    n: usize,
+    times: &[f64],
+    method: Method,
+    opts: Options,
+    out: &mut [Interval],
+) -> PyResult<Vec<crate::expm::ExpmParams>> {
+    let nn = n * n;
+    let count = entries.len() / nn;
+    let k = times.len();
+    let mut params = vec![crate::expm::ExpmParams::default(); k * count];
+    let (mut first, mut size) = (0, FIRST_CHUNK);
+    while first < count {
+        let end = (first + size).min(count);
+        let m = end - first;
+        let start = Instant::now();
+        let (part, part_params) = in_core(py, || {
+            let mut part = vec![Interval::ZERO; k * m * nn];
+            let p = expm_batch_into(
+                &entries[first * nn..end * nn],
+                n,
+                times,
+                method,
+                opts,
+                &mut part,
+            )?;
+            Ok::<_, Error>((part, p))
+        })?;
+        // The chunk's results are time-major too: (t_i, A_j) is its block i m + j.
+        for i in 0..k {
+            let dst = i * count + first;
+            out[dst * nn..(dst + m) * nn].copy_from_slice(&part[i * m * nn..(i + 1) * m * nn]);
+            params[dst..dst + m].copy_from_slice(&part_params[i * m..(i + 1) * m]);
+        }
+        py.check_signals()?;
+        let took = start.elapsed();
+        if took < CHUNK_TIME / 2 {
+            size *= 2;
+        } else if took > CHUNK_TIME * 2 {
+            size = (size / 2).max(1);
+        }
+        first = end;
+    }
+    Ok(params)
 }
 
 /// The times of a call: one float (the common call, without building an
@@ -692,28 +842,31 @@ fn expm_sensitivities<'py>(
     n: usize,
     times: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<SensitivitiesOut<'py>> {
-    let a = column_major(read(&lo, "lo")?, read(&hi, "hi")?, n, "A")?;
-    if a.len() != n * n {
-        return Err(PyValueError::new_err(
-            "expm_sensitivities: A must be one n x n matrix",
-        ));
-    }
-    let dirs = if read(&dlo, "dlo")?.is_empty() {
-        Vec::new()
-    } else {
-        column_major(read(&dlo, "dlo")?, read(&dhi, "dhi")?, n, "D")?
-    };
-    let seconds = if read(&slo, "slo")?.is_empty() {
-        Vec::new()
-    } else {
-        column_major(read(&slo, "slo")?, read(&shi, "shi")?, n, "S")?
-    };
-    let times = read(&times, "times")?.to_vec();
-    let mut e = vec![Interval::ZERO; times.len() * n * n];
-    let mut f = vec![Interval::ZERO; times.len() * dirs.len()];
-    let mut h = vec![Interval::ZERO; times.len() * seconds.len()];
-    py.detach(|| {
-        guarded(|| expm_sensitivities_into(&a, &dirs, &seconds, n, &times, &mut e, &mut f, &mut h))
+    let (lo, hi) = (read(&lo, "lo")?, read(&hi, "hi")?);
+    let (dlo, dhi) = (read(&dlo, "dlo")?, read(&dhi, "dhi")?);
+    let (slo, shi) = (read(&slo, "slo")?, read(&shi, "shi")?);
+    let times = read(&times, "times")?;
+    let (e, f, h) = in_core(py, || -> PyResult<_> {
+        let a = column_major(lo, hi, n, "A")?;
+        if a.len() != n * n {
+            return Err(PyValueError::new_err(
+                "expm_sensitivities: A must be one n x n matrix",
+            ));
+        }
+        let blocks = |l: &[f64], h: &[f64], what: &str| -> PyResult<Vec<Interval>> {
+            if l.is_empty() {
+                Ok(Vec::new())
+            } else {
+                column_major(l, h, n, what)
+            }
+        };
+        let dirs = blocks(dlo, dhi, "D")?;
+        let seconds = blocks(slo, shi, "S")?;
+        let mut e = vec![Interval::ZERO; times.len() * n * n];
+        let mut f = vec![Interval::ZERO; times.len() * dirs.len()];
+        let mut h = vec![Interval::ZERO; times.len() * seconds.len()];
+        expm_sensitivities_into(&a, &dirs, &seconds, n, times, &mut e, &mut f, &mut h)?;
+        Ok((e, f, h))
     })?;
     let (elo, ehi) = row_major(&e, n);
     let (flo, fhi) = row_major(&f, n);
@@ -763,7 +916,7 @@ fn taylor_response<'py>(
         times: read(&times, "times")?,
         x0: read(&x0, "x0")?,
     };
-    let out = py.detach(|| guarded(|| crate::taylor::response(&problem)))?;
+    let out = in_core(py, || crate::taylor::response(&problem))?;
     Ok(out.map(|o| {
         (
             o.q0.into_pyarray(py),
@@ -833,8 +986,9 @@ fn face_bounds<'py>(
         gap,
         max_boxes,
     };
-    let out =
-        py.detach(|| guarded(|| Ok(crate::taylor::faces::face_bounds(&faces, lower, how))))?;
+    let out = in_core(py, || {
+        Ok::<_, Error>(crate::taylor::faces::face_bounds(&faces, lower, how))
+    })?;
     Ok((out.bound.into_pyarray(py), out.reach.into_pyarray(py)))
 }
 
@@ -847,6 +1001,24 @@ type TaylorOut<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
+/// Sets round-to-nearest on the calling thread, for the Python layer's own
+/// numpy arithmetic; returns the caller's mode to give back to
+/// `restore_rounding`, or None when it was round-to-nearest already.
+#[pyfunction]
+fn enter_nearest_rounding() -> Option<i32> {
+    let guard = NearestRounding::new();
+    let saved = guard.caller_mode();
+    // The caller restores the mode with `restore_rounding`, after its work.
+    std::mem::forget(guard);
+    saved
+}
+
+/// Restores a rounding mode that `enter_nearest_rounding` returned.
+#[pyfunction]
+fn restore_rounding(mode: i32) {
+    crate::fpenv::restore(mode);
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInterval>()?;
@@ -858,6 +1030,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(enter_nearest_rounding, m)?)?;
+    m.add_function(wrap_pyfunction!(restore_rounding, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
     Ok(())

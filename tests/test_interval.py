@@ -85,8 +85,9 @@ def test_integers_beyond_2_53_are_enclosed() -> None:
         ((1.0, float("nan")), ValueError, "NaN"),
         ((2.0, 1.0), ValueError, "invalid bounds"),
         ((math.inf, math.inf), ValueError, "invalid bounds"),
-        (("1",), TypeError, "lo must be a real number"),
-        ((1.0, "2"), TypeError, "hi must be a real number"),
+        (("one",), ValueError, "lo = 'one' is not a decimal number"),
+        ((1.0, b"2"), TypeError, "hi must be a real number"),
+        (([1.0],), TypeError, "lo must be a real number"),
     ],
 )
 def test_bad_construction(args: tuple[object, ...], kind: type[Exception], words: str) -> None:

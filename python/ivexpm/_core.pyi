@@ -11,11 +11,13 @@ __all__ = [
     "MAX_ORDER",
     "MAX_SQUARINGS",
     "elementwise",
+    "enter_nearest_rounding",
     "expm",
     "expm_sensitivities",
     "face_bounds",
     "matmul",
     "midrad",
+    "restore_rounding",
     "taylor_response",
 ]
 
@@ -192,3 +194,8 @@ def face_bounds(
     gap: float,
     max_boxes: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def enter_nearest_rounding() -> int | None:
+    """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""
+
+def restore_rounding(mode: int) -> None:
+    """Restores a mode that ``enter_nearest_rounding`` returned."""

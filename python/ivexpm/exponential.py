@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import operator
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal, overload
 
@@ -11,6 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core
+from ivexpm._enclose import outward_arrays
+from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array
 from ivexpm.matrix import IntervalMatrix
 
@@ -145,6 +148,18 @@ def expm(
             n = lo.shape[0]
             rlo, rhi, _ = _core.expm(lo.ravel(), A._hi.ravel(), 1, n, t, method, [n, n])
             return IntervalMatrix._frozen(rlo, rhi)
+    return _expm(A, t, method, order, squarings, return_info)
+
+
+@nearest_rounding
+def _expm(
+    A: IntervalMatrix | ArrayLike,
+    t: float | ArrayLike,
+    method: Method,
+    order: int | None,
+    squarings: int | None,
+    return_info: bool,
+) -> IntervalMatrix | tuple[IntervalMatrix, ExpmInfo]:
     if not isinstance(method, str):
         raise TypeError(f"method must be a string, got {type(method).__name__}")
     if method not in METHODS and method != TIGHT:
@@ -155,7 +170,7 @@ def expm(
     if k_sq is not None and k_sq > _core.MAX_SQUARINGS:
         raise ValueError(f"squarings must be at most {_core.MAX_SQUARINGS}, got {k_sq}")
 
-    M = A if isinstance(A, IntervalMatrix) else IntervalMatrix(as_float_array(A, "A"))
+    M = A if isinstance(A, IntervalMatrix) else IntervalMatrix(*outward_arrays(A, "A"))
     if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
         raise ValueError(f"A must be a square matrix of shape (..., n, n), got shape {M.shape}")
     n = M.shape[-1]
@@ -214,15 +229,48 @@ def expm(
 def _expm_tight(
     M: IntervalMatrix, times: NDArray[np.float64], lead: tuple[int, ...]
 ) -> IntervalMatrix:
+    """The tight enclosure, each time on its own, intersected with scaling and squaring.
+
+    The tight method refines its pieces where the bounds of the times it is
+    given need it, so a batch of times would make each result depend on the
+    others; here every distinct time is its own call, and a negative time is
+    exp((-M) |t|). Above :data:`ivexpm.tight.TIGHT_MAX_WORK` the matrix gets
+    scaling and squaring alone, with a warning.
+    """
     from ivexpm import tight
 
     n = M.shape[-1]
+    shape = (*lead, n, n)
     flat_lo = M.lo.reshape(-1, n, n)
     flat_hi = M.hi.reshape(-1, n, n)
-    lo = np.empty((times.size, flat_lo.shape[0], n, n))
-    hi = np.empty_like(lo)
+    if times.size == 0 or flat_lo.shape[0] == 0:
+        empty = np.empty(shape)
+        return IntervalMatrix._trusted(empty, empty.copy())
+    crude = _expm(
+        IntervalMatrix._trusted(flat_lo, flat_hi), times, "scaling_squaring", None, None, False
+    )
+    assert isinstance(crude, IntervalMatrix)
+    lo = np.array(crude.lo).reshape(times.size, -1, n, n)
+    hi = np.array(crude.hi).reshape(times.size, -1, n, n)
+    distinct, where = np.unique(times, return_inverse=True)
+    where = where.reshape(-1)
     for b in range(flat_lo.shape[0]):
-        ylo, yhi = tight.expm_tight(IntervalMatrix._trusted(flat_lo[b], flat_hi[b]), times)
-        lo[:, b], hi[:, b] = ylo, yhi
-    shape = (*lead, n, n)
+        Mb = IntervalMatrix._trusted(flat_lo[b], flat_hi[b])
+        d = int(np.count_nonzero(flat_lo[b] < flat_hi[b]))
+        if not tight.tight_applies(n, d):
+            warnings.warn(
+                f'method="tight" takes at most d n^3 = {tight.TIGHT_MAX_WORK} (d uncertain '
+                f"entries of an n x n matrix); A has d = {d}, n = {n}, so this result is "
+                "scaling and squaring's",
+                stacklevel=5,
+            )
+            continue
+        for u, t in enumerate(distinct):
+            if t == 0.0:
+                continue  # scaling and squaring gives the identity exactly
+            base = Mb if t > 0 else -Mb
+            ylo, yhi = tight.expm_tight(base, np.array([abs(t)]))
+            rows = np.flatnonzero(where == u)
+            lo[rows, b] = np.maximum(lo[rows, b], ylo[0])
+            hi[rows, b] = np.minimum(hi[rows, b], yhi[0])
     return IntervalMatrix._trusted(lo.reshape(shape), hi.reshape(shape))

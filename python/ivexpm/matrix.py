@@ -9,6 +9,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core
 from ivexpm._core import Interval
+from ivexpm._enclose import outward_arrays
+from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array, check_bounds, check_no_nan, entry
 
 Operand = Union["IntervalMatrix", Interval, ArrayLike]
@@ -48,8 +50,10 @@ class IntervalMatrix:
     __array_ufunc__ = None  # let ndarray + IntervalMatrix reach our __radd__
 
     def __init__(self, lo: ArrayLike, hi: ArrayLike | None = None) -> None:
-        lo_a = as_float_array(lo, "lo")
-        hi_a = lo_a if hi is None else as_float_array(hi, "hi")
+        # Inputs a float cannot hold (ints above 2^53, Fractions, longdouble)
+        # are rounded outward, so that the matrix holds the numbers given.
+        lo_a, lo_up = outward_arrays(lo, "lo")
+        hi_a = lo_up if hi is None else outward_arrays(hi, "hi")[1]
         if lo_a.ndim == 0:
             raise ValueError(
                 "IntervalMatrix needs at least one dimension; use Interval for scalars"
@@ -81,15 +85,17 @@ class IntervalMatrix:
         return obj
 
     @classmethod
+    @nearest_rounding
     def from_midrad(cls, mid: ArrayLike, rad: ArrayLike) -> IntervalMatrix:
         """The enclosure ``[mid - rad, mid + rad]``, rounded outward.
 
         >>> IntervalMatrix.from_midrad([[1.0]], [[0.5]])[0, 0]
         Interval(0.5, 1.5)
         """
-        m = as_float_array(mid, "mid")
-        r = as_float_array(rad, "rad")
-        m, r = np.broadcast_arrays(m, r)
+        m_lo, m_hi = outward_arrays(mid, "mid")
+        r = outward_arrays(rad, "rad")[1]
+        m_lo, m_hi, r = np.broadcast_arrays(m_lo, m_hi, r)
+        m = m_lo
         check_no_nan(m, "mid")
         check_no_nan(r, "rad")
         bad = np.argwhere(r < 0)
@@ -97,7 +103,7 @@ class IntervalMatrix:
             raise ValueError(f"rad{entry(tuple(bad[0]))} is negative")
         if np.any(np.isinf(m)):
             raise ValueError("mid must be finite")
-        return IntervalMatrix(m) + IntervalMatrix(-r, r)
+        return IntervalMatrix(m_lo, m_hi) + IntervalMatrix(-r, r)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -131,6 +137,7 @@ class IntervalMatrix:
         return rad.reshape(self.shape)
 
     @property
+    @nearest_rounding
     def wid(self) -> NDArray[np.float64]:
         """Widths ``hi - lo``, rounded up (exact when the difference is a float)."""
         a, b = self._hi, -self._lo
@@ -257,11 +264,11 @@ def _coerce(x: Operand) -> IntervalMatrix:
         return x
     if isinstance(x, Interval):
         return IntervalMatrix._trusted(np.array(x.lo), np.array(x.hi))
-    arr = as_float_array(x, "operand")
-    check_no_nan(arr, "operand")
-    if np.any(np.isinf(arr)):
+    down, up = outward_arrays(x, "operand")
+    check_no_nan(down, "operand")
+    if np.any(np.isinf(down) & (down == up)):
         raise ValueError("point operands must be finite")
-    return IntervalMatrix._trusted(arr, arr.copy())
+    return IntervalMatrix._trusted(down, up.copy())
 
 
 def _matmul(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:

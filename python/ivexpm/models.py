@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from ivexpm import _exact
 from ivexpm._core import Interval
+from ivexpm._fpenv import nearest_rounding
 from ivexpm._monotone import Dual, Dual2, enclose
 from ivexpm.matrix import IntervalMatrix
 
@@ -248,6 +249,7 @@ class MacPherson:
             yield dict(zip(box, corner))
 
     # -- linearization ------------------------------------------------------
+    @nearest_rounding
     def state_space(self) -> StateSpace:
         """Encloses the linearization at equilibrium over the parameter box.
 
@@ -283,6 +285,7 @@ class MacPherson:
 
         return StateSpace(IntervalMatrix(lo, hi), column("b1"), column("b2"), column("b3"))
 
+    @nearest_rounding
     def derivatives(
         self, names: Sequence[str] | None = None
     ) -> dict[str, tuple[IntervalMatrix, IntervalMatrix]]:
@@ -307,6 +310,7 @@ class MacPherson:
 
         return {n: _pick(cells, grad(k)) for k, n in enumerate(names)}
 
+    @nearest_rounding
     def second_derivatives(
         self, names: Sequence[str] | None = None
     ) -> tuple[

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm._fpenv import nearest_rounding
 from ivexpm.inputs import Input, augment
 from ivexpm.models import MacPherson
 from ivexpm.simulation import System, check_times, system_matrices
@@ -36,6 +37,7 @@ class Samples:
         return self.trajectories.min(axis=0), self.trajectories.max(axis=0)
 
 
+@nearest_rounding
 def sample(
     system: System,
     times: ArrayLike | None = None,

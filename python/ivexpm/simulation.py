@@ -8,6 +8,7 @@ the envelope holds for every A in the interval matrix, at every time.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from typing import Any, Union, cast
 
@@ -15,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import tight
+from ivexpm._fpenv import nearest_rounding
 from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array
 from ivexpm.envelope import Envelope
@@ -109,6 +111,7 @@ def _input_matrix(B_in: Any, n: int) -> IntervalMatrix:
     return B
 
 
+@nearest_rounding
 def simulate(
     system: System,
     times: ArrayLike | None = None,
@@ -222,6 +225,14 @@ def simulate(
     lo = np.empty((t.size, N))  # every augmented state: a tube needs the inputs' too
     hi = np.empty((t.size, N))
     family = parametric_family(system, road) if method == "tight" else None
+    if family is not None and not tight.tight_applies(N, int(np.size(family.radius))):
+        warnings.warn(
+            f'method="tight" takes at most d n^3 = {tight.TIGHT_MAX_WORK} (d uncertain '
+            f"parameters of an n x n system); this system has d = {np.size(family.radius)}, "
+            f'n = {N}, so the envelope is method="scaling_squaring"\'s',
+            stacklevel=3,
+        )
+        family, method = None, "scaling_squaring"
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:
             ylo, yhi = tight.enclose(

@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core, taylor_model
 from ivexpm._core import Interval
+from ivexpm._fpenv import nearest_rounding
 from ivexpm._monotone import Dual, Dual2
 from ivexpm._residual import real_residual
 from ivexpm.exponential import expm
@@ -254,6 +255,21 @@ def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> Interval
 SPLIT_FRACTION = 1e-3
 
 
+# The tight method's largest problem, in multiply-adds of one squaring of its
+# sensitivity pass: d uncertain parameters times N^3 for an N x N matrix.
+# Beyond it the pass costs seconds to minutes and memory grows with d N^2
+# (a 24 x 24 matrix with all 576 entries uncertain took 3 s, a 64 x 64 one
+# did not finish), and its bounds are wider than plain scaling and squaring
+# anyway (7x on that 24 x 24 matrix), so callers use scaling and squaring.
+TIGHT_MAX_WORK = 2**21
+
+
+def tight_applies(n: int, d: int) -> bool:
+    """Whether the tight method takes an n x n problem with d uncertain parameters
+    (see :data:`TIGHT_MAX_WORK`); beyond it, callers fall back to scaling and squaring."""
+    return d * n**3 <= TIGHT_MAX_WORK
+
+
 # Second order by default up to this many parameters: its pass shares exp(B t)
 # and the gradients, so it costs about 3x the first order for d = 5.
 SECOND_ORDER_MAX = 6
@@ -286,6 +302,7 @@ def default_splits(d: int, second_order: bool = True) -> int:
     return 6 if d <= 2 else 0
 
 
+@nearest_rounding
 def enclose(
     family: ParametricMatrix,
     times: FloatArray,
@@ -558,11 +575,14 @@ def _taylor_pieces(
     for j in order[:EXACT_PIECE_LEVELS]:
         if any(f.split is None for f, _ in boxes):
             break
-        boxes = [
+        halved = [
             (half, (*sides, (j, side)))
             for f, sides in boxes
             for side, half in zip((-1, 1), f.split(j))  # type: ignore[misc]
         ]
+        if not all(_same_parameters(half, family) for half, _ in halved):
+            break
+        boxes = halved
         exact += 1
     per_box = _parallel_map(
         lambda box: _shifted_pieces(box[0], order[exact:], box[1], times, R), boxes
@@ -818,10 +838,14 @@ def _taylor_bounds(
         if not order:  # no second-order terms: halving would not shrink R
             return settled(lows, highs, width)
         j = order[0]
+        if not _halvable(p, j):
+            return settled(lows, highs, width)
         if p.base.split is not None and not p.m.any():
             # A piece that is a whole family is split exactly (its halves' data
             # are their own: 1.79 against 5.4 on the 10x box's harmonic case).
             parts = [(half, (*p.sides, (j, side))) for side, half in zip((-1, 1), p.base.split(j))]
+            if not all(_same_parameters(half, p.base) for half, _ in parts):
+                return settled(lows, highs, width)
             halves = [
                 h
                 for more in _parallel_map(
@@ -838,6 +862,27 @@ def _taylor_bounds(
         slack = 2.0 * p.resp.R
         near = (lows[worst] <= tm_lo + slack, highs[worst] >= tm_hi - slack)
         pieces[worst : worst + 1] = [bounded(h, p, near) for h in halves]
+
+
+# A piece is not halved along p_j once its radius there is below this share
+# of the parameter's value (or of the piece's centre offset): the halves'
+# models would differ from the piece's by rounding only.
+MIN_PIECE_SHARE = 2.0**-40
+
+
+def _halvable(p: _Piece, j: int) -> bool:
+    """Whether halving piece ``p`` along p_j leaves halves of a width above rounding."""
+    centre = abs(float(p.m[j]))
+    if p.base.ends is not None:
+        centre = max(centre, abs(float(p.base.ends[1][j])))
+    return bool(0.5 * p.r[j] > MIN_PIECE_SHARE * centre and 0.5 * p.r[j] > 0.0)
+
+
+def _same_parameters(half: ParametricMatrix, family: ParametricMatrix) -> bool:
+    """Whether a half of ``family`` keeps all of its parameters. A half can lose one
+    whose interval was a few floats wide (its half is a single float), and then
+    no longer fits the pieces' data, indexed by the family's parameters."""
+    return int(np.size(half.radius)) == int(np.size(family.radius))
 
 
 def _second_order(
@@ -1067,12 +1112,14 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
     )
 
 
+@nearest_rounding
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
     n = M.shape[-1]
     return enclose(entry_family(M), times, np.eye(n))
 
 
+@nearest_rounding
 def function_family(
     f: Callable[[Sequence[Any]], Any], lo: ArrayLike, hi: ArrayLike
 ) -> ParametricMatrix:
@@ -1183,6 +1230,7 @@ def _cells(f: Callable[[Sequence[Any]], Any], args: Sequence[Any], what: str) ->
     return rows
 
 
+@nearest_rounding
 def affine_family(
     A0: ArrayLike, terms: Sequence[ArrayLike], lo: ArrayLike, hi: ArrayLike
 ) -> ParametricMatrix:

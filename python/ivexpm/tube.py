@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ivexpm._fpenv import nearest_rounding
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.tight import _down, _up, modal_basis
@@ -33,6 +34,7 @@ def _magnitude(M: IntervalMatrix) -> IntervalMatrix:
     return IntervalMatrix(np.maximum(np.abs(M.lo), np.abs(M.hi)))
 
 
+@nearest_rounding
 def segments(
     A: IntervalMatrix, times: FloatArray, lo: FloatArray, hi: FloatArray
 ) -> tuple[FloatArray, FloatArray]:

@@ -22,8 +22,19 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
     e
 }
 
+/// The largest exponent a balancing step or a diagonal entry of `D` may
+/// take: beyond it every rescaled entry would be zero or infinite anyway.
+const MAX_EXPONENT: i32 = 1100;
+
 /// The balancing exponents, into `e` (one per row, zero on entry), from the
 /// magnitude `mag(i, j)` of each entry. They stay zero if a magnitude is infinite.
+///
+/// Where one side of a row is empty (a zero off-diagonal column with a
+/// nonzero row, as in an upper-triangular matrix, or the reverse), there is
+/// nothing to balance it against, and shrinking the nonzero side always
+/// lowers the norm. It is shrunk until it is no larger than the largest
+/// diagonal magnitude, which similarity leaves unchanged and which sets the
+/// scale of the eigenvalues: [[-1, 1e12], [0, -2]] becomes [[-1, 0.9], [0, -2]].
 #[inline(always)]
 pub(crate) fn balance_into(mag: impl Fn(usize, usize) -> f64, e: &mut [i32]) {
     let n = e.len();
@@ -34,6 +45,7 @@ pub(crate) fn balance_into(mag: impl Fn(usize, usize) -> f64, e: &mut [i32]) {
             }
         }
     }
+    let diagonal = (0..n).map(|i| mag(i, i)).fold(0.0, crate::policy::max);
     for _sweep in 0..32 {
         let mut changed = false;
         for i in 0..n {
@@ -46,19 +58,40 @@ pub(crate) fn balance_into(mag: impl Fn(usize, usize) -> f64, e: &mut [i32]) {
                     r += mag(i, j) * exp2i(s);
                 }
             }
-            if r == 0.0 || c == 0.0 {
-                continue;
-            }
             // Scaling d_i by 2^k multiplies the column by 2^k and divides the row.
-            // k = round(log2(r / c) / 2) is 0 exactly when 1/2 < r / c < 2, the
-            // common case, which needs no logarithm.
-            let ratio = r / c;
-            if ratio > 0.5 && ratio < 2.0 {
+            let k = if r == 0.0 && c == 0.0 {
                 continue;
-            }
-            let k = (ratio.log2() / 2.0).round() as i32;
-            if k != 0 && (r * exp2i(-k) + c * exp2i(k)) < 0.95 * (r + c) {
-                e[i] += k;
+            } else if r == 0.0 || c == 0.0 {
+                // Shrink the nonzero side to the diagonal's scale, if it is larger.
+                let side = r.max(c);
+                if diagonal == 0.0 || side <= diagonal {
+                    continue;
+                }
+                let k = (side / diagonal).log2().ceil().min(MAX_EXPONENT as f64) as i32;
+                if r > 0.0 {
+                    k
+                } else {
+                    -k
+                }
+            } else {
+                // k = round(log2(r / c) / 2) is 0 exactly when 1/2 < r / c < 2,
+                // the common case, which needs no logarithm.
+                let ratio = r / c;
+                if ratio > 0.5 && ratio < 2.0 {
+                    continue;
+                }
+                let k = (ratio.log2() / 2.0)
+                    .round()
+                    .clamp(-MAX_EXPONENT as f64, MAX_EXPONENT as f64)
+                    as i32;
+                if k == 0 || (r * exp2i(-k) + c * exp2i(k)) >= 0.95 * (r + c) {
+                    continue;
+                }
+                k
+            };
+            let next = e[i] + k;
+            if k != 0 && next.abs() <= MAX_EXPONENT {
+                e[i] = next;
                 changed = true;
             }
         }

@@ -89,7 +89,8 @@ pub struct Expm {
     pub bounded: bool,
 }
 
-/// The largest order the automatic choice will use, and the largest number of squarings.
+/// The largest series order, chosen or asked for (`order=` beyond it is an error),
+/// and the largest number of squarings.
 pub const MAX_ORDER: usize = 4096;
 /// See [`MAX_ORDER`]. Beyond 1074 squarings, `A t / 2^s` underflows to zero.
 pub const MAX_SQUARINGS: u32 = 1100;
@@ -647,6 +648,14 @@ fn choose(
             return Err(Error::InvalidParameter {
                 name: "squarings",
                 message: format!("squarings = {s} exceeds the maximum {MAX_SQUARINGS}"),
+            });
+        }
+    }
+    if let Some(k) = opts.order {
+        if k > MAX_ORDER {
+            return Err(Error::InvalidParameter {
+                name: "order",
+                message: format!("order = {k} exceeds the maximum {MAX_ORDER}"),
             });
         }
     }

@@ -1,0 +1,194 @@
+"""Outward float enclosures of the exact numbers a user passes in.
+
+A float64 holds every float64, float32 and integer up to 2^53 exactly; other
+inputs need rounding, and rounding to nearest can leave the number the user
+meant outside the interval: ``float(2**53 + 1)`` is ``2**53``. Here each such
+number becomes the two floats around it, as IEEE 1788 libraries do with
+decimal strings: Python ints, ``Fraction`` (any ``numbers.Rational``),
+``Decimal``, numpy integers and floats (``longdouble`` among them), decimal
+strings (``"0.1"``, ``"1/3"``, ``"-2.5e-3"``, ``"inf"``) and IEEE 1788
+interval literals (``"[0.1, 0.2]"``). A magnitude beyond the largest float
+gives ``[MAX, inf]`` or ``[-inf, -MAX]``, never an error.
+
+>>> real_bounds(2**53 + 1, "x")
+(9007199254740992.0, 9007199254740994.0)
+>>> lo, hi = real_bounds("0.1", "x")
+>>> lo < 0.1 == hi
+True
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from decimal import Decimal
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ivexpm._validate import as_float_array
+
+_MAX = float(np.finfo(np.float64).max)
+# Integers of at most this magnitude are floats exactly.
+_EXACT_INT = 2**53
+
+
+def round_down(q: Fraction) -> float:
+    """The largest float <= q (-inf below -MAX)."""
+    try:
+        f = float(q)  # correctly rounded to nearest
+    except OverflowError:
+        return _MAX if q > 0 else -math.inf
+    if math.isinf(f):
+        return _MAX if f > 0 else -math.inf
+    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
+
+
+def round_up(q: Fraction) -> float:
+    """The smallest float >= q (+inf above MAX)."""
+    return -round_down(-q)
+
+
+def _bounds_of_rational(q: Fraction) -> tuple[float, float]:
+    return round_down(q), round_up(q)
+
+
+def _parse(text: str, what: str) -> tuple[float, float]:
+    s = text.strip()
+    if s.startswith("[") and s.endswith("]"):
+        parts = [p.strip() for p in s[1:-1].split(",")]
+        if len(parts) == 1 and parts[0]:
+            return _parse(parts[0], what)
+        if len(parts) != 2 or not all(parts):
+            raise ValueError(f"{what} = {text!r} is not an interval literal such as '[0.1, 0.2]'")
+        lo, _ = _parse(parts[0], what)
+        _, hi = _parse(parts[1], what)
+        if lo > hi:
+            raise ValueError(f"{what} = {text!r} has its lower bound above its upper bound")
+        return lo, hi
+    low = s.lower()
+    if low in ("inf", "+inf", "infinity", "+infinity"):
+        return math.inf, math.inf
+    if low in ("-inf", "-infinity"):
+        return -math.inf, -math.inf
+    try:
+        q = Fraction(s)
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(
+            f"{what} = {text!r} is not a decimal number, a fraction such as '1/3', "
+            "or an interval literal such as '[0.1, 0.2]'"
+        ) from None
+    return _bounds_of_rational(q)
+
+
+def real_bounds(x: Any, what: str) -> tuple[float, float] | None:
+    """Floats (lo, hi) with lo <= x <= hi exactly, or None if ``x`` is no real number.
+
+    NaN gives (nan, nan), for the caller to reject with its own message.
+    """
+    if isinstance(x, float):  # numpy's float64 too
+        return x, x
+    if isinstance(x, (int, np.integer)):  # bool too
+        v = int(x)
+        if -_EXACT_INT <= v <= _EXACT_INT:
+            return float(v), float(v)
+        return _bounds_of_rational(Fraction(v))
+    if isinstance(x, numbers.Rational):
+        return _bounds_of_rational(Fraction(int(x.numerator), int(x.denominator)))
+    if isinstance(x, Decimal):
+        if x.is_nan():
+            return math.nan, math.nan
+        if x.is_infinite():
+            inf = math.copysign(math.inf, float(x))
+            return inf, inf
+        return _bounds_of_rational(Fraction(x))
+    if isinstance(x, np.floating):  # float16, float32, longdouble
+        if not np.isfinite(x):
+            f = float(x)
+            return f, f
+        num, den = x.as_integer_ratio()
+        return _bounds_of_rational(Fraction(num, den))
+    if isinstance(x, str):
+        return _parse(x, what)
+    if isinstance(x, np.ndarray) and x.ndim == 0:
+        return real_bounds(x[()], what)
+    if isinstance(x, (complex, np.complexfloating, bytes)):
+        return None
+    if hasattr(x, "as_integer_ratio"):
+        num, den = x.as_integer_ratio()
+        return _bounds_of_rational(Fraction(num, den))
+    if isinstance(x, numbers.Real) or hasattr(x, "__float__"):
+        # Another real type (mpmath's mpf, say): float() is assumed faithful
+        # (within an ulp) and comparisons with floats exact, as they are for
+        # the numeric types of the scientific stack.
+        try:
+            f = float(x)
+        except OverflowError:
+            return (_MAX, math.inf) if x > 0 else (-math.inf, -_MAX)
+        except (TypeError, ValueError):
+            return None
+        if math.isnan(f) or x == f:
+            return f, f
+        if math.isinf(f):
+            return (_MAX, math.inf) if f > 0 else (-math.inf, -_MAX)
+        return (f, math.nextafter(f, math.inf)) if x > f else (math.nextafter(f, -math.inf), f)
+    return None
+
+
+def array_bounds(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """float64 arrays (lo, hi) enclosing every entry of ``x`` exactly, or None
+    when ``x``'s entries are all floats already (``np.asarray(x, float)`` is exact).
+
+    Raises TypeError for complex, string-free non-numeric or ragged input.
+    """
+    arr = x if isinstance(x, np.ndarray) else None
+    if arr is None:
+        try:
+            arr = np.asarray(x)
+        except Exception as exc:  # ragged nested lists
+            raise ValueError(f"{name} could not be read as an array: {exc}") from exc
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise TypeError(f"{name} must be real, got complex values")
+    if kind in "bf" and arr.dtype.itemsize <= 8:
+        return None  # bool, float16/32/64: exact in float64
+    if kind in "iu":
+        if arr.size == 0 or (np.max(arr) <= _EXACT_INT and np.min(arr) >= -_EXACT_INT):
+            return None
+        return _elementwise(arr.astype(object), name)
+    if kind == "f":  # longdouble (and float128 where it exists)
+        f = arr.astype(np.float64)
+        with np.errstate(invalid="ignore"):
+            back = f.astype(arr.dtype)
+            lo = np.where(back > arr, np.nextafter(f, -np.inf), f)
+            hi = np.where(back < arr, np.nextafter(f, np.inf), f)
+        return lo, hi
+    if kind == "O":
+        return _elementwise(arr, name)
+    raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+
+
+def outward_arrays(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """float64 arrays (down, up) with down <= x <= up entrywise, exactly: the
+    same array twice where every entry is a float already."""
+    found = array_bounds(x, name)
+    if found is not None:
+        return found
+    f = as_float_array(x, name)
+    return f, f
+
+
+def _elementwise(arr: NDArray[Any], name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    lo = np.empty(arr.shape)
+    hi = np.empty(arr.shape)
+    for index, v in np.ndenumerate(arr):
+        where = name + ("[" + ", ".join(map(str, index)) + "]" if index else "")
+        found = None if isinstance(v, (bytes, str)) else real_bounds(v, where)
+        if found is None:
+            if isinstance(v, (complex, np.complexfloating)):
+                raise TypeError(f"{where} must be real, got complex values")
+            raise TypeError(f"{where} must be a real number, got {type(v).__name__}")
+        lo[index], hi[index] = found
+    return lo, hi
