@@ -9,6 +9,7 @@ import pytest
 import ivexpm
 import ivexpm._exact
 import ivexpm._monotone
+import ivexpm._validate
 import ivexpm.envelope
 import ivexpm.exponential
 import ivexpm.inputs
@@ -25,6 +26,7 @@ MODULES = [
     ivexpm.exponential,
     ivexpm._exact,
     ivexpm._monotone,
+    ivexpm._validate,
     ivexpm.envelope,
     ivexpm.inputs,
     ivexpm.models,

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
-from typing import Any, Literal, overload
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _core
-from ivexpm._validate import as_float_array
+from ivexpm._validate import as_float_array, count, real
 from ivexpm.matrix import IntervalMatrix
 
 Method = Literal["taylor", "horner", "scaling_squaring", "tight"]
@@ -32,22 +31,6 @@ class ExpmInfo:
     """Number of squarings s used (0 for ``taylor`` and ``horner``)."""
     bounded: NDArray[np.bool_]
     """False where no finite bound could be established (entries are then ±inf)."""
-
-
-def _check_count(value: Any, name: str) -> int | None:
-    if value is None:
-        return None
-    if isinstance(value, bool):
-        raise TypeError(f"{name} must be a non-negative integer or None, got bool")
-    try:
-        v = operator.index(value)
-    except TypeError:
-        raise TypeError(
-            f"{name} must be a non-negative integer or None, got {type(value).__name__}"
-        ) from None
-    if v < 0:
-        raise ValueError(f"{name} must be non-negative, got {v}")
-    return v
 
 
 @overload
@@ -106,7 +89,10 @@ def expm(
         Override the series order K and the number of squarings s, which are
         otherwise chosen from ``||A t||``. An override that leaves no rigorous
         remainder (``||A t / 2^s|| >= K + 2``) raises ``ValueError`` naming a
-        value that works.
+        value that works. ``order`` is at most ``ivexpm._core.MAX_ORDER``
+        (4096) and ``squarings`` at most ``ivexpm._core.MAX_SQUARINGS`` (1100;
+        beyond 1074 every ``A t / 2^s`` underflows to zero); larger values
+        raise ``ValueError``.
     return_info : bool
         Also return an :class:`ExpmInfo` with the parameters used.
 
@@ -150,10 +136,8 @@ def expm(
     if method not in METHODS and method != TIGHT:
         known = ", ".join((*METHODS, TIGHT))
         raise ValueError(f"unknown method {method!r}; expected one of {known}")
-    k_order = _check_count(order, "order")
-    k_sq = _check_count(squarings, "squarings")
-    if k_sq is not None and k_sq > _core.MAX_SQUARINGS:
-        raise ValueError(f"squarings must be at most {_core.MAX_SQUARINGS}, got {k_sq}")
+    k_order = None if order is None else count(order, "order", _core.MAX_ORDER)
+    k_sq = None if squarings is None else count(squarings, "squarings", _core.MAX_SQUARINGS)
 
     M = A if isinstance(A, IntervalMatrix) else IntervalMatrix(as_float_array(A, "A"))
     if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
@@ -164,10 +148,11 @@ def expm(
 
     if isinstance(t, (int, float)) and not isinstance(t, bool):
         # The common scalar case, without numpy's general machinery.
-        if not math.isfinite(t):
-            raise ValueError(f"t = {t} is not finite")
+        t_float = real(t, "t")  # ValueError, not OverflowError, for a huge int
+        if not math.isfinite(t_float):
+            raise ValueError(f"t = {t_float} is not finite")
         scalar_t = True
-        times = np.array([float(t)])
+        times = np.array([t_float])
     else:
         times = as_float_array(t, "t")
         scalar_t = times.ndim == 0
@@ -180,7 +165,7 @@ def expm(
             raise ValueError(f"{where} = {times[bad[0]]} is not finite")
 
     batch = M.shape[:-2]
-    count = math.prod(batch)
+    batch_size = math.prod(batch)
     lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
     if method == TIGHT:
         if k_order is not None or k_sq is not None:
@@ -191,7 +176,7 @@ def expm(
     lo, hi, packed = _core.expm(
         np.ascontiguousarray(M.lo).ravel(),
         np.ascontiguousarray(M.hi).ravel(),
-        count,
+        batch_size,
         n,
         times,
         method,

@@ -25,6 +25,8 @@ from typing import Protocol, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from ivexpm._validate import real
+
 # The paper's transient (§6.1.1): the body displaced by 10 cm, at rest.
 SNAP: tuple[float, float, float, float] = (0.1, 0.0, 0.0, 0.0)
 
@@ -38,9 +40,7 @@ class Input(Protocol):
 
 
 def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    v = float(value)
+    v = real(value, name)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v}")
     return v

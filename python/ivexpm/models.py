@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from ivexpm import _exact
 from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2, enclose
+from ivexpm._validate import real
 from ivexpm.matrix import IntervalMatrix
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
@@ -488,6 +489,4 @@ def _geometric(name: str, value: object) -> float:
 
 
 def _real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    return float(value)
+    return real(value, name)
