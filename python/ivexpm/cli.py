@@ -11,7 +11,14 @@ from typing import TextIO
 import numpy as np
 
 from ivexpm import Interval, IntervalMatrix, expm
+from ivexpm._validate import count
 from ivexpm.exponential import METHODS
+from ivexpm.reproduce import SAMPLES_LIMIT
+
+# The largest --points accepted. Every case and scheme is simulated on the grid,
+# so the run grows with it: 19 s at the default 1001 points, 71 s (0.8 GB) at
+# 5001. --samples has the limit of reproduce.run, SAMPLES_LIMIT.
+POINTS_LIMIT = 5_001
 
 
 def paper_example_hull() -> list[list[tuple[float, float]]]:
@@ -78,9 +85,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     rep.add_argument("--out", default="figures", help="output directory (default: figures)")
     rep.add_argument(
-        "--samples", type=int, default=200, help="random Monte Carlo points besides the vertices"
+        "--samples",
+        type=int,
+        default=200,
+        help=f"random Monte Carlo points besides the vertices (at most {SAMPLES_LIMIT})",
     )
-    rep.add_argument("--points", type=int, default=1001, help="time points in [0, 10] s")
+    rep.add_argument(
+        "--points",
+        type=int,
+        default=1001,
+        help=f"time points in [0, 10] s (2 to {POINTS_LIMIT})",
+    )
     rep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     if args.command == "paper-example":
@@ -88,12 +103,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif args.command == "reproduce":
         from ivexpm import reproduce
 
-        if args.samples < 0:
-            parser.error("--samples must be non-negative")
-        if args.points < 2:
-            parser.error("--points must be at least 2")
-        times = np.linspace(0.0, 10.0, args.points)
-        results = reproduce.run(times, n_random=args.samples, progress=not args.no_progress)
+        try:
+            samples = count(args.samples, "--samples", SAMPLES_LIMIT)
+            points = count(args.points, "--points", POINTS_LIMIT, minimum=2)
+        except ValueError as exc:
+            parser.error(str(exc))
+        times = np.linspace(0.0, 10.0, points)
+        results = reproduce.run(times, n_random=samples, progress=not args.no_progress)
         reproduce.write(results, args.out, stream=sys.stdout)
     return 0
 

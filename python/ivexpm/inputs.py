@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, Union
+from typing import Protocol, Union, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,6 +76,31 @@ class Sine:
 
 
 Road = Union[Step, Sine, None]
+
+
+def check_road(road: object) -> Input | None:
+    """``road`` if it is None or an :class:`Input`, else ``TypeError``.
+
+    Anything with a callable ``dynamics`` method is an input, as the protocol
+    says; checking it up front turns a misspelt road (a string, a number)
+    into a clear error instead of an AttributeError deep in a simulation.
+
+    >>> check_road(Step(0.1))
+    Step(height=0.1)
+    >>> check_road("sine")
+    Traceback (most recent call last):
+    ...
+    TypeError: road must be None, an ivexpm.inputs.Step or Sine, or ... got str
+    """
+    if road is None:
+        return None
+    # A class (Sine rather than Sine(0.02, 10.0)) has the method too, unbound.
+    if not isinstance(road, type) and callable(getattr(road, "dynamics", None)):
+        return cast(Input, road)
+    raise TypeError(
+        "road must be None, an ivexpm.inputs.Step or Sine, or an object with a dynamics()"
+        f" method (the Input protocol), got {type(road).__name__}"
+    )
 
 
 def augment(

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ivexpm._progress import progress as progress_bar
+from ivexpm._validate import count
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, TIGHT
 from ivexpm.inputs import SNAP, Input, Sine
@@ -103,13 +104,24 @@ class Results:
     settling: dict[str, float]
 
 
+# The largest ``n_random`` that :func:`run` accepts: every uncertain case keeps
+# its samples, so the run holds four times as many as one call of ``sample``.
+# 200 (the default) / 10 000 take 19 / 67 s and 0.3 / 2.0 GB on the default grid.
+SAMPLES_LIMIT = 10_000
+
+
 def run(
     times: NDArray[np.float64] | None = None,
     *,
     n_random: int = 200,
     progress: bool = False,
 ) -> Results:
-    """Simulates every uncertain case with every scheme, plus the fixed-value cases."""
+    """Simulates every uncertain case with every scheme, plus the fixed-value cases.
+
+    ``n_random`` random points are sampled per uncertain case (besides the
+    vertices), at most :data:`SAMPLES_LIMIT` (10_000); beyond, ``ValueError``.
+    """
+    n_random = count(n_random, "n_random", SAMPLES_LIMIT)
     t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
     fixed = (
         Case("passive_transient_fixed", "passive, snap, fixed", MacPherson.paper, SNAP, None),

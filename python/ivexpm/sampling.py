@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm.inputs import Input, augment
+from ivexpm._validate import as_float_array, count, flag
+from ivexpm.inputs import Input, augment, check_road
 from ivexpm.models import MacPherson
 from ivexpm.simulation import System, check_times, system_matrices
 
@@ -36,6 +37,13 @@ class Samples:
         return self.trajectories.min(axis=0), self.trajectories.max(axis=0)
 
 
+# The largest ``n_random`` accepted. Time and memory grow with the samples S
+# (the trajectories alone take 8 S k n bytes for k times and n states): the
+# paper's box on the default 1001-point grid takes 0.9 / 4.1 / 28 s and
+# 0.1 / 0.4 / 3.2 GB for 1 000 / 10 000 / 100 000 random points.
+N_RANDOM_LIMIT = 100_000
+
+
 def sample(
     system: System,
     times: ArrayLike | None = None,
@@ -50,7 +58,8 @@ def sample(
 
     For an (A, B) pair every entry is sampled independently, and "vertices"
     are ``n_random`` random corners (there are too many to take them all).
-    Needs scipy.
+    ``n_random`` is at most :data:`N_RANDOM_LIMIT` (100_000); beyond,
+    ``ValueError``. Needs scipy.
 
     >>> from ivexpm.models import MacPherson
     >>> from ivexpm.inputs import SNAP
@@ -60,13 +69,14 @@ def sample(
     """
     from scipy.linalg import expm as scipy_expm
 
-    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
-        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    n_random = count(n_random, "n_random", N_RANDOM_LIMIT)
+    vertices = flag(vertices, "vertices")
+    road = check_road(road)
     t = check_times(times)
     rng = np.random.default_rng(seed)
     A_box, B_box, _, _, states = system_matrices(system)
     n = A_box.shape[0]
-    x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=np.float64)
+    x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
     if x.shape != (n,):
         raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
 

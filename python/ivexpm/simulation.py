@@ -16,10 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import tight
 from ivexpm._progress import progress as progress_bar
-from ivexpm._validate import as_float_array
+from ivexpm._validate import as_float_array, flag
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
-from ivexpm.inputs import Input, augment
+from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
 from ivexpm.tube import segments
@@ -138,7 +138,10 @@ def simulate(
         The initial state; zero by default. ``ivexpm.inputs.SNAP`` is the
         paper's 10 cm transient.
     road : Step or Sine, optional
-        The input u(t), handled exactly by state augmentation.
+        The input u(t), handled exactly by state augmentation: a
+        :class:`~ivexpm.inputs.Step`, a :class:`~ivexpm.inputs.Sine`, or any
+        object with the :class:`~ivexpm.inputs.Input` protocol's ``dynamics``
+        method; anything else raises ``TypeError``.
     method : str, optional
         ``"tight"`` (the default): the dependency-aware enclosure of
         :mod:`ivexpm.tight`, which keeps the link between the matrix entries
@@ -148,29 +151,43 @@ def simulate(
         For ``method="tight"``: add the Hessian terms, which tighten the
         envelope where monotonicity cannot be certified, at d(d+1)/2 more
         block kernels per squaring for d uncertain parameters. Default: on
-        for d <= 6 (see the README for the measured trade-off).
+        for d <= 6 (see the README for the measured trade-off). Only
+        ``True``, ``False`` (numpy's too) and ``None`` are accepted.
     splits : int, optional
         For ``method="tight"``: levels of bisection of the parameter box where
         parameters of unknown sign still weigh on a bound. Default:
         :func:`ivexpm.tight.default_splits` (none with second order; in
-        first order 6 for up to 2 parameters, else none).
+        first order 6 for up to 2 parameters, else none). At most
+        :data:`ivexpm.tight.SPLITS_LIMIT` (8): each level can
+        double the work.
     taylor_levels : int, optional
         For ``method="tight"``: the order-2 Taylor models in the parameters
         are computed on 2^taylor_levels pieces of the box, halved along the
         parameters that weigh most in their second-order terms. Each level
         roughly halves their remainder and doubles their cost. Default:
         :data:`ivexpm.tight.TAYLOR_LEVELS` (2); 0 models the whole box at once.
+        At most :data:`ivexpm.tight.TAYLOR_LEVELS_LIMIT` (11).
     taylor_pieces : int, optional
         For ``method="tight"``: then, while a piece limits the envelope at some
         (time, state) point with twice its remainder above 0.4 % of the width
         there, the worst such piece is halved, up to this many pieces in all.
         Default: :data:`ivexpm.tight.TAYLOR_MAX_PIECES`; at most
-        2^taylor_levels turns it off.
+        2^taylor_levels turns it off. At most
+        :data:`ivexpm.tight.TAYLOR_PIECES_LIMIT` (512).
     tube : bool
         Also bound every time between grid points (see :mod:`ivexpm.tube`):
         the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
+
+    Raises
+    ------
+    ValueError
+        For bad times or initial states, an unknown method, or a size above
+        its limit; the message names the argument and the limit.
+    TypeError
+        For arguments of the wrong type: a float or bool as a size, anything
+        but a bool (or None) as a flag, a road that is not an input.
 
     Examples
     --------
@@ -190,18 +207,12 @@ def simulate(
         known = ", ".join(SIMULATION_METHODS)
         raise ValueError(f"unknown method {method!r}; expected one of {known}")
     t = check_times(times)
-    counts = (
-        ("splits", splits),
-        ("taylor_levels", taylor_levels),
-        ("taylor_pieces", taylor_pieces),
-    )
-    for name, value in counts:
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
-            raise TypeError(
-                f"{name} must be a non-negative integer or None, got {type(value).__name__}"
-            )
-        if value is not None and value < 0:
-            raise ValueError(f"{name} must be non-negative, got {value}")
+    splits, taylor_levels, taylor_pieces = tight.check_sizes(splits, taylor_levels, taylor_pieces)
+    if second_order is not None:
+        second_order = flag(second_order, "second_order")
+    tube = flag(tube, "tube")
+    progress = flag(progress, "progress")
+    road = check_road(road)
     A, B, A_nom, B_nom, states = system_matrices(system)
     n = A.shape[0]
     x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")

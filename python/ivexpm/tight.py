@@ -57,6 +57,7 @@ from ivexpm import _core, taylor_model
 from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2
 from ivexpm._residual import real_residual
+from ivexpm._validate import count, flag
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.taylor_model import quadratic_min
@@ -286,6 +287,37 @@ def default_splits(d: int, second_order: bool = True) -> int:
     return 6 if d <= 2 else 0
 
 
+# The largest ``splits`` accepted. Each level can double the work, since both
+# halves of every box that still needs it are enclosed again. On the paper's
+# box (second order) the bisection stops by itself: 14 levels take 0.4 s. On
+# the 10x box in first order it does not: 6 / 8 / 10 levels take 1.0 / 4.3 /
+# 20 s at three times and 15 / 58 / 240 s on the default 1001-point grid.
+SPLITS_LIMIT = 8
+
+
+def check_sizes(
+    splits: object, taylor_levels: object, taylor_pieces: object
+) -> tuple[int | None, int | None, int | None]:
+    """:func:`enclose`'s size arguments checked against their limits
+    (:data:`SPLITS_LIMIT`, :data:`TAYLOR_LEVELS_LIMIT`,
+    :data:`TAYLOR_PIECES_LIMIT`); None, the default, stays None.
+
+    >>> check_sizes(np.int64(1), None, 8)
+    (1, None, 8)
+    >>> check_sizes(None, 30, None)
+    Traceback (most recent call last):
+    ...
+    ValueError: taylor_levels must be at most 11, got 30
+    """
+    limits = (
+        ("splits", splits, SPLITS_LIMIT),
+        ("taylor_levels", taylor_levels, TAYLOR_LEVELS_LIMIT),
+        ("taylor_pieces", taylor_pieces, TAYLOR_PIECES_LIMIT),
+    )
+    a, b, c = (None if v is None else count(v, name, limit) for name, v, limit in limits)
+    return a, b, c
+
+
 def enclose(
     family: ParametricMatrix,
     times: FloatArray,
@@ -312,7 +344,14 @@ def enclose(
     to ``taylor_pieces`` pieces (default :data:`TAYLOR_MAX_PIECES`; see
     :func:`_taylor_bounds`); the halves of a bisection skip them, since the
     models have their own pieces.
+
+    ``splits``, ``taylor_levels`` and ``taylor_pieces`` are at most
+    :data:`SPLITS_LIMIT`, :data:`TAYLOR_LEVELS_LIMIT` and
+    :data:`TAYLOR_PIECES_LIMIT`; larger values raise ``ValueError``.
     """
+    splits, taylor_levels, taylor_pieces = check_sizes(splits, taylor_levels, taylor_pieces)
+    if second_order is not None:
+        second_order = flag(second_order, "second_order")
     times = np.asarray(times, dtype=np.float64)
     zero = times == 0.0
     if zero.any():  # exp(A 0) R = R exactly
@@ -498,6 +537,11 @@ def _enclose_once(
 # 2 / 3 levels give a worst ratio to the sampled hull of 1.043 / 1.028 / 1.020 /
 # 1.017 and 60 / 90 / 99.0 / 99.3 % of the points within 1 % (benches/tightness.py).
 TAYLOR_LEVELS = 2
+# The largest ``taylor_levels`` accepted: 2^11 = 2048 pieces. Time and memory
+# double with each level: on the paper's passive transient 10 / 11 / 12 levels
+# take 2.6 / 5.1 / 10 s at three times, and 8.0 s (0.9 GB) / 19 s (1.8 GB) /
+# 67 s (3.6 GB) on the default 1001-point grid; 30 would never finish.
+TAYLOR_LEVELS_LIMIT = 11
 
 
 @dataclass(frozen=True)
@@ -741,6 +785,12 @@ def _piece_bound(
 # against 1.0151 in 1.2 s) and lets the wide box go on to 64 pieces.
 TAYLOR_REFINE_SHARE = 4e-3
 TAYLOR_MAX_PIECES = 64
+# The largest ``taylor_pieces`` accepted. On the paper box the refinement stops
+# by itself (4096 allowed: 0.03 s at three times); on the 10x box's transient it
+# goes on, each added piece being scored against all the others: 64 / 256 / 512
+# / 1024 pieces take 4.5 / 17 / 33 / 100 s (0.1 / 0.3 / 0.5 / 1.0 GB) on the
+# default 1001-point grid.
+TAYLOR_PIECES_LIMIT = 512
 
 
 def _taylor_bounds(
