@@ -5,21 +5,26 @@ pickling and deep copies."""
 from __future__ import annotations
 
 import math
+import warnings
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
 import pytest
+from mpmath import mp, mpf
 
 from ivexpm import Envelope, IntervalMatrix, MacPherson, _core, expm, simulate
 from ivexpm._validate import count, flag, real
 from ivexpm.cli import POINTS_LIMIT, main
 from ivexpm.inputs import SNAP, Sine, Step, check_road
 from ivexpm.reproduce import SAMPLES_LIMIT, run
-from ivexpm.sampling import N_RANDOM_LIMIT, sample
+from ivexpm.sampling import N_RANDOM_LIMIT, _uniform, sample
 from ivexpm.tight import (
     SPLITS_LIMIT,
     TAYLOR_LEVELS_LIMIT,
     TAYLOR_PIECES_LIMIT,
+    affine_family,
+    centre_radius,
     enclose,
     function_family,
 )
@@ -236,3 +241,151 @@ def test_any_object_with_dynamics_is_a_road() -> None:
     assert check_road(road) is road
     env = simulate(MacPherson.paper(), [0.0, 0.5, 1.0], road=road)
     assert env.bounded and env.hi[-1, 0] > 0
+
+
+# --- families: real arrays only, entries that are numbers, singular functions ----------
+
+
+@pytest.mark.parametrize(
+    "args, pattern",
+    [
+        (([[1j]], [[[1.0]]], [0.0], [1.0]), "A0 must be real, got complex"),
+        ((np.array([[1.0 + 0j]]), [[[1.0]]], [0.0], [1.0]), "A0 must be real, got complex"),
+        (([[1.0]], [np.array([[1.0 + 2j]])], [0.0], [1.0]), r"terms\[0\] must be real"),
+        (([["a"]], [[[1.0]]], [0.0], [1.0]), "A0 must hold real numbers"),
+        (([[1.0]], [np.array([["1.5"]])], [0.0], [1.0]), r"terms\[0\] must hold real"),
+        ((np.array([[object()]]), [[[1.0]]], [0.0], [1.0]), "A0 must hold real numbers"),
+        (([[1.0]], [[[1.0]]], [0j], [1.0]), "lo must be real"),
+        (([[1.0]], [[[1.0]]], [0.0], ["1"]), "hi must"),
+        (([[1.0]], "terms", [0.0], [1.0]), "terms must be a sequence"),
+    ],
+)
+def test_affine_family_refuses_complex_string_and_object_arrays(
+    args: tuple[Any, ...], pattern: str
+) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning on the way either
+        with pytest.raises(TypeError, match=pattern):
+            affine_family(*args)
+
+
+def test_affine_family_refuses_non_finite_matrices() -> None:
+    with pytest.raises(ValueError, match=r"terms\[0\]\[0, 1\] = inf is not finite"):
+        affine_family(np.zeros((2, 2)), [[[0.0, np.inf], [0.0, 0.0]]], [0.0], [1.0])
+    with pytest.raises(ValueError, match=r"A0\[1, 0\] = nan is not finite"):
+        affine_family([[0.0, 0.0], [np.nan, 0.0]], [np.eye(2)], [0.0], [1.0])
+
+
+@pytest.mark.parametrize("cell", ["1.5", None, 1j, True, [1.0], object()])
+def test_function_family_refuses_cells_that_are_not_numbers(cell: Any) -> None:
+    with pytest.raises(TypeError, match=r"f\(box\)\[0, 1\] is a .*not a number"):
+        function_family(lambda p: [[-p[0], cell], [0.0, -1.0]], [1.0], [2.0])
+
+
+def test_function_family_refuses_ints_beyond_the_floats() -> None:
+    with pytest.raises(ValueError, match=r"f\(box\)\[0, 0\] = an integer of 401 digits"):
+        function_family(lambda p: [[10**400]], [1.0], [2.0])
+
+
+def test_function_family_accepts_numeric_constants_and_encloses_them() -> None:
+    big = 2**53 + 1  # not a float: enclosed, not rounded
+    quarter = np.longdouble(1) / np.longdouble(3)
+    fam = function_family(lambda p: [[-p[0], big], [np.int64(0), quarter]], [1.0], [2.0])
+    box = fam.box
+    assert Fraction(box.lo[0, 1]) <= big <= Fraction(box.hi[0, 1])
+    assert box.lo[1, 1] <= quarter <= box.hi[1, 1] and box.lo[1, 1] < box.hi[1, 1]
+
+
+def test_a_singular_function_family_names_f() -> None:
+    with pytest.raises(ValueError, match=r"f is singular on the box: f\(box\)\[0, 0\]"):
+        function_family(lambda p: [[-1 / p[0]]], [-1.0], [1.0])
+    # Bounded on the box, but undefined at its centre: 0 / [0, 0] is empty.
+    with pytest.raises(ValueError, match="f could not be evaluated .* singular"):
+        function_family(lambda p: [[0 / p[0] - 1.0]], [-1.0], [1.0])
+    # A function that is fine on the box is unaffected.
+    fam = function_family(lambda p: [[-1 / p[0]]], [1.0], [2.0])
+    lo, hi = enclose(fam, np.array([1.0]), np.eye(1))
+    assert lo[0, 0, 0] <= math.exp(-1 / 1.5) <= hi[0, 0, 0]
+
+
+def test_function_family_box_errors_name_the_entry() -> None:
+    with pytest.raises(ValueError, match=r"lo <= hi: lo\[1\] = 2.0 > hi\[1\] = 1.0"):
+        function_family(lambda p: [[-p[0]]], [0.0, 2.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match=r"finite: hi\[0\] = inf"):
+        function_family(lambda p: [[-p[0]]], [0.0], [np.inf])
+    with pytest.raises(TypeError, match="lo must be real"):
+        function_family(lambda p: [[-p[0]]], [1j], [1.0])
+
+
+# --- boxes whose centre would overflow -----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "lo, hi",
+    [
+        (1e308, 1.7e308),
+        (-1.7e308, 1.7e308),
+        (-1.7e308, -1e308),
+        (5e-324, 5e-324),
+        (-5e-324, 5e-324),
+        (5e-324, 1.5e-323),
+        (0.1, 0.7),
+        (-0.0, 0.0),
+    ],
+)
+def test_centre_radius_covers_the_box_without_overflow(lo: float, hi: float) -> None:
+    c, r = centre_radius(np.array([lo]), np.array([hi]))
+    assert np.isfinite(c).all() and np.isfinite(r).all()
+    c0, r0 = Fraction(c[0]), Fraction(r[0])
+    assert Fraction(lo) <= c0 <= Fraction(hi)
+    assert c0 - r0 <= Fraction(lo) and Fraction(hi) <= c0 + r0
+
+
+def test_centre_is_the_old_centre_where_that_was_finite() -> None:
+    rng = np.random.default_rng(13)
+    lo = rng.normal(size=1000) * 10.0 ** rng.integers(-300, 300, 1000)
+    hi = lo + np.abs(rng.normal(size=1000)) * 10.0 ** rng.integers(-300, 300, 1000)
+    ok = np.isfinite(hi)
+    c, r = centre_radius(lo[ok], hi[ok])
+    assert np.array_equal(bits(c), bits(0.5 * (lo[ok] + hi[ok])))
+    assert np.array_equal(bits(r), bits(np.nextafter(np.maximum(hi[ok] - c, c - lo[ok]), np.inf)))
+
+
+def scalar_exp_range(lo: float, hi: float, t: float) -> tuple[mpf, mpf]:
+    """exp(a t) for a = p 1e-308 - 2 at p = lo and p = hi (monotone in p), 40 digits."""
+    with mp.workdps(40):
+        return tuple(mp.exp((mpf(p) * mpf(1e-308) - 2) * t) for p in (lo, hi))  # type: ignore[return-value]
+
+
+# Radii near 1e308 overflow when squared inside the second-order terms: those
+# bounds become infinite, and are intersected away, but numpy warns.
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+@pytest.mark.parametrize("make", ["function", "affine"])
+def test_a_huge_parameter_box_works(make: str) -> None:
+    lo, hi = 1e308, 1.7e308
+    if make == "function":
+        fam = function_family(lambda p: [[p[0] * 1e-308 - 2.0]], [lo], [hi])
+    else:
+        fam = affine_family([[-2.0]], [[[1e-308]]], [lo], [hi])
+    times = np.array([0.5, 1.0, 3.0])
+    low, high = enclose(fam, times, np.eye(1))
+    assert np.isfinite(low).all() and np.isfinite(high).all()
+    for k, t in enumerate(times):
+        a, b = scalar_exp_range(lo, hi, float(t))
+        assert mpf(low[k, 0, 0]) <= a and b <= mpf(high[k, 0, 0])
+        assert high[k, 0, 0] - low[k, 0, 0] < 1.01 * float(b - a) + 1e-15
+
+
+def test_a_huge_model_box_has_a_finite_nominal() -> None:
+    m = MacPherson(ms=(1e308, 1.7e308))
+    assert 1e308 <= m.nominal.ms <= 1.7e308
+
+
+def test_samples_of_a_huge_box_stay_inside_it() -> None:
+    lo = np.array([1e308, -1.7e308, -1.7e308, 5e-324, 2.0])
+    hi = np.array([1.7e308, 1.7e308, -1e308, 5e-324, 2.0])
+    u = np.random.default_rng(1).random((1000, lo.size))
+    x = _uniform(lo, hi, u)
+    assert np.isfinite(x).all() and (lo <= x).all() and (x <= hi).all()
+    assert x[:, 1].min() < -1e308 and x[:, 1].max() > 1e308  # spread over the box
+    assert (x[:, 3] == 5e-324).all() and (x[:, 4] == 2.0).all()

@@ -240,7 +240,9 @@ class MacPherson:
     @property
     def nominal(self) -> MacPherson:
         """The point model at the midpoint of every interval parameter."""
-        return self.replace(**{n: 0.5 * (lo + hi) for n, (lo, hi) in self.uncertain.items()})
+        # Interval.mid: the midpoint as a float inside the interval, even where
+        # lo + hi would overflow.
+        return self.replace(**{n: Interval(lo, hi).mid for n, (lo, hi) in self.uncertain.items()})
 
     def vertices(self) -> Iterator[dict[str, float]]:
         """The corners of the uncertain box, as parameter dicts."""

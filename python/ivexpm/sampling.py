@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm import _core
+from ivexpm._core import Interval
 from ivexpm._validate import as_float_array, count, flag
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.models import MacPherson
@@ -86,7 +88,7 @@ def sample(
         if box:
             lows = np.array([lo for lo, _ in box.values()])
             highs = np.array([hi for _, hi in box.values()])
-            inner = lows + (highs - lows) * rng.random((n_random, len(box)))
+            inner = _uniform(lows, highs, rng.random((n_random, len(box))))
             corners = np.array(_corners(box, vertices)).reshape(-1, len(box))
             table = np.concatenate([corners, inner])
             params = {name: table[:, j] for j, name in enumerate(box)}
@@ -104,7 +106,7 @@ def sample(
 def _corners(box: dict[str, tuple[float, float]], vertices: bool) -> list[tuple[float, ...]]:
     """The box's vertices, or only its centre."""
     if not vertices:
-        return [tuple(0.5 * (lo + hi) for lo, hi in box.values())]
+        return [tuple(Interval(lo, hi).mid for lo, hi in box.values())]
     return list(itertools.product(*box.values()))
 
 
@@ -118,13 +120,27 @@ def _entry_samples(
     rng: np.random.Generator,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     def draw(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
-        inner = lo + (hi - lo) * rng.random((count, *lo.shape))
-        parts = [0.5 * (lo + hi)[None], inner]
+        inner = _uniform(lo, hi, rng.random((count, *lo.shape)))
+        mid, _ = _core.midrad(lo.ravel(), hi.ravel())  # inside [lo, hi], no overflow
+        parts = [mid.reshape(lo.shape)[None], inner]
         if corners:
             parts.append(np.where(rng.random((count, *lo.shape)) < 0.5, lo, hi))
         return np.concatenate(parts)
 
     return draw(a_lo, a_hi), draw(b_lo, b_hi)
+
+
+def _uniform(
+    lo: NDArray[np.float64], hi: NDArray[np.float64], u: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """lo + (hi - lo) u for u in [0, 1), kept inside [lo, hi]: where hi - lo
+    overflows, the width is taken in two halves, and rounding never leaves
+    the box (a sample outside it would not have to lie in the envelope)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = lo + (hi - lo) * u
+        half = 0.5 * hi - 0.5 * lo  # finite: at most the largest float
+        x = np.where(np.isfinite(x), x, (lo + half * u) + half * u)
+    return np.clip(x, lo, hi)
 
 
 def _trajectories(

@@ -321,8 +321,8 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
     names = list(box)
     lows = np.array([box[n][0] for n in names])
     highs = np.array([box[n][1] for n in names])
-    centre = 0.5 * (lows + highs)
-    radius = np.nextafter(np.maximum(highs - centre, centre - lows), np.inf)
+    # The centre the model's own nominal uses, without overflow for huge boxes.
+    centre, radius = tight.centre_radius(lows, highs)
     zero = np.zeros(4)
 
     def augmented(lo_a: Any, hi_a: Any, lo_b: Any, hi_b: Any, constant: bool) -> IntervalMatrix:

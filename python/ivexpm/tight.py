@@ -57,7 +57,7 @@ from ivexpm import _core, taylor_model
 from ivexpm._core import Interval
 from ivexpm._monotone import Dual, Dual2
 from ivexpm._residual import real_residual
-from ivexpm._validate import count, flag
+from ivexpm._validate import as_float_array, count, entry, flag, real
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.taylor_model import quadratic_min
@@ -1144,19 +1144,11 @@ def function_family(
     >>> bool((lo[0] <= E).all() and (E <= hi[0]).all())
     True
     """
-    plo = np.asarray(lo, dtype=np.float64).reshape(-1)
-    phi = np.asarray(hi, dtype=np.float64).reshape(-1)
-    if plo.shape != phi.shape or plo.size == 0:
-        raise ValueError(
-            f"lo and hi need the same number of entries (> 0), got {plo.size} and {phi.size}"
-        )
-    if not (np.isfinite(plo).all() and np.isfinite(phi).all()) or (plo > phi).any():
-        raise ValueError("the box must be finite with lo <= hi")
+    plo, phi = _box(lo, hi)
     d = plo.size
-    centre = 0.5 * (plo + phi)
-    radius = _up(np.maximum(phi - centre, centre - plo))
+    centre, radius = centre_radius(plo, phi)
     box_args = [Interval(float(a), float(b)) for a, b in zip(plo, phi)]
-    cells = _cells(f, box_args, "f(box)")
+    cells = _cells(f, box_args, "f(box)", "on the box")
     n = len(cells)
 
     def as_matrix(values: list[list[Any]], part: Callable[[Any], Interval]) -> IntervalMatrix:
@@ -1173,7 +1165,7 @@ def function_family(
     def value(x: Any) -> Interval:
         if isinstance(x, (Dual, Dual2)):
             return x.value
-        return x if isinstance(x, Interval) else Interval(float(x))
+        return _cell_interval(x)
 
     def grad(k: int) -> Callable[[Any], Interval]:
         return lambda x: x.grad[k] if isinstance(x, (Dual, Dual2)) else zero
@@ -1181,9 +1173,20 @@ def function_family(
     def hess(j: int, k: int) -> Callable[[Any], Interval]:
         return lambda x: x.second(j, k) if isinstance(x, Dual2) else zero
 
-    # Derivatives over the box: hyper-dual numbers on f.
-    dual2 = _cells(f, [Dual2.variable(v, k, d) for k, v in enumerate(box_args)], "f")
     box = as_matrix(cells, value)
+    if not box.is_bounded:
+        # Every bound below would be infinite, and f is not even defined at
+        # the points where a denominator vanishes: refuse, and say where.
+        i, j = np.argwhere(~(np.isfinite(box.lo) & np.isfinite(box.hi)))[0]
+        raise ValueError(
+            f"f is singular on the box: f(box)[{i}, {j}] = [{box.lo[i, j]}, {box.hi[i, j]}]"
+            " is unbounded (a division by an interval that contains zero, or an"
+            " overflow); f must be finite on the whole box"
+        )
+    # Derivatives over the box: hyper-dual numbers on f.
+    dual2 = _cells(
+        f, [Dual2.variable(v, k, d) for k, v in enumerate(box_args)], "f", "on the box", n
+    )
     derivatives = [as_matrix(dual2, grad(k)) for k in range(d)]
     second = {(j, k): as_matrix(dual2, hess(j, k)) for j in range(d) for k in range(j, d)}
     choices = np.stack([plo, centre, phi])
@@ -1191,14 +1194,21 @@ def function_family(
     def points(key: FloatArray) -> list[Interval]:
         return [Interval(float(choices[int(c) + 1, j])) for j, c in enumerate(key)]
 
+    def where(key: FloatArray) -> str:
+        return (
+            "at p = ["
+            + ", ".join(repr(float(choices[int(c) + 1, j])) for j, c in enumerate(key))
+            + "]"
+        )
+
     def first_at(key: FloatArray) -> list[IntervalMatrix]:
         unit = [tuple(Interval(1.0) if m == k else zero for m in range(d)) for k in range(d)]
         duals = [Dual(v, unit[k]) for k, v in enumerate(points(key))]
-        values = _cells(f, duals, "f")
+        values = _cells(f, duals, "f", where(key), n)
         return [as_matrix(values, grad(k)) for k in range(d)]
 
     def at(keys: FloatArray) -> IntervalMatrix:
-        return stack([as_matrix(_cells(f, points(key), "f"), value) for key in keys])
+        return stack([as_matrix(_cells(f, points(key), "f", where(key), n), value) for key in keys])
 
     def derivatives_at(keys: FloatArray) -> Sequence[IntervalMatrix]:
         return stack_slopes([first_at(key) for key in keys])
@@ -1220,9 +1230,28 @@ def function_family(
     )
 
 
-def _cells(f: Callable[[Sequence[Any]], Any], args: Sequence[Any], what: str) -> list[list[Any]]:
-    """f(args) as a square list of lists, with a clear error otherwise."""
-    out = f(list(args))
+def _cells(
+    f: Callable[[Sequence[Any]], Any],
+    args: Sequence[Any],
+    what: str,
+    where: str,
+    size: int | None = None,
+) -> list[list[Any]]:
+    """f(args) as a square list of lists (of ``size`` rows, if given) of numbers or
+    interval expressions, with an error naming f and the cell otherwise.
+
+    ``what`` names the call in messages ("f(box)"), ``where`` says where f was
+    evaluated ("on the box", "at p = [...]").
+    """
+    try:
+        out = f(list(args))
+    except (ZeroDivisionError, ValueError) as exc:
+        # The core refuses a division by [0, 0] (its result is empty): f is
+        # singular at this point of the box.
+        raise ValueError(
+            f"f could not be evaluated {where} ({exc}): f must be defined on the whole"
+            " box, and is singular there (a division by an interval that contains zero)"
+        ) from exc
     try:
         rows = [list(row) for row in out]
     except TypeError:
@@ -1230,7 +1259,80 @@ def _cells(f: Callable[[Sequence[Any]], Any], args: Sequence[Any], what: str) ->
     n = len(rows)
     if n == 0 or any(len(row) != n for row in rows):
         raise ValueError(f"{what} must return a square (n, n) matrix, got {n} rows")
+    if size is not None and n != size:
+        raise ValueError(f"{what} returned {n} rows {where}, but {size} on the box")
+    for i, row in enumerate(rows):
+        for j, x in enumerate(row):
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, _CELL_TYPES):
+                raise TypeError(
+                    f"{what}[{i}, {j}] is a {type(x).__name__} ({x!r:.40}), not a number:"
+                    " f must return real numbers, or expressions in p built with + - * /"
+                )
+            if isinstance(x, (int, np.integer)):
+                real(x, f"{what}[{i}, {j}]")  # ValueError for an int beyond the floats
     return rows
+
+
+# What a cell of f's matrix may be: a constant, or an expression in p evaluated
+# on intervals or on (hyper-)dual numbers.
+_CELL_TYPES = (Interval, Dual, Dual2, int, float, np.integer, np.floating)
+
+
+def _cell_interval(x: Any) -> Interval:
+    """A constant cell of f's matrix (a number or an Interval) as an enclosing Interval.
+
+    A number a float cannot hold (an int above 2^53, a longdouble) is enclosed
+    by the floats around it, not rounded to the nearest one (_cells has
+    refused ints beyond the float range).
+    """
+    if isinstance(x, Interval):
+        return x
+    if isinstance(x, np.integer):
+        x = int(x)
+    v = float(x)  # comparisons below are exact, for ints and longdoubles alike
+    if x > v:
+        return Interval(v, float(np.nextafter(v, np.inf)))
+    if x < v:
+        return Interval(float(np.nextafter(v, -np.inf)), v)
+    return Interval(v)
+
+
+def _box(lo: ArrayLike, hi: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """A family's parameter box as two flat float arrays, finite, with lo <= hi."""
+    plo = as_float_array(lo, "lo").reshape(-1)
+    phi = as_float_array(hi, "hi").reshape(-1)
+    if plo.shape != phi.shape or plo.size == 0:
+        raise ValueError(
+            f"lo and hi need the same number of entries (> 0), got {plo.size} and {phi.size}"
+        )
+    for name, arr in (("lo", plo), ("hi", phi)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(f"the box must be finite: {name}[{bad[0]}] = {arr[bad[0]]}")
+    bad = np.flatnonzero(plo > phi)
+    if bad.size:
+        k = bad[0]
+        raise ValueError(f"the box needs lo <= hi: lo[{k}] = {plo[k]} > hi[{k}] = {phi[k]}")
+    return plo, phi
+
+
+def centre_radius(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The centre c of the box [lo, hi] and a radius r >= max(hi - c, c - lo).
+
+    The centre is the core's midpoint, a float inside [lo, hi] even where
+    lo + hi overflows (0.5 * (lo + hi) is inf for [1e308, 1.7e308]); it equals
+    0.5 * (lo + hi) wherever that is finite. hi - c and c - lo are at most
+    about half the width, so they cannot overflow, and the radius is rounded
+    up past them.
+
+    >>> c, r = centre_radius(np.array([1e308]), np.array([1.7e308]))
+    >>> float(c[0]), bool(c[0] - r[0] <= 1e308 and 1.7e308 <= c[0] + r[0])
+    (1.35e+308, True)
+    """
+    centre, _ = _core.midrad(
+        np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64)
+    )
+    return centre, _up(np.maximum(hi - centre, centre - lo))
 
 
 def affine_family(
@@ -1250,20 +1352,24 @@ def affine_family(
     >>> bool((lo[0] <= E0).all() and (E0 <= hi[0]).all()), lo.shape
     (True, (1, 2, 2))
     """
-    a0 = np.asarray(A0, dtype=np.float64)
-    mats = [np.asarray(m, dtype=np.float64) for m in terms]
-    plo = np.asarray(lo, dtype=np.float64).reshape(-1)
-    phi = np.asarray(hi, dtype=np.float64).reshape(-1)
+    # as_float_array refuses complex, string and object arrays with a TypeError
+    # (np.asarray(..., float) would drop an imaginary part with only a warning).
+    a0 = as_float_array(A0, "A0")
+    if isinstance(terms, (str, bytes)) or not hasattr(terms, "__iter__"):
+        raise TypeError(f"terms must be a sequence of arrays, got {type(terms).__name__}")
+    mats = [as_float_array(m, f"terms[{k}]") for k, m in enumerate(terms)]
     if a0.ndim != 2 or a0.shape[0] != a0.shape[1]:
         raise ValueError(f"A0 must be a square matrix, got shape {a0.shape}")
-    if any(m.shape != a0.shape for m in mats):
-        raise ValueError(f"every term must have the shape of A0, {a0.shape}")
-    if plo.shape != (len(mats),) or phi.shape != (len(mats),):
-        raise ValueError(f"lo and hi need one entry per term ({len(mats)})")
-    if not (np.isfinite(plo).all() and np.isfinite(phi).all()) or (plo > phi).any():
-        raise ValueError("the box must be finite with lo <= hi")
-    centre = 0.5 * (plo + phi)
-    radius = _up(np.maximum(phi - centre, centre - plo))
+    for name, m in (("A0", a0), *((f"terms[{k}]", m) for k, m in enumerate(mats))):
+        if m.shape != a0.shape:
+            raise ValueError(f"{name} must have the shape of A0, {a0.shape}, got {m.shape}")
+        bad = np.argwhere(~np.isfinite(m))
+        if bad.size:
+            raise ValueError(f"{name}{entry(tuple(bad[0]))} = {m[tuple(bad[0])]} is not finite")
+    plo, phi = _box(lo, hi)
+    if plo.shape != (len(mats),):
+        raise ValueError(f"lo and hi need one entry per term ({len(mats)}), got {plo.size}")
+    centre, radius = centre_radius(plo, phi)
     A0_I = IntervalMatrix(a0)
     terms_I = [IntervalMatrix(m) for m in mats]
 
