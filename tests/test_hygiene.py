@@ -389,3 +389,50 @@ def test_samples_of_a_huge_box_stay_inside_it() -> None:
     assert np.isfinite(x).all() and (lo <= x).all() and (x <= hi).all()
     assert x[:, 1].min() < -1e308 and x[:, 1].max() > 1e308  # spread over the box
     assert (x[:, 3] == 5e-324).all() and (x[:, 4] == 2.0).all()
+
+
+# --- the caller's arrays stay the caller's -------------------------------------------
+
+
+def test_interval_matrix_leaves_the_callers_arrays_writable_and_its_own_unchanged() -> None:
+    lo = np.array([[1.0, 2.0]])
+    hi = np.array([[3.0, 4.0]])
+    M = IntervalMatrix(lo, hi)
+    P = IntervalMatrix(lo)
+    view = lo[:, :]  # a view of the caller's memory
+    V = IntervalMatrix(view)
+    lo[0, 0] = -5.0  # the caller can still write
+    hi[0, 1] = 9.0
+    assert lo.flags.writeable and hi.flags.writeable and view.flags.writeable
+    assert M.lo[0, 0] == 1.0 and M.hi[0, 1] == 4.0 and P.hi[0, 0] == 1.0 and V.lo[0, 0] == 1.0
+    assert not (M.lo.flags.writeable or M.hi.flags.writeable or P.lo.flags.writeable)
+    with pytest.raises(ValueError):
+        M.lo[0, 0] = 0.0
+
+
+def test_interval_matrix_copies_memory_shared_through_other_objects() -> None:
+    buf = bytearray(np.array([1.0, 2.0]).tobytes())
+    M = IntervalMatrix(memoryview(buf).cast("d"))
+    buf[:8] = np.array([7.0]).tobytes()
+    assert M.lo.tolist() == [1.0, 2.0]
+
+    class Wrapper:
+        def __init__(self, a: np.ndarray) -> None:
+            self.a = a
+
+        def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+            return self.a
+
+    a = np.array([[1.0]])
+    W = IntervalMatrix(Wrapper(a))
+    a[0, 0] = 3.0
+    assert W.lo[0, 0] == 1.0 and a.flags.writeable
+
+
+def test_converted_arrays_and_core_results_are_not_copied_again() -> None:
+    ints = np.array([[1, 2]])
+    assert not np.shares_memory(IntervalMatrix(ints).lo, ints)
+    # Results wrap the arrays the core made, frozen in place, not copies of them.
+    lo, hi = np.zeros((1, 1)), np.ones((1, 1))
+    F = IntervalMatrix._trusted(lo, hi)
+    assert F.lo is lo and F.hi is hi and not lo.flags.writeable

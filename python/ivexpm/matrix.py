@@ -27,6 +27,10 @@ class IntervalMatrix:
         Lower and upper bounds of the same shape. With ``hi`` omitted the
         matrix is a point (zero-width) matrix.
 
+        The matrix keeps its own read-only copy of the bounds where numpy
+        would share the caller's memory, so the caller's arrays stay writable
+        and later changes to them do not reach the matrix.
+
     Raises
     ------
     ValueError
@@ -48,8 +52,8 @@ class IntervalMatrix:
     __array_ufunc__ = None  # let ndarray + IntervalMatrix reach our __radd__
 
     def __init__(self, lo: ArrayLike, hi: ArrayLike | None = None) -> None:
-        lo_a = as_float_array(lo, "lo")
-        hi_a = lo_a if hi is None else as_float_array(hi, "hi")
+        lo_a = _own(as_float_array(lo, "lo"), lo)
+        hi_a = lo_a if hi is None else _own(as_float_array(hi, "hi"), hi)
         if lo_a.ndim == 0:
             raise ValueError(
                 "IntervalMatrix needs at least one dimension; use Interval for scalars"
@@ -250,6 +254,21 @@ class IntervalMatrix:
             body = np.array2string(rows, separator=", ", formatter={"all": str})
             return f"IntervalMatrix({body})"
         return f"IntervalMatrix(shape={self.shape})"
+
+
+def _own(arr: NDArray[np.float64], source: object) -> NDArray[np.float64]:
+    """``arr``, or a copy where it shares memory with the caller's ``source``.
+
+    np.asarray hands back the caller's own float64 array, or a view of its
+    memory; freezing that would make the caller's array read-only, and the
+    caller could still change the bounds through another view. A list or a
+    converted array shares nothing and is kept as it is.
+    """
+    if arr is source:
+        return arr.copy()
+    if isinstance(source, (list, tuple)) or not np.shares_memory(arr, source):
+        return arr
+    return arr.copy()
 
 
 def _coerce(x: Operand) -> IntervalMatrix:
