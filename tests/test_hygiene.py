@@ -4,7 +4,10 @@ pickling and deep copies."""
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+import pickle
 import warnings
 from fractions import Fraction
 from typing import Any
@@ -13,7 +16,8 @@ import numpy as np
 import pytest
 from mpmath import mp, mpf
 
-from ivexpm import Envelope, IntervalMatrix, MacPherson, _core, expm, simulate
+import ivexpm
+from ivexpm import Envelope, Interval, IntervalMatrix, MacPherson, _core, expm, simulate
 from ivexpm._validate import count, flag, real
 from ivexpm.cli import POINTS_LIMIT, main
 from ivexpm.inputs import SNAP, Sine, Step, check_road
@@ -436,3 +440,132 @@ def test_converted_arrays_and_core_results_are_not_copied_again() -> None:
     lo, hi = np.zeros((1, 1)), np.ones((1, 1))
     F = IntervalMatrix._trusted(lo, hi)
     assert F.lo is lo and F.hi is hi and not lo.flags.writeable
+
+
+# --- value equality, hashing, pickling, copies and reprs ------------------------------
+
+MODELS = [
+    MacPherson(),
+    MacPherson.paper_uncertain(),
+    MacPherson.paper_active(uncertain=True),
+    MacPherson(ks=Interval(20_000.0), c_sky=-0.0, lA=0.7, theta0=-0.1),
+    MacPherson(ms=(1e308, 1.7e308), cp=5e-324),
+]
+
+
+@pytest.mark.parametrize("m", MODELS, ids=repr)
+def test_models_have_value_equality_hash_and_round_trips(m: MacPherson) -> None:
+    again = MacPherson(**m.parameters)
+    assert m == again and hash(m) == hash(again) and not (m != again)
+    for other in (pickle.loads(pickle.dumps(m)), copy.deepcopy(m), copy.copy(m)):
+        assert other == m and hash(other) == hash(m)
+    rebuilt = eval(repr(m), {"MacPherson": MacPherson, "Interval": Interval})
+    assert rebuilt == m and repr(rebuilt) == repr(m)
+    assert len({m, again, rebuilt}) == 1
+
+
+def test_models_differ_when_a_parameter_does() -> None:
+    base = MacPherson.paper_uncertain()
+    assert base != MacPherson.paper()
+    assert base != base.replace(ks=(19_960.0, 20_040.000000000004))
+    assert MacPherson(ks=20_000.0) != MacPherson(ks=(20_000.0, 20_000.0))
+    assert MacPherson(lB=0.36) != MacPherson()
+    assert MacPherson() != "MacPherson()" and MacPherson() == MacPherson.paper()
+    assert repr(MacPherson()) == "MacPherson()"
+
+
+def envelopes() -> list[Envelope]:
+    m = MacPherson.paper_uncertain()
+    t = [0.0, 0.5, 1.0]
+    plain = simulate(m, t, x0=SNAP)
+    tube = simulate(m, t, x0=SNAP, tube=True, method="scaling_squaring")
+    nan = dataclasses.replace(plain, nominal=np.full_like(plain.nominal, np.nan))
+    return [plain, tube, nan]
+
+
+@pytest.mark.parametrize("env", envelopes(), ids=["plain", "tube", "nan"])
+def test_envelopes_compare_by_value_and_round_trip(env: Envelope) -> None:
+    for other in (copy.deepcopy(env), pickle.loads(pickle.dumps(env)), copy.copy(env)):
+        assert other == env and not (other != env)
+    with pytest.raises(TypeError):
+        hash(env)
+    r = repr(env)
+    assert r.startswith("<Envelope: 3 times in [0, 1]") and r.endswith(f"tube={env.tube}>")
+
+
+def test_envelopes_differ_when_a_field_does() -> None:
+    env, tube, _ = envelopes()
+    hi = env.hi.copy()
+    hi[1, 2] = np.nextafter(hi[1, 2], np.inf)
+    assert env != dataclasses.replace(env, hi=hi)
+    assert env != dataclasses.replace(env, method="taylor")
+    assert env != dataclasses.replace(env, states=("a", "b", "c", "d"))
+    assert tube != dataclasses.replace(tube, segment_lo=None)
+    assert env != tube and env != "envelope"
+
+
+def test_an_empty_envelope_has_a_repr() -> None:
+    empty = Envelope(np.empty(0), np.empty((0, 1)), np.empty((0, 1)), np.empty((0, 1)), ("x",), "")
+    assert repr(empty).startswith("<Envelope: 0 times,")
+
+
+SPECIAL = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1e308, 0.1, 1 / 3, -np.inf]
+
+
+def special_matrices() -> list[IntervalMatrix]:
+    rng = np.random.default_rng(12)
+    values = np.array(SPECIAL)
+    out = [
+        IntervalMatrix([[1.0, 2.0]], [[3.0, 4.0]]),  # 1 x 2, once read back as (1, 2, 2)
+        IntervalMatrix([[-np.inf, -0.0]], [[np.inf, 0.0]]),
+        IntervalMatrix(np.array([-0.0, 5e-324, 1e308])),  # a point vector
+        IntervalMatrix(np.zeros((0, 3))),
+    ]
+    for shape in ((3, 3), (2, 2, 2), (6, 6)):
+        lo = rng.choice(values, size=shape)
+        hi = np.where(rng.random(shape) < 0.5, lo, np.nextafter(lo, np.inf))
+        hi = np.where(np.isneginf(lo), np.where(rng.random(shape) < 0.5, np.inf, 1.0), hi)
+        out.append(IntervalMatrix(lo, hi))
+    return out
+
+
+def same_bits(a: IntervalMatrix, b: IntervalMatrix) -> bool:
+    return (
+        a.shape == b.shape
+        and np.array_equal(bits(a.lo), bits(b.lo))
+        and np.array_equal(bits(a.hi), bits(b.hi))
+    )
+
+
+@pytest.mark.parametrize("M", special_matrices(), ids=lambda M: str(M.shape))
+def test_interval_matrices_round_trip_by_repr_pickle_and_copies_to_the_bit(
+    M: IntervalMatrix,
+) -> None:
+    scope = {"IntervalMatrix": IntervalMatrix, "array": np.array, "inf": np.inf}
+    rebuilt = eval(repr(M), scope)
+    assert same_bits(rebuilt, M) and rebuilt == M and repr(rebuilt) == repr(M)
+    for other in (
+        pickle.loads(pickle.dumps(M)),
+        pickle.loads(pickle.dumps(M, protocol=2)),
+        copy.deepcopy(M),
+        copy.copy(M),
+    ):
+        assert same_bits(other, M)
+        assert not other.lo.flags.writeable and not other.hi.flags.writeable
+
+
+def test_large_interval_matrices_have_a_summary_repr() -> None:
+    r = repr(IntervalMatrix(-np.ones((7, 7)), np.full((7, 7), np.inf)))
+    assert r == "<IntervalMatrix of shape (7, 7), bounds in [-1.0, inf]>"
+    with pytest.raises(SyntaxError):
+        eval(r)
+
+
+def test_results_and_state_spaces_round_trip() -> None:
+    E = expm(A, [0.5, 1.0])
+    for other in (pickle.loads(pickle.dumps(E)), copy.deepcopy(E)):
+        assert same_bits(other, E) and not other.lo.flags.writeable
+    ss = MacPherson.paper_uncertain().state_space()
+    for other in (pickle.loads(pickle.dumps(ss)), copy.deepcopy(ss)):
+        assert other == ss and not other.A.hi.flags.writeable
+    assert ivexpm.MacPherson.paper_uncertain().state_space() == ss

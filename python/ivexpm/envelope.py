@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Envelope:
     """Bounds ``lo[k, i] <= x_i(t_k) <= hi[k, i]`` valid for every parameter in the box.
 
@@ -142,9 +142,51 @@ class Envelope:
                         row += ["", ""] if last else [repr(float(b[k, i])) for b in seg]
                 w.writerow(row)
 
-    def __repr__(self) -> str:
-        return (
-            f"Envelope({len(self.times)} times in [{self.times[0]:g}, {self.times[-1]:g}],"
-            f" states={self.states}, method={self.method!r}, bounded={self.bounded},"
-            f" tube={self.tube})"
+    def __eq__(self, other: object) -> bool:
+        """Equal when every field is: the arrays entry by entry, NaN matching NaN
+        (the dataclass's own comparison would ask numpy arrays for one truth value).
+
+        >>> import copy, dataclasses
+        >>> env = Envelope(np.array([0.0]), np.zeros((1, 1)), np.ones((1, 1)),
+        ...                np.full((1, 1), np.nan), ("x",), "tight")
+        >>> env == copy.deepcopy(env), env == dataclasses.replace(env, method="taylor")
+        (True, False)
+        """
+        if not isinstance(other, Envelope):
+            return NotImplemented
+        if (self.states, self.method, self.tube) != (other.states, other.method, other.tube):
+            return False
+        return all(
+            _same(a, b)
+            for a, b in (
+                (self.times, other.times),
+                (self.lo, other.lo),
+                (self.hi, other.hi),
+                (self.nominal, other.nominal),
+                (self.segment_lo, other.segment_lo),
+                (self.segment_hi, other.segment_hi),
+            )
         )
+
+    # Its arrays can change in place, so an envelope is not hashable.
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        """A summary, in angle brackets since it does not evaluate back.
+
+        >>> Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.ones((2, 1)),
+        ...          np.full((2, 1), 0.5), ("x",), "tight")
+        <Envelope: 2 times in [0, 1], states=('x',), method='tight', bounded=True, tube=False>
+        """
+        span = f" in [{self.times[0]:g}, {self.times[-1]:g}]" if len(self.times) else ""
+        return (
+            f"<Envelope: {len(self.times)} times{span},"
+            f" states={self.states}, method={self.method!r}, bounded={self.bounded},"
+            f" tube={self.tube}>"
+        )
+
+
+def _same(a: NDArray[np.float64] | None, b: NDArray[np.float64] | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return bool(np.array_equal(a, b, equal_nan=True))

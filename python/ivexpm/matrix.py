@@ -245,15 +245,36 @@ class IntervalMatrix:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def __reduce__(self) -> tuple[type[IntervalMatrix], tuple[Any, ...]]:
+        # Through the constructor, so that an unpickled (or deep-copied) matrix
+        # has its bounds checked and read-only again: pickle itself would hand
+        # back writable arrays.
+        if self._hi is self._lo:
+            return (type(self), (self._lo,))
+        return (type(self), (self._lo, self._hi))
+
     def __repr__(self) -> str:
-        if self._lo.size <= 36:
-            rows = np.char.add(
-                np.char.add(np.char.add("[", self._lo.astype(str)), ", "),
-                np.char.add(self._hi.astype(str), "]"),
-            )
-            body = np.array2string(rows, separator=", ", formatter={"all": str})
-            return f"IntervalMatrix({body})"
-        return f"IntervalMatrix(shape={self.shape})"
+        """Code that rebuilds the matrix, given ``from ivexpm import IntervalMatrix``
+        and ``from numpy import array, inf``, with every bound to the bit; above
+        :data:`REPR_MAX_SIZE` entries, a summary in angle brackets instead.
+
+        >>> IntervalMatrix([[1.0, -np.inf]], [[1.0, 0.5]])
+        IntervalMatrix(array([[1.0, -inf]]), array([[1.0, 0.5]]))
+        >>> IntervalMatrix(np.eye(8))
+        <IntervalMatrix of shape (8, 8), bounds in [0.0, 1.0]>
+        """
+        if self._lo.size > REPR_MAX_SIZE:
+            low = float(self._lo.min()) if self._lo.size else 0.0
+            high = float(self._hi.max()) if self._hi.size else 0.0
+            return f"<IntervalMatrix of shape {self.shape}, bounds in [{low!r}, {high!r}]>"
+        lo = _array_code(self._lo)
+        if _same_bits(self._lo, self._hi):
+            return f"IntervalMatrix({lo})"  # a point matrix
+        return f"IntervalMatrix({lo}, {_array_code(self._hi)})"
+
+
+# Matrices of up to this many entries print in full (a 6 x 6 one does).
+REPR_MAX_SIZE = 36
 
 
 def _own(arr: NDArray[np.float64], source: object) -> NDArray[np.float64]:
@@ -269,6 +290,25 @@ def _own(arr: NDArray[np.float64], source: object) -> NDArray[np.float64]:
     if isinstance(source, (list, tuple)) or not np.shares_memory(arr, source):
         return arr
     return arr.copy()
+
+
+def _same_bits(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """Whether two float arrays are equal bit for bit (so -0.0 differs from 0.0)."""
+    return a is b or bool(np.array_equal(a.view(np.uint64), b.view(np.uint64)))
+
+
+def _array_code(a: NDArray[np.float64]) -> str:
+    """``array([...])`` that evaluates to ``a`` exactly: repr(float) is the
+    shortest string that reads back to the same float, "inf" and "-inf" included."""
+    if a.size == 0:
+        return f"array([]).reshape({a.shape})"
+
+    def nested(x: Any) -> str:
+        if isinstance(x, list):
+            return "[" + ", ".join(nested(v) for v in x) + "]"
+        return repr(float(x))
+
+    return f"array({nested(a.tolist())})"
 
 
 def _coerce(x: Operand) -> IntervalMatrix:

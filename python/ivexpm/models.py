@@ -416,13 +416,56 @@ class MacPherson:
     def _enclose_geometry(self) -> _Geometry:
         return _geometry(self.lA, self.lB, self.lC, self.alpha, self.theta0)
 
+    # -- value semantics ------------------------------------------------------
+    def _key(self) -> tuple[tuple[str, float, float], ...]:
+        """Every parameter as (kind, lo, hi): an Interval differs from a float
+        even when it is a point, as their reprs do."""
+        out = []
+        for n in (*PHYSICAL, *GEOMETRY):
+            v = getattr(self, n)
+            if isinstance(v, Interval):
+                out.append(("interval", v.lo, v.hi))
+            else:
+                out.append(("float", v, v))
+        return tuple(out)
+
+    def __eq__(self, other: object) -> bool:
+        """Models are equal when every parameter is: floats by value, intervals
+        by their bounds.
+
+        >>> MacPherson.paper_uncertain() == MacPherson.paper_uncertain()
+        True
+        >>> MacPherson(ks=20_000.0) == MacPherson(ks=(20_000.0, 20_000.0))
+        False
+        """
+        if not isinstance(other, MacPherson):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        # Immutable, so hashable; equal keys (0.0 and -0.0 too) hash alike.
+        return hash(self._key())
+
     def __repr__(self) -> str:
+        """The constructor call for the parameters that differ from the defaults;
+        it evaluates back to an equal model given ``from ivexpm import
+        MacPherson, Interval`` (repr(float) reads back to the same float).
+
+        >>> MacPherson(ks=(19_960, 20_040), lC=0.3)
+        MacPherson(ks=Interval(19960.0, 20040.0), lC=0.3)
+        """
+        default = MacPherson._key_of(DEFAULTS)
+        # A zero of the other sign is shown too, so the repr gives back the very floats.
         changed = [
             f"{n}={getattr(self, n)!r}"
-            for n in (*PHYSICAL, *GEOMETRY)
-            if getattr(self, n) != DEFAULTS[n]
+            for n, mine, base in zip((*PHYSICAL, *GEOMETRY), self._key(), default)
+            if mine != base or math.copysign(1.0, mine[1]) != math.copysign(1.0, base[1])
         ]
         return f"MacPherson({', '.join(changed)})"
+
+    @staticmethod
+    def _key_of(values: Mapping[str, float]) -> tuple[tuple[str, float, float], ...]:
+        return tuple(("float", values[n], values[n]) for n in (*PHYSICAL, *GEOMETRY))
 
 
 @functools.lru_cache(maxsize=64)
