@@ -13,8 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm import _core
+from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
-from ivexpm.inputs import Input, augment
+from ivexpm._validate import as_float_array, count, flag
+from ivexpm.inputs import Input, augment, check_road
 from ivexpm.models import MacPherson
 from ivexpm.simulation import System, check_times, system_matrices
 
@@ -37,6 +40,13 @@ class Samples:
         return self.trajectories.min(axis=0), self.trajectories.max(axis=0)
 
 
+# The largest ``n_random`` accepted. Time and memory grow with the samples S
+# (the trajectories alone take 8 S k n bytes for k times and n states): the
+# paper's box on the default 1001-point grid takes 0.9 / 4.1 / 28 s and
+# 0.1 / 0.4 / 3.2 GB for 1 000 / 10 000 / 100 000 random points.
+N_RANDOM_LIMIT = 100_000
+
+
 @nearest_rounding
 def sample(
     system: System,
@@ -52,7 +62,8 @@ def sample(
 
     For an (A, B) pair every entry is sampled independently, and "vertices"
     are ``n_random`` random corners (there are too many to take them all).
-    Needs scipy.
+    ``n_random`` is at most :data:`N_RANDOM_LIMIT` (100_000); beyond,
+    ``ValueError``. Needs scipy.
 
     >>> from ivexpm.models import MacPherson
     >>> from ivexpm.inputs import SNAP
@@ -62,13 +73,14 @@ def sample(
     """
     from scipy.linalg import expm as scipy_expm
 
-    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
-        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    n_random = count(n_random, "n_random", N_RANDOM_LIMIT)
+    vertices = flag(vertices, "vertices")
+    road = check_road(road)
     t = check_times(times)
     rng = np.random.default_rng(seed)
     A_box, B_box, _, _, states = system_matrices(system)
     n = A_box.shape[0]
-    x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=np.float64)
+    x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
     if x.shape != (n,):
         raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
 
@@ -78,7 +90,7 @@ def sample(
         if box:
             lows = np.array([lo for lo, _ in box.values()])
             highs = np.array([hi for _, hi in box.values()])
-            inner = lows + (highs - lows) * rng.random((n_random, len(box)))
+            inner = _uniform(lows, highs, rng.random((n_random, len(box))))
             corners = np.array(_corners(box, vertices)).reshape(-1, len(box))
             table = np.concatenate([corners, inner])
             params = {name: table[:, j] for j, name in enumerate(box)}
@@ -96,7 +108,7 @@ def sample(
 def _corners(box: dict[str, tuple[float, float]], vertices: bool) -> list[tuple[float, ...]]:
     """The box's vertices, or only its centre."""
     if not vertices:
-        return [tuple(0.5 * (lo + hi) for lo, hi in box.values())]
+        return [tuple(Interval(lo, hi).mid for lo, hi in box.values())]
     return list(itertools.product(*box.values()))
 
 
@@ -110,13 +122,27 @@ def _entry_samples(
     rng: np.random.Generator,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     def draw(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
-        inner = lo + (hi - lo) * rng.random((count, *lo.shape))
-        parts = [0.5 * (lo + hi)[None], inner]
+        inner = _uniform(lo, hi, rng.random((count, *lo.shape)))
+        mid, _ = _core.midrad(lo.ravel(), hi.ravel())  # inside [lo, hi], no overflow
+        parts = [mid.reshape(lo.shape)[None], inner]
         if corners:
             parts.append(np.where(rng.random((count, *lo.shape)) < 0.5, lo, hi))
         return np.concatenate(parts)
 
     return draw(a_lo, a_hi), draw(b_lo, b_hi)
+
+
+def _uniform(
+    lo: NDArray[np.float64], hi: NDArray[np.float64], u: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """lo + (hi - lo) u for u in [0, 1), kept inside [lo, hi]: where hi - lo
+    overflows, the width is taken in two halves, and rounding never leaves
+    the box (a sample outside it would not have to lie in the envelope)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = lo + (hi - lo) * u
+        half = 0.5 * hi - 0.5 * lo  # finite: at most the largest float
+        x = np.where(np.isfinite(x), x, (lo + half * u) + half * u)
+    return np.clip(x, lo, hi)
 
 
 def _trajectories(
