@@ -369,3 +369,55 @@ fn time_grids_reuse_doublings_without_changing_results() {
         }
     }
 }
+
+#[test]
+fn an_order_beyond_the_maximum_is_refused() {
+    let opts = Options {
+        order: Some(ivexpm::expm::MAX_ORDER + 1),
+        squarings: None,
+    };
+    let err = expm(&paper_matrix(), 1.0, Method::Horner, opts).unwrap_err();
+    assert!(err.to_string().contains("exceeds the maximum"), "{err}");
+}
+
+#[test]
+fn a_triangular_matrix_with_a_large_entry_is_balanced() {
+    // Nothing flows into the first state: the (0, 1) entry has no partner to
+    // balance against, and must still be scaled down (issue 13, item 8).
+    let a = IntervalMatrix::point(&dmatrix![-1.0, 1e12; 0.0, -2.0]).unwrap();
+    let e = run(&a, 1.0, Method::ScalingSquaring);
+    let exact = 1e12 * ((-1f64).exp() - (-2f64).exp());
+    let x = e.get(0, 1);
+    assert!(x.lo() <= exact * (1.0 + 1e-14) && exact * (1.0 - 1e-14) <= x.hi());
+    assert!(x.wid() <= 1e-12 * exact, "width {}", x.wid());
+}
+
+#[test]
+fn results_do_not_depend_on_the_rounding_mode_under_the_guard() {
+    extern "C" {
+        fn fesetround(mode: i32) -> i32;
+        fn fegetround() -> i32;
+    }
+    #[cfg(target_arch = "x86_64")]
+    const DOWNWARD: i32 = 0x400;
+    #[cfg(not(target_arch = "x86_64"))]
+    const DOWNWARD: i32 = 0x800000;
+    let a = paper_matrix();
+    let nearest = run(&a, 1.0, Method::ScalingSquaring);
+    // SAFETY: the mode is set back to nearest before any other float code of
+    // this test runs (the guard inside), and restored to nearest at the end.
+    unsafe {
+        fesetround(DOWNWARD);
+    }
+    let directed = {
+        let _nearest = ivexpm::fpenv::NearestRounding::new();
+        assert!(ivexpm::fpenv::is_nearest());
+        run(&a, 1.0, Method::ScalingSquaring)
+    };
+    let back = unsafe { fegetround() };
+    unsafe {
+        fesetround(0);
+    }
+    assert_eq!(back, DOWNWARD, "the guard restores the caller's mode");
+    assert_eq!(nearest, directed);
+}
