@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Union
+from typing import Any, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -239,11 +239,13 @@ class IntervalMatrix:
     def __pos__(self) -> IntervalMatrix:
         return self
 
+    # Typed as a matrix, the common case; the product of two 1-D arrays is
+    # an Interval, as numpy's is a scalar.
     def __matmul__(self, other: Operand) -> IntervalMatrix:
-        return _matmul(self, _coerce(other))
+        return cast(IntervalMatrix, _matmul(self, _coerce(other)))
 
     def __rmatmul__(self, other: Operand) -> IntervalMatrix:
-        return _matmul(_coerce(other), self)
+        return cast(IntervalMatrix, _matmul(_coerce(other), self))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, IntervalMatrix):
@@ -334,7 +336,7 @@ def _coerce(x: Operand) -> IntervalMatrix:
     return IntervalMatrix._trusted(down, up.copy())
 
 
-def _matmul(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
+def _matmul(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix | Interval:
     if a.ndim == 0 or b.ndim == 0:
         raise ValueError("matmul: operands must have at least one dimension")
     a_vec = a.ndim == 1
@@ -362,6 +364,8 @@ def _matmul(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
     # Drop the axes that numpy's matmul adds for 1-D operands.
     if a_vec and b_vec:
         lo, hi = lo[..., 0, 0], hi[..., 0, 0]
+        if lo.ndim == 0:  # an inner product is a scalar, as in numpy
+            return Interval(float(lo), float(hi))
     elif a_vec:
         lo, hi = lo[..., 0, :], hi[..., 0, :]
     elif b_vec:

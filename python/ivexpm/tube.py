@@ -31,7 +31,10 @@ FloatArray = NDArray[np.float64]
 
 
 def _magnitude(M: IntervalMatrix) -> IntervalMatrix:
-    return IntervalMatrix(np.maximum(np.abs(M.lo), np.abs(M.hi)))
+    """[0, |M|] entrywise: its products' upper bounds bound products of magnitudes,
+    and an unbounded entry gives [0, inf], where a point matrix could not hold inf."""
+    mag = np.maximum(np.abs(M.lo), np.abs(M.hi))
+    return IntervalMatrix(np.zeros_like(mag), mag)
 
 
 @nearest_rounding

@@ -22,9 +22,10 @@ pub(crate) fn balancing_exponents(x: &[Interval], n: usize) -> Vec<i32> {
     e
 }
 
-/// The largest exponent a balancing step or a diagonal entry of `D` may
-/// take: beyond it every rescaled entry would be zero or infinite anyway.
-const MAX_EXPONENT: i32 = 1100;
+/// The largest |e_i| of `D = diag(2^e_i)`. Every factor of the similarity and
+/// of its inverse is then `2^(e_j - e_i)` with |e_j - e_i| <= 1022: a finite
+/// normal number, so that rescaling a zero entry gives zero, never 0 * inf.
+const MAX_EXPONENT: i32 = 511;
 
 /// The balancing exponents, into `e` (one per row, zero on entry), from the
 /// magnitude `mag(i, j)` of each entry. They stay zero if a magnitude is infinite.
