@@ -16,6 +16,8 @@ pub enum Error {
     Shape { what: String },
     /// A parameter outside its admissible range; `message` says what would work.
     InvalidParameter { name: &'static str, message: String },
+    /// The computation stopped early, on request ([`crate::interrupt`]).
+    Interrupted,
 }
 
 impl fmt::Display for Error {
@@ -28,6 +30,7 @@ impl fmt::Display for Error {
             Error::Empty { op } => write!(f, "{op}: the result is the empty set"),
             Error::Shape { what } => write!(f, "{what}"),
             Error::InvalidParameter { name, message } => write!(f, "{name}: {message}"),
+            Error::Interrupted => write!(f, "interrupted"),
         }
     }
 }

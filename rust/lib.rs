@@ -12,7 +12,8 @@
 //! * [`IntervalMatrix`]: products, the exact square and norms over nalgebra;
 //! * [`expm()`]: the Taylor, Horner and scaling-and-squaring enclosures;
 //! * [`taylor`]: order-2 Taylor models of exp(A(p) t) X0 over a parameter box;
-//! * [`hyperdual`]: intervals with interval first and second derivatives.
+//! * [`hyperdual`]: intervals with interval first and second derivatives;
+//! * [`interrupt`]: stopping long computations early, on request.
 //!
 //! Every result is an over-approximation of the exact set. The crate knows
 //! nothing about Python: the bindings live behind the `python` feature.
@@ -23,6 +24,7 @@ pub mod error;
 pub mod expm;
 pub mod fpenv;
 pub mod hyperdual;
+pub mod interrupt;
 pub mod interval;
 mod lanes;
 pub mod matrix;

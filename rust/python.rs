@@ -16,6 +16,7 @@ use crate::error::Error;
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
+use crate::interrupt::Interrupt;
 use crate::interval::Interval;
 use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
@@ -26,8 +27,8 @@ use pyo3::types::{PyFloat, PyInt};
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::Duration;
 
 impl From<Error> for PyErr {
     fn from(e: Error) -> PyErr {
@@ -76,14 +77,68 @@ fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
     Ok(pool)
 }
 
-/// Runs `f` on the thread pool, without the GIL, under round-to-nearest,
-/// with panics turned into `RuntimeError`.
+/// Runs `f` on the calling thread, without the GIL, under round-to-nearest,
+/// with panics turned into `RuntimeError`: for work too short to interrupt,
+/// where handing it to the pool would cost more than the work (a 4 x 4
+/// exponential takes a few microseconds). `f` must not run parallel code,
+/// which would start rayon's global pool, the one a fork breaks.
+fn in_core_quick<T: Send, E: Into<PyErr> + Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, E> + Send,
+) -> PyResult<T> {
+    py.detach(|| {
+        let _nearest = NearestRounding::new();
+        guarded(f)
+    })
+}
+
+/// How often a running core call lets Python's signal handlers run.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// [`in_core_quick`] that Ctrl-C can stop: while `f` runs on the pool, the
+/// calling thread runs Python's signal handlers every [`SIGNAL_POLL`]. When one
+/// raises (KeyboardInterrupt on the main thread), the work's
+/// [`Interrupt`] is requested, the core's loops stop at their next matrix
+/// product, and the handler's exception is raised here.
 fn in_core<T: Send, E: Into<PyErr> + Send>(
     py: Python<'_>,
     f: impl FnOnce() -> Result<T, E> + Send,
 ) -> PyResult<T> {
     let pool = pool()?;
-    py.detach(|| pool.install(|| guarded(f)))
+    let token = Interrupt::new();
+    let (tx, rx) = mpsc::channel();
+    let token_ref = &token;
+    let (result, raised) = py.detach(move || {
+        pool.in_place_scope(|s| {
+            s.spawn(move |_| {
+                // The receiver outlives the scope: the send cannot fail.
+                let _ = tx.send(token_ref.scope(|| guarded(f)));
+            });
+            let mut raised: Option<PyErr> = None;
+            loop {
+                match rx.recv_timeout(SIGNAL_POLL) {
+                    Ok(r) => return (r, raised),
+                    Err(mpsc::RecvTimeoutError::Timeout) if raised.is_none() => {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            raised = Some(e);
+                            token_ref.request();
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        let lost = PyRuntimeError::new_err(
+                            "internal error in ivexpm._core (a lost result); please report it",
+                        );
+                        return (Err(lost), raised);
+                    }
+                }
+            }
+        })
+    });
+    match raised {
+        Some(e) => Err(e),
+        None => result,
+    }
 }
 
 /// A closed interval [lo, hi] with f64 bounds and tightest outward-rounded arithmetic.
@@ -536,7 +591,7 @@ fn elementwise<'py>(
             )))
         }
     };
-    let out = in_core(py, || {
+    let out = in_core_quick(py, || {
         Ok::<_, Error>(a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>())
     })?;
     Ok(split(py, &out))
@@ -550,7 +605,7 @@ fn midrad<'py>(
     hi: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Pair<'py>> {
     let a = intervals(read(&lo, "lo")?, read(&hi, "hi")?, "A")?;
-    let (mid, rad) = in_core(py, || {
+    let (mid, rad) = in_core_quick(py, || {
         let mid: Vec<f64> = a.iter().map(|x| x.mid()).collect();
         let rad: Vec<f64> = a.iter().map(|x| x.rad()).collect();
         Ok::<_, Error>((mid, rad))
@@ -579,7 +634,7 @@ fn matmul<'py>(
             "matmul: array sizes do not match the shapes",
         ));
     }
-    let out = in_core(py, || {
+    let out = in_core_quick(py, || {
         let mut out = vec![Interval::ZERO; batch * n * p];
         for i in 0..batch {
             // A row-major n x k buffer is the column-major buffer of A^T, and
@@ -646,16 +701,21 @@ fn expm<'py>(
     }
     // The layout conversions run without the GIL too: for a large batch they
     // are a fifth of the work.
-    let entries = in_core(py, || column_major(lo, hi, n, "A"))?;
-    let mut out = vec![Interval::ZERO; total * nn];
-    let params = if batch <= FIRST_CHUNK {
-        in_core(py, || {
-            expm_batch_into(&entries, n, &times, method, opts, &mut out)
-        })?
-    } else {
-        expm_in_chunks(py, &entries, n, &times, method, opts, &mut out)?
+    // Below about a millisecond of work the call is not worth interrupting, and
+    // the polling thread would cost more than the work.
+    let work = total.saturating_mul(n.saturating_mul(nn));
+    let run = || -> PyResult<_> {
+        let entries = column_major(lo, hi, n, "A")?;
+        let mut out = vec![Interval::ZERO; total * nn];
+        let params = expm_batch_into(&entries, n, &times, method, opts, &mut out)?;
+        let (out_lo, out_hi) = row_major(&out, n);
+        Ok((out_lo, out_hi, params))
     };
-    let (out_lo, out_hi) = in_core(py, || Ok::<_, Error>(row_major(&out, n)))?;
+    let (out_lo, out_hi, params) = if work < QUICK_WORK {
+        in_core_quick(py, run)?
+    } else {
+        in_core(py, run)?
+    };
     let info: Vec<u64> = params
         .iter()
         .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])
@@ -671,64 +731,10 @@ fn expm<'py>(
     ))
 }
 
-/// Matrices in the first chunk of a batch (see [`expm_in_chunks`]).
-const FIRST_CHUNK: usize = 256;
-/// The time one chunk of a batch aims at: it bounds how long Ctrl-C waits.
-const CHUNK_TIME: Duration = Duration::from_millis(50);
-
-/// [`expm_batch_into`] over chunks of the batch's matrices, with Python's
-/// signal handlers run between chunks, so that Ctrl-C (KeyboardInterrupt)
-/// stops a large batch within about 0.1 s. The chunk size adapts to keep each
-/// chunk near [`CHUNK_TIME`]. A result does not depend on the chunking: each
-/// matrix is enclosed on its own.
-#[allow(clippy::too_many_arguments)]
-fn expm_in_chunks(
-    py: Python<'_>,
-    entries: &[Interval],
-    n: usize,
-    times: &[f64],
-    method: Method,
-    opts: Options,
-    out: &mut [Interval],
-) -> PyResult<Vec<crate::expm::ExpmParams>> {
-    let nn = n * n;
-    let count = entries.len() / nn;
-    let k = times.len();
-    let mut params = vec![crate::expm::ExpmParams::default(); k * count];
-    let (mut first, mut size) = (0, FIRST_CHUNK);
-    while first < count {
-        let end = (first + size).min(count);
-        let m = end - first;
-        let start = Instant::now();
-        let (part, part_params) = in_core(py, || {
-            let mut part = vec![Interval::ZERO; k * m * nn];
-            let p = expm_batch_into(
-                &entries[first * nn..end * nn],
-                n,
-                times,
-                method,
-                opts,
-                &mut part,
-            )?;
-            Ok::<_, Error>((part, p))
-        })?;
-        // The chunk's results are time-major too: (t_i, A_j) is its block i m + j.
-        for i in 0..k {
-            let dst = i * count + first;
-            out[dst * nn..(dst + m) * nn].copy_from_slice(&part[i * m * nn..(i + 1) * m * nn]);
-            params[dst..dst + m].copy_from_slice(&part_params[i * m..(i + 1) * m]);
-        }
-        py.check_signals()?;
-        let took = start.elapsed();
-        if took < CHUNK_TIME / 2 {
-            size *= 2;
-        } else if took > CHUNK_TIME * 2 {
-            size = (size / 2).max(1);
-        }
-        first = end;
-    }
-    Ok(params)
-}
+/// Multiply-adds (results times n^3) below which an `expm` call runs on the
+/// calling thread without polling for Ctrl-C: the core's own threshold for
+/// going parallel, a few tens of microseconds of work.
+const QUICK_WORK: usize = crate::expm::PARALLEL_WORK;
 
 /// The times of a call: one float (the common call, without building an
 /// array for it) or a 1-D float64 array.

@@ -421,3 +421,25 @@ fn results_do_not_depend_on_the_rounding_mode_under_the_guard() {
     assert_eq!(back, DOWNWARD, "the guard restores the caller's mode");
     assert_eq!(nearest, directed);
 }
+
+#[test]
+fn a_requested_interrupt_stops_a_large_exponential() {
+    let n = 40;
+    let m = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+    let a = IntervalMatrix::point(&m).unwrap();
+    let token = ivexpm::interrupt::Interrupt::new();
+    let free = token.scope(|| expm(&a, 1.0, Method::ScalingSquaring, Options::default()));
+    assert!(free.is_ok());
+    token.request();
+    let stopped = token.scope(|| expm(&a, 1.0, Method::ScalingSquaring, Options::default()));
+    assert_eq!(stopped.unwrap_err(), ivexpm::Error::Interrupted);
+    let batch = token.scope(|| {
+        expm_batch(
+            &[a.clone(), a.clone()],
+            &[1.0],
+            Method::Horner,
+            Options::default(),
+        )
+    });
+    assert_eq!(batch.unwrap_err(), ivexpm::Error::Interrupted);
+}

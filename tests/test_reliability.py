@@ -14,7 +14,6 @@ import multiprocessing
 import os
 import subprocess
 import sys
-import textwrap
 import warnings
 from decimal import Decimal
 from fractions import Fraction
@@ -131,31 +130,41 @@ def test_fork_pool_finishes_after_parent_used_threads() -> None:
     assert results[0] == expected and results[1] == expected
 
 
-# -- item 3: Ctrl-C stops a long batch -------------------------------------------
-def test_interrupt_stops_a_long_batch() -> None:
-    # The child sends itself SIGINT while a batch of several seconds runs. The
+# -- item 3: Ctrl-C stops a long core call -------------------------------------------
+INTERRUPTED = """
+import os, signal, threading, traceback
+import numpy as np
+import ivexpm
+rng = np.random.default_rng(0)
+A = ivexpm.IntervalMatrix.from_midrad({matrix}, 1e-3)
+threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+try:
+    ivexpm.expm(A, {times})
+    print("finished")
+except KeyboardInterrupt as exc:
+    frames = traceback.extract_tb(exc.__traceback__)
+    print("interrupted in", os.path.basename(frames[-1].filename))
+print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usable
+"""
+
+
+@pytest.mark.parametrize(
+    "matrix, times",
+    [
+        ("5 * rng.normal(size=(20000, 8, 8))", "[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]"),
+        ("rng.normal(size=(400, 400))", "10.0"),  # one matrix: between its products
+    ],
+    ids=["batch", "one_large_matrix"],
+)
+def test_interrupt_stops_a_long_call(matrix: str, times: str) -> None:
+    # The child sends itself SIGINT while a call of several seconds runs. The
     # KeyboardInterrupt must come out of the core call (its innermost frame is
-    # in ivexpm), not after the batch has finished.
-    script = textwrap.dedent(
-        """
-        import os, signal, threading, traceback
-        import numpy as np
-        import ivexpm
-        rng = np.random.default_rng(0)
-        A = ivexpm.IntervalMatrix.from_midrad(5 * rng.normal(size=(20000, 8, 8)), 1e-3)
-        threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
-        try:
-            ivexpm.expm(A, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
-            print("finished")
-        except KeyboardInterrupt as exc:
-            frames = traceback.extract_tb(exc.__traceback__)
-            print("interrupted in", os.path.basename(frames[-1].filename))
-        """
-    )
+    # in ivexpm), not after the call has finished, and the library still works.
+    script = INTERRUPTED.format(matrix=matrix, times=times)
     out = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=False
     )
-    assert "interrupted in exponential.py" in out.stdout, out.stdout + out.stderr
+    assert "interrupted in exponential.py\nTrue" in out.stdout, out.stdout + out.stderr
 
 
 # -- items 4, 5, 6, 9: the tight method -------------------------------------------

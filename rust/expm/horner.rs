@@ -35,6 +35,9 @@ pub(crate) fn horner_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
     let mut xk = vec![Interval::ZERO; n * n];
     let mut prod = vec![Interval::ZERO; n * n];
     for k in (1..order).rev() {
+        if crate::interrupt::requested() {
+            break; // the caller returns Error::Interrupted
+        }
         divided(k, &mut xk);
         mul_into_outward(&xk, &h, &mut prod, n);
         plus_identity(&mut prod);

@@ -213,6 +213,9 @@ fn enclose_general(
         Method::Taylor => taylor::taylor_sum(&x, n, order),
         Method::Horner | Method::ScalingSquaring => horner::horner_sum(&x, n, order),
     };
+    if crate::interrupt::requested() {
+        return Err(Error::Interrupted); // the sum was cut short
+    }
     if rho > 0.0 {
         // Stepping outward is free next to the remainder; a zero one adds nothing.
         let r = Interval::from_bounds(-rho, rho);
@@ -224,6 +227,9 @@ fn enclose_general(
     for (i, out) in outs.iter_mut().enumerate() {
         // outs[i] is the result at t 2^i: i more squarings.
         scaling_squaring::square_repeatedly(&mut e, n, if i == 0 { squarings } else { 1 });
+        if crate::interrupt::requested() {
+            return Err(Error::Interrupted); // the squarings were cut short
+        }
         let mut y = e.clone();
         balance::unbalance(&mut y, n, &balance);
         out.copy_from_slice(&y);
@@ -252,13 +258,16 @@ pub fn expm_batch(
     }
     check_times(times)?;
     let jobs = mats.len() * times.len();
+    let token = crate::interrupt::current();
     let run = |idx: usize| {
-        expm(
-            &mats[idx % mats.len()],
-            times[idx / mats.len()],
-            method,
-            opts,
-        )
+        job(&token, || {
+            expm(
+                &mats[idx % mats.len()],
+                times[idx / mats.len()],
+                method,
+                opts,
+            )
+        })
     };
     let work_per_job = mats.first().map_or(0, |a| a.shape().0.pow(3));
     if jobs * work_per_job < PARALLEL_WORK {
@@ -312,9 +321,13 @@ pub fn expm_batch_into(
     if chains.iter().all(|chain| chain.len() == 1) {
         // One result per job, in the order of the chains: block `k * count + j`
         // is (t_k, A_j) and needs no bookkeeping (nor an allocation per job).
+        let token = crate::interrupt::current();
         let run = |(idx, block): (usize, &mut [Interval])| {
             let (k, j) = (idx / count, idx % count);
-            enclose_into(&a[j * nn..][..nn], n, times[k], method, opts, &mut [block]).map(|p| p[0])
+            job(&token, || {
+                enclose_into(&a[j * nn..][..nn], n, times[k], method, opts, &mut [block])
+            })
+            .map(|p| p[0])
         };
         return if parallel {
             out.par_chunks_mut(nn)
@@ -339,9 +352,13 @@ pub fn expm_batch_into(
             jobs.push((j, chain.clone(), outs));
         }
     }
+    let token = crate::interrupt::current();
     let run = |(j, chain, mut outs): Job<'_>| {
         let a_j = &a[j * nn..][..nn];
-        enclose_into(a_j, n, times[chain[0]], method, opts, &mut outs).map(|p| (j, chain, p))
+        job(&token, || {
+            enclose_into(a_j, n, times[chain[0]], method, opts, &mut outs)
+        })
+        .map(|p| (j, chain, p))
     };
     let done: Result<Vec<_>, Error> = if parallel {
         jobs.into_par_iter().with_min_len(4).map(run).collect()
@@ -355,6 +372,18 @@ pub fn expm_batch_into(
         }
     }
     Ok(params)
+}
+
+/// One job of a batch under the caller's interrupt token, which rayon's tasks
+/// do not inherit; `Err(Interrupted)` without running once it is requested.
+fn job<T>(
+    token: &crate::interrupt::Interrupt,
+    run: impl FnOnce() -> Result<T, Error>,
+) -> Result<T, Error> {
+    if token.is_requested() {
+        return Err(Error::Interrupted);
+    }
+    token.scope(run)
 }
 
 /// `||A t||` and `||rad(A t)||` from the norms of `A` (the first an upper
@@ -448,8 +477,12 @@ pub fn expm_sensitivities_into(
             (times[chain[0]], chain, outs)
         })
         .collect();
+    let token = crate::interrupt::current();
     let run = |(t, chain, outs): Job<'_>| {
-        sensitivity::enclose_sensitivities(a, dirs, seconds, n, t, outs).map(|p| (chain, p))
+        job(&token, || {
+            sensitivity::enclose_sensitivities(a, dirs, seconds, n, t, outs)
+        })
+        .map(|p| (chain, p))
     };
     let work = k * (1 + d + pairs) * n.pow(3);
     let done: Result<Vec<_>, Error> = if work < PARALLEL_WORK {
@@ -504,7 +537,7 @@ fn doubling_chains(times: &[f64]) -> Vec<Vec<usize>> {
 }
 
 /// Below this many multiply-adds (jobs times n^3) a batch runs on the calling thread.
-const PARALLEL_WORK: usize = 4096;
+pub(crate) const PARALLEL_WORK: usize = 4096;
 
 fn check_times(times: &[f64]) -> Result<(), Error> {
     match times.iter().position(|t| !t.is_finite()) {

@@ -10,6 +10,9 @@ use crate::matrix::square_into_outward;
 pub(crate) fn square_repeatedly(e: &mut Vec<Interval>, n: usize, s: u32) {
     let mut buf = vec![Interval::ZERO; n * n];
     for _ in 0..s {
+        if crate::interrupt::requested() {
+            break; // the caller returns Error::Interrupted
+        }
         square_into_outward(e, &mut buf, n);
         std::mem::swap(e, &mut buf);
     }

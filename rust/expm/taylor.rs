@@ -14,6 +14,9 @@ pub(crate) fn taylor_sum(x: &[Interval], n: usize, order: usize) -> Vec<Interval
     let mut power = x.to_vec(); // X^k / k!
     let mut next = vec![Interval::ZERO; n * n];
     for k in 1..=order {
+        if crate::interrupt::requested() {
+            break; // the caller returns Error::Interrupted
+        }
         if k > 1 {
             mul_into_outward(&power, x, &mut next, n);
             let kf = k as f64;
