@@ -294,3 +294,25 @@ def test_large_off_diagonal_entries_are_balanced(lower: float) -> None:
     # Widths at rounding level of each entry's magnitude, not 1e124.
     assert E.wid[0, 1] <= 1e-12 * 2.4e11 * (1 if lower == 0 else 1e4)
     assert E.wid[0, 0] <= 1e-12 and E.wid[1, 1] <= 1e-12
+
+
+# -- item 12, beyond the models: every result type compares by value -----------------
+def test_results_compare_by_value_and_envelopes_are_read_only() -> None:
+    import copy
+
+    from ivexpm.sampling import sample
+
+    A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
+    _, info = expm(A, [0.5, 1.0], method="horner", return_info=True)
+    assert info == copy.deepcopy(info)
+    model = ivexpm.MacPherson(ks=(19_000.0, 21_000.0))
+    mc = sample(model, [0.0, 0.5], x0=SNAP, n_random=3)
+    assert mc == copy.deepcopy(mc)
+    env = ivexpm.simulate(model, [0.0, 0.5], x0=SNAP, tube=True)
+    for bounds in (env.lo, env.hi, env.times, env.nominal, env.segment_lo):
+        with pytest.raises(ValueError, match="read-only"):
+            bounds[0] = 0.0  # type: ignore[index]
+    caller = np.zeros((1, 1))
+    mine = ivexpm.Envelope(np.zeros(1), caller, caller + 1, caller, ("x",), "tight")
+    caller[0, 0] = 5.0  # the caller's array stays its own
+    assert mine.lo[0, 0] == 0.0

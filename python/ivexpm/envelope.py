@@ -44,6 +44,16 @@ class Envelope:
     segment_lo: NDArray[np.float64] | None = None
     segment_hi: NDArray[np.float64] | None = None
 
+    def __post_init__(self) -> None:
+        # The bounds are a guarantee: read-only copies, so that neither the
+        # caller's arrays nor later writes can change them.
+        for name in ("times", "lo", "hi", "nominal", "segment_lo", "segment_hi"):
+            value = getattr(self, name)
+            if value is not None:
+                frozen = np.array(value, dtype=np.float64)
+                frozen.setflags(write=False)
+                object.__setattr__(self, name, frozen)
+
     @property
     def width(self) -> NDArray[np.float64]:
         """``hi - lo``, shape (k, n)."""

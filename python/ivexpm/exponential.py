@@ -24,7 +24,7 @@ METHODS: tuple[Method, ...] = ("taylor", "horner", "scaling_squaring")
 TIGHT: Method = "tight"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ExpmInfo:
     """How each enclosure was computed; arrays have the result's batch shape."""
 
@@ -34,6 +34,19 @@ class ExpmInfo:
     """Number of squarings s used (0 for ``taylor`` and ``horner``)."""
     bounded: NDArray[np.bool_]
     """False where no finite bound could be established (entries are then ±inf)."""
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ExpmInfo):
+            return NotImplemented
+        return all(
+            np.array_equal(a, b)
+            for a, b in zip(
+                (self.order, self.squarings, self.bounded),
+                (other.order, other.squarings, other.bounded),
+            )
+        )
+
+    __hash__ = None  # type: ignore[assignment]
 
 
 @overload

@@ -154,7 +154,7 @@ class IntervalMatrix:
             # TwoSum: err is the exact rounding error of the subtraction.
             bv = w - a
             err = (a - (w - bv)) + (b - bv)
-        up = np.where(err > 0, np.nextafter(w, np.inf), w)
+            up = np.where(err > 0, np.nextafter(w, np.inf), w)
         return np.where(np.isfinite(w), up, np.inf)
 
     @property

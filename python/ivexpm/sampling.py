@@ -22,7 +22,7 @@ from ivexpm.models import MacPherson
 from ivexpm.simulation import System, check_times, system_matrices
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Samples:
     """Trajectories of point systems from the box.
 
@@ -34,6 +34,19 @@ class Samples:
     trajectories: NDArray[np.float64]
     parameters: dict[str, NDArray[np.float64]]
     states: tuple[str, ...]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Samples):
+            return NotImplemented
+        return (
+            self.states == other.states
+            and self.parameters.keys() == other.parameters.keys()
+            and all(np.array_equal(v, other.parameters[k]) for k, v in self.parameters.items())
+            and np.array_equal(self.times, other.times)
+            and np.array_equal(self.trajectories, other.trajectories, equal_nan=True)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
 
     def hull(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The componentwise (min, max) over the samples, each of shape (k, n)."""
