@@ -27,7 +27,10 @@
 //! PROPTEST_CASES=5000 cargo test --release --test properties
 //! ```
 //!
-//! Known bugs of issue 13 are fenced off at lines marked `known: issue 13 item N`.
+//! Lines marked `known: issue 13 item N` keep a strategy inside its documented
+//! limits. The bugs these properties found beyond issue 13 have regression
+//! tests at the end; one of them is still an `#[ignore]`d reproducer
+//! (`cargo test --release --test properties -- --ignored` runs it).
 
 use ivexpm::expm::{remainder_bound, MAX_SQUARINGS};
 use ivexpm::hyperdual::{pair_index, HyperDual};
@@ -1844,6 +1847,53 @@ proptest! {
     }
 }
 
+/// The exact inverse of an invertible row-major n x n rational matrix (Gauss-Jordan).
+fn exact_inverse(m: &[BigRational], n: usize) -> Vec<BigRational> {
+    let mut a: Vec<Vec<BigRational>> = (0..n)
+        .map(|i| {
+            let mut row = m[i * n..(i + 1) * n].to_vec();
+            row.extend((0..n).map(|j| {
+                if i == j {
+                    BigRational::one()
+                } else {
+                    BigRational::zero()
+                }
+            }));
+            row
+        })
+        .collect();
+    for col in 0..n {
+        let pivot = (col..n)
+            .find(|&r| !a[r][col].is_zero())
+            .expect("invertible");
+        a.swap(col, pivot);
+        let p = a[col][col].clone();
+        for x in a[col].iter_mut() {
+            *x = &*x / &p;
+        }
+        for r in 0..n {
+            if r != col && !a[r][col].is_zero() {
+                let f = a[r][col].clone();
+                let pivot_row = a[col].clone();
+                for (x, y) in a[r].iter_mut().zip(&pivot_row) {
+                    *x -= &f * y;
+                }
+            }
+        }
+    }
+    a.into_iter().flat_map(|row| row[n..].to_vec()).collect()
+}
+
+/// The smallest float >= x, for x >= 0.
+fn round_up(x: BigRational) -> f64 {
+    let f = x.to_f64().unwrap();
+    if q(f) < x {
+        f.next_up()
+    } else {
+        f
+    }
+}
+
 /// new finding (not in issue 13): a face bound is NaN for finite coefficients above
 /// MAX / 2. The slope bound |c_jj| 2 r_j overflows to +inf, and +inf times tau_j = 0
 /// (or times r_j = 0) is NaN, which reaches the bound and `reach`.
@@ -1892,6 +1942,7 @@ proptest! {
         a_rem_scale in prop::sample::select(vec![0.0, 0.0, 1e-9, 1e-3]),
         times in prop::collection::vec(prop::sample::select(vec![0.0, 0.1, 0.25, 0.5, 1.0, 2.0]), 1..4),
         picks in prop::collection::vec(any::<u64>(), 2),
+        basis in prop_oneof![Just(None), prop::collection::vec(-0.3f64..0.3, 9).prop_map(Some)],
     ) {
         let mut times = times;
         times.sort_by(f64::total_cmp);
@@ -1906,9 +1957,21 @@ proptest! {
         let eye: Vec<f64> = (0..b).map(|i| if i / n == i % n { 1.0 } else { 0.0 }).collect();
         let zeros = vec![0.0; b];
         let x0: Vec<f64> = (0..n * q_cols).map(|i| coef[(i + 31) % 64]).collect();
+        // The basis: V = I + M (diagonally dominant), W = V^-1 rounded to floats, and
+        // eps >= |V^-1 - W| from the exact inverse.
+        let (v, w, eps) = match &basis {
+            None => (eye.clone(), eye.clone(), zeros.clone()),
+            Some(m) => {
+                let v: Vec<f64> = (0..b).map(|i| eye[i] + m[i]).collect();
+                let inv = exact_inverse(&v.iter().map(|&x| q(x)).collect::<Vec<_>>(), n);
+                let w: Vec<f64> = inv.iter().map(|x| x.to_f64().unwrap()).collect();
+                let eps: Vec<f64> = inv.iter().zip(&w).map(|(x, &f)| round_up((x - q(f)).abs())).collect();
+                (v, w, eps)
+            }
+        };
         let problem = Problem {
-            n, q: q_cols, r: &r[..d], a: &a, a_rem: &a_rem, v: (&eye, &zeros), w: (&eye, &zeros),
-            eps: &zeros, times: &times, x0: &x0,
+            n, q: q_cols, r: &r[..d], a: &a, a_rem: &a_rem, v: (&v, &zeros), w: (&w, &zeros),
+            eps: &eps, times: &times, x0: &x0,
         };
         let got = no_panic("taylor::response", || response(&problem))?;
         let out = match got {

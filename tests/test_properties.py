@@ -54,8 +54,8 @@ from hypothesis.extra import numpy as hnp
 from mpmath import mp, mpf
 
 import ivexpm
-from ivexpm import Interval, IntervalMatrix, expm, simulate, tight
-from ivexpm.inputs import Sine, Step
+from ivexpm import Interval, IntervalMatrix, MacPherson, expm, simulate, tight
+from ivexpm.inputs import SNAP, Sine, Step
 
 MAX = sys.float_info.max
 INF = math.inf
@@ -715,6 +715,45 @@ def test_matrix_mid_rad_wid_contains(data: st.DataObject, shape: tuple[int, ...]
             assert not np.asarray(inside)[whole], f"contains a point above hi at {idx}"
 
 
+@given(
+    hnp.arrays(np.float64, (2, 3), elements=st.one_of(extended, st.just(math.nan))),
+    hnp.arrays(np.float64, (2, 3), elements=st.one_of(extended, st.floats(0, 4), st.just(-1.0))),
+)
+def test_matrix_from_midrad_encloses(mid: np.ndarray, rad: np.ndarray) -> None:
+    ok, A = attempt(IntervalMatrix.from_midrad, mid, rad)
+    invalid = np.isnan(mid).any() or np.isnan(rad).any() or (rad < 0).any() or np.isinf(mid).any()
+    if invalid:
+        assert not ok, f"from_midrad accepted mid {mid}, rad {rad}"
+        return
+    assert ok, f"from_midrad raised {A!r}"
+    for idx in np.ndindex(mid.shape):
+        m, r = Fraction(mid[idx]), rad[idx]
+        ends = [m] if r == 0 else [m - Fraction(r), m + Fraction(r)] if r < INF else []
+        for x in ends:
+            assert encloses(A.lo[idx], A.hi[idx], x), f"[{mid[idx]} +- {r}] misses {x}"
+        if r == INF:
+            assert A.lo[idx] == -INF and A.hi[idx] == INF
+
+
+# known: issue 13 item 11 -- ints beyond the floats raise OverflowError: not here.
+@given(
+    st.one_of(
+        anything, st.booleans(), st.text(max_size=3), st.none(), st.integers(-(2**60), 2**60)
+    ),
+    finite,
+)
+def test_inputs_check_their_parameters(value: Any, other: float) -> None:
+    for make in (lambda: Step(value), lambda: Sine(value, other), lambda: Sine(other, value)):
+        ok, road = attempt(make)
+        real = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if ok:
+            assert real and math.isfinite(value)
+            W, w0 = road.dynamics()
+            assert np.isfinite(W).all() and np.isfinite(w0).all()
+        else:
+            assert not (real and math.isfinite(value) and abs(value) < 2**1023)
+
+
 @st.composite
 def index_keys(draw: st.DrawFn, shape: tuple[int, ...]) -> tuple[Any, ...]:
     key: list[Any] = []
@@ -738,7 +777,8 @@ def index_keys(draw: st.DrawFn, shape: tuple[int, ...]) -> tuple[Any, ...]:
             stop = draw(st.one_of(st.none(), st.integers(-4, 4)))
             step = draw(st.sampled_from([None, 1, 2, -1]))
             key.append(slice(start, stop, step))
-        if draw(st.booleans()):
+        # After an Ellipsis the remaining entries index the last dimensions: use them all.
+        if not used_ellipsis and draw(st.booleans()):
             break
     return tuple(key)
 
@@ -763,7 +803,9 @@ def test_matrix_indexing_agrees_with_numpy(data: st.DataObject, shape: tuple[int
 # expm
 
 
-def exp_mp(m: np.ndarray, t: float) -> tuple[list[list[mpf]], mpf] | None:
+def exp_mp(
+    m: np.ndarray, t: float, limit: float = ORACLE_NORM
+) -> tuple[list[list[mpf]], mpf] | None:
     """exp(M t) at 40 digits for a matrix M of floats (or of mpf, such as A(p) at
     60 digits), and an absolute slack covering its error; None where the oracle would
     cost too much (a large M t that is not diagonal)."""
@@ -775,7 +817,7 @@ def exp_mp(m: np.ndarray, t: float) -> tuple[list[list[mpf]], mpf] | None:
             d = [mpmath.exp(entries[i][i] * mpf(t)) for i in range(n)]
             out = [[d[i] if i == j else mpf(0) for j in range(n)] for i in range(n)]
             return out, mpf(10) ** -36 * max(abs(v) for v in d)
-    if not norm <= ORACLE_NORM:
+    if not norm <= limit:
         return None
     extra = int(0.4343 * norm) + 8  # the digits cancellation can cost
     with mp.workdps(40 + extra):
@@ -916,6 +958,8 @@ def check_expm_result(
     done = 0
     for k, b in jobs:
         for M in sample_points(alo[b], ahi[b], rnd, 3):
+            if not np.isfinite(M).all():
+                continue  # an unbounded entry: inf is no member of the real line
             ref = exp_mp(M, float(times[k]))
             if ref is None:
                 continue
@@ -1092,8 +1136,10 @@ def augmented(a: np.ndarray, b: np.ndarray, road: Any) -> np.ndarray:
     return out
 
 
-def response_mp(aug: np.ndarray, x0: np.ndarray, t: float) -> tuple[list[mpf], mpf] | None:
-    ref = exp_mp(aug, t)
+def response_mp(
+    aug: np.ndarray, x0: np.ndarray, t: float, limit: float = ORACLE_NORM
+) -> tuple[list[mpf], mpf] | None:
+    ref = exp_mp(aug, t, limit)
     if ref is None:
         return None
     e, slack = ref
@@ -1123,6 +1169,7 @@ def check_envelope(
     rnd: random.Random,
     what: str,
     check_tube: bool = True,
+    limit: float = ORACLE_NORM,
 ) -> None:
     """env against exp(Ã t) x̃0 at sampled points (a, b) of the box, and its tube."""
     assert env.lo.shape == env.hi.shape == (times.size, n), f"{what}: shape {env.lo.shape}"
@@ -1133,7 +1180,7 @@ def check_envelope(
         a, xt = aug
         k = rnd.randrange(times.size)
         for kk in {0, k, times.size - 1}:
-            ref = response_mp(a, xt, float(times[kk]))
+            ref = response_mp(a, xt, float(times[kk]), limit)
             if ref is not None:
                 assert_encloses_mp(
                     env.lo[kk], env.hi[kk], ref[0][:n], ref[1], f"{what} t={times[kk]!r}"
@@ -1141,7 +1188,7 @@ def check_envelope(
         if env.tube and times.size > 1 and check_tube:
             seg = rnd.randrange(times.size - 1)
             t = times[seg] + rnd.random() * (times[seg + 1] - times[seg])
-            ref = response_mp(a, xt, float(t))
+            ref = response_mp(a, xt, float(t), limit)
             if ref is not None:
                 assert_encloses_mp(
                     env.segment_lo[seg],
@@ -1204,7 +1251,8 @@ def test_simulate_pairs_enclose(
     B: Any = IntervalMatrix(b - b_rad, b + b_rad) if B_form == "matrix" else b
     if B_form == "flat":
         B = b.reshape(-1)
-    x0 = data.draw(st.one_of(st.none(), hnp.arrays(np.float64, (n,), elements=st.floats(-2, 2))))
+    x0_el = st.one_of(st.floats(-2, 2), st.sampled_from([0.0, 5e-324, 1e300, -1e300]))
+    x0 = data.draw(st.one_of(st.none(), hnp.arrays(np.float64, (n,), elements=x0_el)))
     tlist = data.draw(st.sampled_from(["array", "list"]))
     targ = times if tlist == "array" else times.tolist()
     if method != "tight" and method is not None:
@@ -1235,8 +1283,7 @@ def test_simulate_pairs_enclose(
     for a in sample_points(A.lo, A.hi, rnd, 3):
         bb = sample_points(blo, bhi, rnd, 3)[rnd.randrange(3)]
         points.append((augmented(a, bb, road), xt))
-    tube_ok = True
-    check_envelope(env, times, n, points, xt, rnd, f"simulate({method})", tube_ok)
+    check_envelope(env, times, n, points, xt, rnd, f"simulate({method})", True)
 
 
 # new finding (not in issue 13): with tube=True, a system whose exponential overflows
@@ -1396,8 +1443,62 @@ def test_simulate_families_enclose(
         with mp.workdps(60):  # A(p) within 1e-60: far inside the oracle's slack
             a = np.array(f([mpf(float(v)) for v in p]), dtype=object)
         points.append((augmented(a, b, road), xt))
-    tube_ok = True
-    check_envelope(env, times, n, points, xt, rnd, f"simulate(family, {method})", tube_ok)
+    check_envelope(env, times, n, points, xt, rnd, f"simulate(family, {method})", True)
+
+
+@st.composite
+def suspensions(draw: st.DrawFn) -> MacPherson:
+    """The paper's uncertain suspension, with each uncertain parameter kept, narrowed to
+    a sub-interval, or fixed at a float inside."""
+    model = MacPherson.paper_uncertain()
+    changes: dict[str, Any] = {}
+    for name, (lo, hi) in model.uncertain.items():
+        how = draw(st.sampled_from(["keep", "keep", "narrow", "point"]))
+        u, v = sorted(draw(st.tuples(st.floats(0, 1), st.floats(0, 1))))
+        a, b = lo + (hi - lo) * u, lo + (hi - lo) * v
+        if how == "narrow" and lo <= a <= b <= hi:
+            changes[name] = (a, b)
+        elif how == "point" and lo <= a <= hi:
+            changes[name] = a
+    return model.replace(**changes) if changes else model
+
+
+@settings(max_examples=examples(0.25))
+@given(
+    st.data(),
+    suspensions(),
+    st.sampled_from([None, *METHODS]),
+    st.lists(st.sampled_from([1e-4, 5e-4, 1e-3, 2.5e-3, 5e-3]), min_size=1, max_size=3),
+    st.sampled_from([None, Step(0.05), Sine(0.02, 10.0)]),
+    st.booleans(),
+)
+def test_simulate_suspension_encloses(
+    data: st.DataObject, model: MacPherson, method: str | None, steps: list, road: Any, tube: bool
+) -> None:
+    """The MacPherson model over (sub-boxes of) its box, against its 40-digit matrices
+    (tests/model_oracle.py) at the box's vertices and at random points."""
+    from model_oracle import matrices_mp
+
+    times = np.unique(np.cumsum([0.0, *steps]))
+    x0 = np.array(data.draw(st.sampled_from([SNAP, (0.0, 0.0, 0.0, 0.0), (0.05, -0.1, 0.01, 1.0)])))
+    ok, env = attempt(simulate, model, times, x0=x0, road=road, method=method, tube=tube)
+    assert ok, f"simulate(MacPherson) raised {env!r}"
+    rnd = data.draw(st.randoms(use_true_random=False))
+    box = model.uncertain
+    fixed = {n: float(v.lo if isinstance(v, Interval) else v) for n, v in model.parameters.items()}
+    vertices = list(model.vertices())
+    picks = [rnd.choice(vertices) for _ in range(2)] + [
+        {n: lo + (hi - lo) * rnd.random() for n, (lo, hi) in box.items()}
+    ]
+    _, w0 = road_dynamics(road)
+    xt = np.concatenate([x0, w0])
+    points = []
+    for values in picks:
+        A_mp, B_mp = matrices_mp(model, {**fixed, **values})
+        a = np.array(A_mp, dtype=object)
+        points.append((augmented(a, np.array(B_mp, dtype=object), road), xt))
+    # ||A t|| reaches a few hundred: the oracle takes the extra digits that costs.
+    check_envelope(env, times, 4, points, xt, rnd, f"simulate(MacPherson, {method})", True, 500.0)
 
 
 @given(st.data(), st.sampled_from([None, *METHODS]))

@@ -149,6 +149,12 @@ def array_bounds(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.flo
             arr = np.asarray(x)
         except Exception as exc:  # ragged nested lists
             raise ValueError(f"{name} could not be read as an array: {exc}") from exc
+    if isinstance(x, (list, tuple)) and arr.dtype.kind == "f":
+        # numpy turns Python ints beyond int64 in a list into float64, rounded
+        # to nearest: look at the list's own entries before trusting that.
+        entries = np.array(x, dtype=object)
+        if entries.shape == arr.shape and any(_inexact_int(v) for v in entries.flat):
+            return _elementwise(entries, name)
     kind = arr.dtype.kind
     if kind == "c":
         raise TypeError(f"{name} must be real, got complex values")
@@ -178,6 +184,10 @@ def outward_arrays(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.f
         return found
     f = as_float_array(x, name)
     return f, f
+
+
+def _inexact_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and abs(v) > _EXACT_INT
 
 
 def _elementwise(arr: NDArray[Any], name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -38,12 +38,10 @@ class ExpmInfo:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ExpmInfo):
             return NotImplemented
-        return all(
-            np.array_equal(a, b)
-            for a, b in zip(
-                (self.order, self.squarings, self.bounded),
-                (other.order, other.squarings, other.bounded),
-            )
+        return bool(
+            np.array_equal(self.order, other.order)
+            and np.array_equal(self.squarings, other.squarings)
+            and np.array_equal(self.bounded, other.bounded)
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -244,17 +242,23 @@ def _expm_tight(
     if times.size == 0 or flat_lo.shape[0] == 0:
         empty = np.empty(shape)
         return IntervalMatrix._trusted(empty, empty.copy())
-    crude = _expm(
-        IntervalMatrix._trusted(flat_lo, flat_hi), times, "scaling_squaring", None, None, False
-    )
-    assert isinstance(crude, IntervalMatrix)
-    lo = np.array(crude.lo).reshape(times.size, -1, n, n)
-    hi = np.array(crude.hi).reshape(times.size, -1, n, n)
+    flat = IntervalMatrix._trusted(flat_lo, flat_hi)
+    lo = np.empty((times.size, *flat_lo.shape))
+    hi = np.empty_like(lo)
     distinct, where = np.unique(times, return_inverse=True)
     where = where.reshape(-1)
+    for u, t in enumerate(distinct):
+        rows = np.flatnonzero(where == u)
+        # One time per call here too: a batch of times would share doubling
+        # chains (exp(A 2t) as the square of exp(A t)), which round differently.
+        crude = _expm(flat, np.array([t]), "scaling_squaring", None, None, False)
+        assert isinstance(crude, IntervalMatrix)
+        lo[rows], hi[rows] = crude.lo[0], crude.hi[0]
     for b in range(flat_lo.shape[0]):
         Mb = IntervalMatrix._trusted(flat_lo[b], flat_hi[b])
         d = int(np.count_nonzero(flat_lo[b] < flat_hi[b]))
+        if not (np.isfinite(flat_lo[b]).all() and np.isfinite(flat_hi[b]).all()):
+            continue  # no family over an unbounded box: scaling and squaring's bound stands
         if not tight.tight_applies(n, d):
             warnings.warn(
                 f'method="tight" takes at most d n^3 = {tight.TIGHT_MAX_WORK} (d uncertain '

@@ -235,6 +235,9 @@ def simulate(
     N = x_aug.size
     lo = np.empty((t.size, N))  # every augmented state: a tube needs the inputs' too
     hi = np.empty((t.size, N))
+    bounded = bool(np.isfinite(A_aug.lo).all() and np.isfinite(A_aug.hi).all())
+    if method == "tight" and not bounded:
+        method = "scaling_squaring"  # no family over an unbounded box
     family = parametric_family(system, road) if method == "tight" else None
     if family is not None and not tight.tight_applies(N, int(np.size(family.radius))):
         warnings.warn(
