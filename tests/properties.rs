@@ -29,8 +29,7 @@
 //!
 //! Lines marked `known: issue 13 item N` keep a strategy inside its documented
 //! limits. The bugs these properties found beyond issue 13 have regression
-//! tests at the end; one of them is still an `#[ignore]`d reproducer
-//! (`cargo test --release --test properties -- --ignored` runs it).
+//! tests at the end.
 
 use ivexpm::expm::{remainder_bound, MAX_SQUARINGS};
 use ivexpm::hyperdual::{pair_index, HyperDual};
@@ -1767,12 +1766,7 @@ proptest! {
     fn face_bounds_bound_the_model_on_its_face(
         d in 1usize..=3,
         entries in 1usize..=3,
-        // new finding: coefficients above MAX / 2 give NaN bounds (see
-        // face_bounds_of_huge_coefficients_are_not_nan): kept below 1e300 here.
-        coef in prop::collection::vec(
-            prop_oneof![4 => -3.0f64..3.0, 1 => finite().prop_filter("below 1e300", |v| v.abs() <= 1e300)],
-            40,
-        ),
+        coef in prop::collection::vec(prop_oneof![4 => -3.0f64..3.0, 1 => finite()], 40),
         r in prop::collection::vec(prop_oneof![3 => 0.0f64..1.0, 1 => Just(0.0)], 3),
         // tau_j = r_j minus the exact offset of an end, so 0 <= tau_j <= r_j (a share here).
         tau in prop::collection::vec(prop_oneof![3 => Just(0.0), 1 => 0.0f64..1e-3, 1 => 0.0f64..=1.0], 6),
@@ -1894,11 +1888,10 @@ fn round_up(x: BigRational) -> f64 {
     }
 }
 
-/// new finding (not in issue 13): a face bound is NaN for finite coefficients above
+/// Found by this suite: a face bound was NaN for finite coefficients above
 /// MAX / 2. The slope bound |c_jj| 2 r_j overflows to +inf, and +inf times tau_j = 0
 /// (or times r_j = 0) is NaN, which reaches the bound and `reach`.
 #[test]
-#[ignore = "new finding: face_bounds gives NaN for coefficients above MAX / 2"]
 fn face_bounds_of_huge_coefficients_are_not_nan() {
     let f = Faces {
         q0: &[0.0],
@@ -2078,8 +2071,7 @@ proptest! {
 }
 
 // ---------------------------------------------------------------------------
-// Findings of this suite beyond issue 13: regression tests, and one reproducer still
-// ignored (run it with --ignored).
+// Findings of this suite beyond issue 13: regression tests.
 
 /// The balancing ratio r / c = 1e-170 / 1e170 underflows to 0, so k = i32::MIN (and
 /// `-k` overflows: a panic in a debug build); the matrix is balanced to zero and the

@@ -142,6 +142,11 @@ cpu_dispatched!(
         // face, plus R: a value of s x there, and so at or above its minimum (the
         // margin, for a quadratic of this size, covers the roundings of the sum).
         let reach = (value + free.taken + f.rem[e] + rounding + inward).next_up();
+        // Coefficients near MAX overflow the slopes, and inf * 0 (a zero tau or
+        // radius) is NaN: then nothing is known, which -inf and +inf say.
+        if bound.is_nan() || reach.is_nan() {
+            return (f64::NEG_INFINITY, f64::INFINITY);
+        }
         (bound, reach)
     }
 );
