@@ -2124,7 +2124,7 @@ fn unbalancing_never_multiplies_zero_by_infinity() {
 }
 
 // ---------------------------------------------------------------------------
-// Known: huge orders do not return (issue 13 item 3). Run by hand with --ignored.
+// Issue 13 item 3: an order beyond MAX_ORDER is refused, not run.
 
 #[test]
 fn huge_orders_return_promptly() {
