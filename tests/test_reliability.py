@@ -316,3 +316,18 @@ def test_results_compare_by_value_and_envelopes_are_read_only() -> None:
     mine = ivexpm.Envelope(np.zeros(1), caller, caller + 1, caller, ("x",), "tight")
     caller[0, 0] = 5.0  # the caller's array stays its own
     assert mine.lo[0, 0] == 0.0
+
+
+def test_envelope_queries_name_their_argument() -> None:
+    env = ivexpm.Envelope(
+        np.array([0.0, 1.0]),
+        np.zeros((2, 1)),
+        np.ones((2, 1)),
+        np.full((2, 1), 0.5),
+        ("x",),
+        "tight",
+    )
+    with pytest.raises(TypeError, match="t must be a real number"):
+        env.bounds_at("a")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="trajectories must be real"):
+        env.contains([[1j], [2.0]])

@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ivexpm._validate import as_float_array
+
 
 @dataclass(frozen=True, eq=False)
 class Envelope:
@@ -84,7 +86,7 @@ class Envelope:
         >>> lo[:, 0].tolist(), hi[:, 0].tolist()
         ([0.0, -0.1], [1.0, 1.1])
         """
-        ts = np.asarray(t, dtype=np.float64)
+        ts = as_float_array(t, "t")
         if not ((ts >= self.times[0]) & (ts <= self.times[-1])).all():
             raise ValueError(
                 f"t must lie in [{self.times[0]:g}, {self.times[-1]:g}], the envelope's range"
@@ -104,7 +106,7 @@ class Envelope:
 
     def outside(self, trajectories: ArrayLike) -> NDArray[np.bool_]:
         """Where trajectories of shape (..., k, n) leave the envelope, elementwise."""
-        x = np.asarray(trajectories, dtype=np.float64)
+        x = as_float_array(trajectories, "trajectories")
         if x.shape[-2:] != self.lo.shape:
             raise ValueError(
                 f"trajectories must have shape (..., {self.lo.shape[0]}, {self.lo.shape[1]}),"
