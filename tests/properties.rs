@@ -1919,6 +1919,32 @@ fn face_bounds_of_huge_coefficients_are_not_nan() {
     assert!(!out.reach[0].is_nan(), "reach {:?}", out.reach);
 }
 
+/// Found by this suite at 3000 cases: with a huge square coefficient, the vertex of
+/// 1.34e154 d + 1e308 d^2 was lost to the overflow of a^2 and 2 b, and the lower
+/// bound came from an end, 1.9e306 above the true minimum, about -0.45.
+#[test]
+fn face_bounds_find_the_vertex_of_a_huge_quadratic() {
+    let f = Faces {
+        q0: &[0.0],
+        g: &[1.340_780_792_994_259_7e154],
+        c: &[1e308],
+        rem: &[0.0],
+        pattern: &[0.0],
+        r: &[0.137],
+        tau: (&[0.0], &[0.0]),
+        cutoff: &[f64::NEG_INFINITY],
+    };
+    let how = Refinement {
+        splits: 0,
+        refine: 0,
+        gap: 0.0,
+        max_boxes: 1,
+    };
+    let out = face_bounds(&f, true, how);
+    // The minimum, -g^2 / (4 c), is about -0.449.
+    assert!(out.bound[0] <= -0.449, "bound {:?}", out.bound);
+}
+
 proptest! {
     #![proptest_config(config(24))]
 

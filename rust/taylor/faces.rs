@@ -43,6 +43,10 @@ pub struct Reached {
     pub reach: Vec<f64>,
 }
 
+/// Above this size of a model over its box (sum of |coefficient| times the
+/// radii), its face bounds are not computed: -inf and +inf.
+const HUGE: f64 = f64::MAX / 64.0;
+
 /// Lower bounds (or upper bounds, for `lower = false`) of each entry's output
 /// over its face.
 pub fn face_bounds(f: &Faces<'_>, lower: bool, how: Refinement) -> Reached {
@@ -130,6 +134,10 @@ cpu_dispatched!(
                 _ => continue,
             };
             slack += up(slope * tau);
+        }
+        if size.is_nan() || size >= HUGE {
+            // The float sums below could overflow where the exact ones do not.
+            return (f64::NEG_INFINITY, f64::INFINITY);
         }
         let rounding = margin(d, how.splits + how.refine, size);
         let below = f.rem[e] + rounding + up(slack);

@@ -29,17 +29,25 @@ pub struct Refinement {
 
 /// min of a x + b x^2 over |x| <= rho, in floats, and where it is taken:
 /// at an end, or, for b > 0, at the vertex -a / (2 b) when it lies inside.
+/// The vertex is found without forming a^2 or 2 b, which overflow for
+/// coefficients near MAX; a minimum that still overflows is -inf.
 #[inline(always)]
 pub fn one_variable_min(a: f64, b: f64, rho: f64) -> (f64, f64) {
     let ends = (-a * rho).min(a * rho) + b * rho * rho;
     let mut x = if a > 0.0 { -rho } else { rho };
     let mut low = ends;
-    if b > 0.0 && a.abs() < 2.0 * b * rho {
-        let vertex = -(a * a) / (4.0 * b);
-        if vertex < ends {
-            x = -a / (2.0 * b);
-            low = vertex;
+    if b > 0.0 {
+        let at = -(a / b) * 0.5;
+        if at.abs() < rho {
+            let vertex = 0.5 * a * at; // a x + b x^2 at x = -a / (2 b)
+            if vertex < ends {
+                x = at;
+                low = vertex;
+            }
         }
+    }
+    if !low.is_finite() {
+        low = f64::NEG_INFINITY;
     }
     (low, x.clamp(-rho, rho))
 }
