@@ -149,20 +149,23 @@ print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usab
 
 
 @pytest.mark.parametrize(
-    "matrix, times",
+    "matrix, times, limit",
     [
-        ("5 * rng.normal(size=(20000, 8, 8))", "[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]"),
-        ("rng.normal(size=(400, 400))", "10.0"),  # one matrix: between its products
+        # One matrix whose exponential takes about 90 s on 2 cores: without an
+        # interrupt between its products the child outlives the limit.
+        ("rng.normal(size=(800, 800))", "10.0", 60),
+        # A batch of about 3 s: the library is still usable after an interrupt.
+        ("5 * rng.normal(size=(20000, 8, 8))", "[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]", 120),
     ],
-    ids=["batch", "one_large_matrix"],
+    ids=["one_large_matrix", "batch"],
 )
-def test_interrupt_stops_a_long_call(matrix: str, times: str) -> None:
-    # The child sends itself SIGINT while a call of several seconds runs. The
-    # KeyboardInterrupt must come out of the core call (its innermost frame is
-    # in ivexpm), not after the call has finished, and the library still works.
+def test_interrupt_stops_a_long_call(matrix: str, times: str, limit: int) -> None:
+    # The child sends itself SIGINT while the call runs. The KeyboardInterrupt
+    # must come out of the core call (its innermost frame is in ivexpm), and
+    # the library must still work afterwards.
     script = INTERRUPTED.format(matrix=matrix, times=times)
     out = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=False
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=limit, check=False
     )
     assert "interrupted in exponential.py\nTrue" in out.stdout, out.stdout + out.stderr
 
