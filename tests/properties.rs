@@ -1893,24 +1893,8 @@ fn round_up(x: BigRational) -> f64 {
 /// (or times r_j = 0) is NaN, which reaches the bound and `reach`.
 #[test]
 fn face_bounds_of_huge_coefficients_are_not_nan() {
-    let f = Faces {
-        q0: &[0.0],
-        g: &[0.0],
-        c: &[1e308],
-        rem: &[0.0],
-        pattern: &[1.0],
-        r: &[1e-3],
-        tau: (&[0.0], &[0.0]),
-        cutoff: &[f64::NEG_INFINITY],
-    };
-    let how = Refinement {
-        splits: 0,
-        refine: 0,
-        gap: 0.0,
-        max_boxes: 1,
-    };
-    let out = face_bounds(&f, true, how);
     // The model on the face d = r is 1e308 r^2 = 1e302: the bound must be below it, not NaN.
+    let out = one_face_lower_bound(0.0, 1e308, 1.0, 1e-3);
     assert!(
         !out.bound[0].is_nan() && out.bound[0] <= 1e302,
         "bound {:?}",
@@ -1919,18 +1903,16 @@ fn face_bounds_of_huge_coefficients_are_not_nan() {
     assert!(!out.reach[0].is_nan(), "reach {:?}", out.reach);
 }
 
-/// Found by this suite at 3000 cases: with a huge square coefficient, the vertex of
-/// 1.34e154 d + 1e308 d^2 was lost to the overflow of a^2 and 2 b, and the lower
-/// bound came from an end, 1.9e306 above the true minimum, about -0.45.
-#[test]
-fn face_bounds_find_the_vertex_of_a_huge_quadratic() {
+/// The lower face bound of g d + c d^2 over |d| <= r on the face `pattern`
+/// (0: d free, +-1: d at that end), without refinement.
+fn one_face_lower_bound(g: f64, c: f64, pattern: f64, r: f64) -> ivexpm::taylor::faces::Reached {
     let f = Faces {
         q0: &[0.0],
-        g: &[1.340_780_792_994_259_7e154],
-        c: &[1e308],
+        g: &[g],
+        c: &[c],
         rem: &[0.0],
-        pattern: &[0.0],
-        r: &[0.137],
+        pattern: &[pattern],
+        r: &[r],
         tau: (&[0.0], &[0.0]),
         cutoff: &[f64::NEG_INFINITY],
     };
@@ -1940,7 +1922,15 @@ fn face_bounds_find_the_vertex_of_a_huge_quadratic() {
         gap: 0.0,
         max_boxes: 1,
     };
-    let out = face_bounds(&f, true, how);
+    face_bounds(&f, true, how)
+}
+
+/// Found by this suite at 3000 cases: with a huge square coefficient, the vertex of
+/// 1.34e154 d + 1e308 d^2 was lost to the overflow of a^2 and 2 b, and the lower
+/// bound came from an end, 1.9e306 above the true minimum, about -0.45.
+#[test]
+fn face_bounds_find_the_vertex_of_a_huge_quadratic() {
+    let out = one_face_lower_bound(1.340_780_792_994_259_7e154, 1e308, 0.0, 0.137);
     // The minimum, -g^2 / (4 c), is about -0.449.
     assert!(out.bound[0] <= -0.449, "bound {:?}", out.bound);
 }

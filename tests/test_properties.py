@@ -1257,9 +1257,8 @@ def test_simulate_pairs_enclose(
     targ = times if tlist == "array" else times.tolist()
     if method != "tight" and method is not None:
         opts = {}
-    b_lo = (b - b_rad) if B_form == "matrix" else b
-    b_hi = (b + b_rad) if B_form == "matrix" else b
-    _aug_lo, _aug_hi = augmented(A.lo, b_lo, road), augmented(A.hi, b_hi, road)
+    blo = b - b_rad if B_form == "matrix" else b
+    bhi = b + b_rad if B_form == "matrix" else b
     ok, env = attempt(
         simulate,
         (A, B),
@@ -1274,8 +1273,6 @@ def test_simulate_pairs_enclose(
         raise AssertionError(f"simulate raised {env!r}")
     assert env.method == (method or "tight")
     rnd = data.draw(st.randoms(use_true_random=False))
-    blo = b - b_rad if B_form == "matrix" else b
-    bhi = b + b_rad if B_form == "matrix" else b
     xs = np.zeros(n) if x0 is None else x0
     _, w0 = road_dynamics(road)
     xt = np.concatenate([xs, w0])
@@ -1420,8 +1417,6 @@ def test_simulate_families_enclose(
     x0 = data.draw(hnp.arrays(np.float64, (n,), elements=st.floats(-2, 2)))
     if method != "tight" and method is not None:
         opts = {}
-    road_in = road if isinstance(system, tuple) else None
-    _aug_lo, _aug_hi = augmented(fam.box.lo, b, road_in), augmented(fam.box.hi, b, road_in)
 
     ok, env = attempt(
         simulate,

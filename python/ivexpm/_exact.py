@@ -11,25 +11,15 @@ value, and the bracket is rounded outward to floats.
 from __future__ import annotations
 
 import functools
-import math
 from fractions import Fraction
 
 from ivexpm._core import Interval
+from ivexpm._enclose import round_down, round_up
 
 # The tail bound below needs a decreasing tail; the geometry's angles are far
 # inside this range, and larger arguments would only cost more terms.
 _MAX_ARGUMENT = Fraction(8)
 _TAIL = Fraction(1, 2**80)
-
-
-def _round_down(x: Fraction) -> float:
-    f = float(x)  # correctly rounded to nearest
-    return math.nextafter(f, -math.inf) if Fraction(f) > x else f
-
-
-def _round_up(x: Fraction) -> float:
-    f = float(x)
-    return math.nextafter(f, math.inf) if Fraction(f) < x else f
 
 
 @functools.lru_cache(maxsize=256)
@@ -50,7 +40,7 @@ def _series(x: Fraction, first_power: int) -> Interval:
         # alternating tail lies between 0 and the next term.
         if abs(nxt) <= abs(term) and abs(nxt) <= _TAIL and k > abs(x):
             lo, hi = sorted((total, total + nxt))
-            return Interval(_round_down(lo), _round_up(hi))
+            return Interval(round_down(lo), round_up(hi))
         term = nxt
 
 

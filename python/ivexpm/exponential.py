@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Literal, overload
 
@@ -259,13 +258,7 @@ def _expm_tight(
         d = int(np.count_nonzero(flat_lo[b] < flat_hi[b]))
         if not (np.isfinite(flat_lo[b]).all() and np.isfinite(flat_hi[b]).all()):
             continue  # no family over an unbounded box: scaling and squaring's bound stands
-        if not tight.tight_applies(n, d):
-            warnings.warn(
-                f'method="tight" takes at most d n^3 = {tight.TIGHT_MAX_WORK} (d uncertain '
-                f"entries of an n x n matrix); A has d = {d}, n = {n}, so this result is "
-                "scaling and squaring's",
-                stacklevel=5,
-            )
+        if not tight.tight_applies(n, d, stacklevel=5):
             continue
         for u, t in enumerate(distinct):
             if t == 0.0:

@@ -8,7 +8,6 @@ the envelope holds for every A in the interval matrix, at every time.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterable
 from typing import Any, Union, cast
 
@@ -239,13 +238,7 @@ def simulate(
     if method == "tight" and not bounded:
         method = "scaling_squaring"  # no family over an unbounded box
     family = parametric_family(system, road) if method == "tight" else None
-    if family is not None and not tight.tight_applies(N, int(np.size(family.radius))):
-        warnings.warn(
-            f'method="tight" takes at most d n^3 = {tight.TIGHT_MAX_WORK} (d uncertain '
-            f"parameters of an n x n system); this system has d = {np.size(family.radius)}, "
-            f'n = {N}, so the envelope is method="scaling_squaring"\'s',
-            stacklevel=3,
-        )
+    if family is not None and not tight.tight_applies(N, int(np.size(family.radius)), 3):
         family, method = None, "scaling_squaring"
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
         if family is not None:

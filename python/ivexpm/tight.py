@@ -44,6 +44,7 @@ the README the measured tightness and cost.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -265,10 +266,19 @@ SPLIT_FRACTION = 1e-3
 TIGHT_MAX_WORK = 2**21
 
 
-def tight_applies(n: int, d: int) -> bool:
+def tight_applies(n: int, d: int, stacklevel: int) -> bool:
     """Whether the tight method takes an n x n problem with d uncertain parameters
-    (see :data:`TIGHT_MAX_WORK`); beyond it, callers fall back to scaling and squaring."""
-    return d * n**3 <= TIGHT_MAX_WORK
+    (see :data:`TIGHT_MAX_WORK`). If not, it warns (at ``stacklevel`` above the
+    caller) that the result is scaling and squaring's, which callers then use."""
+    if d * n**3 <= TIGHT_MAX_WORK:
+        return True
+    warnings.warn(
+        f'method="tight" takes at most d n^3 = {TIGHT_MAX_WORK} (d uncertain parameters '
+        f"of an n x n matrix); this one has d = {d}, n = {n}, so the result is "
+        'method="scaling_squaring"\'s',
+        stacklevel=stacklevel + 1,
+    )
+    return False
 
 
 # Second order by default up to this many parameters: its pass shares exp(B t)
@@ -1212,7 +1222,9 @@ def function_family(
     def value(x: Any) -> Interval:
         if isinstance(x, (Dual, Dual2)):
             return x.value
-        return _cell_interval(x)
+        # The constructor encloses a constant a float cannot hold (an int above
+        # 2^53, a longdouble) outward; an Interval stays itself.
+        return Interval(x)
 
     def grad(k: int) -> Callable[[Any], Interval]:
         return lambda x: x.grad[k] if isinstance(x, (Dual, Dual2)) else zero
@@ -1323,25 +1335,6 @@ def _cells(
 # What a cell of f's matrix may be: a constant, or an expression in p evaluated
 # on intervals or on (hyper-)dual numbers.
 _CELL_TYPES = (Interval, Dual, Dual2, int, float, np.integer, np.floating)
-
-
-def _cell_interval(x: Any) -> Interval:
-    """A constant cell of f's matrix (a number or an Interval) as an enclosing Interval.
-
-    A number a float cannot hold (an int above 2^53, a longdouble) is enclosed
-    by the floats around it, not rounded to the nearest one (_cells has
-    refused ints beyond the float range).
-    """
-    if isinstance(x, Interval):
-        return x
-    if isinstance(x, np.integer):
-        x = int(x)
-    v = float(x)  # comparisons below are exact, for ints and longdoubles alike
-    if x > v:
-        return Interval(v, float(np.nextafter(v, np.inf)))
-    if x < v:
-        return Interval(float(np.nextafter(v, -np.inf)), v)
-    return Interval(v)
 
 
 def _box(lo: ArrayLike, hi: ArrayLike) -> tuple[FloatArray, FloatArray]:
