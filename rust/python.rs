@@ -581,6 +581,22 @@ fn elementwise<'py>(
             "elementwise: operands differ in size",
         ));
     }
+    if op == "div" {
+        // The quotient of each pair; a divisor of [0, 0] has no quotient, and
+        // the error names the first such entry.
+        if let Some(k) = b.iter().position(|y| y.lo() == 0.0 && y.hi() == 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "elementwise division: divisor entry {k} is [0, 0]"
+            )));
+        }
+        let out = in_core_quick(py, || {
+            a.iter()
+                .zip(&b)
+                .map(|(&x, &y)| x.checked_div(y))
+                .collect::<Result<Vec<_>, Error>>()
+        })?;
+        return Ok(split(py, &out));
+    }
     let f: fn(Interval, Interval) -> Interval = match op {
         "add" => |x, y| x + y,
         "sub" => |x, y| x - y,

@@ -51,6 +51,7 @@ def test_reproduce_writes_figures_csv_and_table(tmp_path: object) -> None:
     )
     assert r.returncode == 0, r.stderr
     assert "| passive_transient |" in r.stdout and "settling" in r.stdout
+    assert "passive_transient: outer / inner width: worst" in r.stdout
     assert "reproduce" in r.stderr  # the progress bar
     for name in FIGURES:
         with open(f"{out}/{name}", "rb") as f:
@@ -58,6 +59,8 @@ def test_reproduce_writes_figures_csv_and_table(tmp_path: object) -> None:
     with open(f"{out}/passive_transient_scaling_squaring.csv") as f:
         lines = f.read().splitlines()
     assert len(lines) == 42 and lines[0].startswith("t,z_s_lo,z_s_hi,z_s_nominal")
+    with open(f"{out}/passive_transient_tight.csv") as f:
+        assert "z_s_inner_lo,z_s_inner_hi" in f.readline()
     with open(f"{out}/divergence.md") as f:
         assert "scaling_squaring" in f.read()
 

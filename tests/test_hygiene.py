@@ -490,7 +490,8 @@ def test_envelopes_compare_by_value_and_round_trip(env: Envelope) -> None:
     with pytest.raises(TypeError):
         hash(env)
     r = repr(env)
-    assert r.startswith("<Envelope: 3 times in [0, 1]") and r.endswith(f"tube={env.tube}>")
+    assert r.startswith("<Envelope: 3 times in [0, 1]")
+    assert r.endswith(f"tube={env.tube}, inner={env.inner_lo is not None}>")
 
 
 def test_envelopes_differ_when_a_field_does() -> None:
@@ -498,6 +499,8 @@ def test_envelopes_differ_when_a_field_does() -> None:
     hi = env.hi.copy()
     hi[1, 2] = np.nextafter(hi[1, 2], np.inf)
     assert env != dataclasses.replace(env, hi=hi)
+    assert env.inner_lo is not None
+    assert env != dataclasses.replace(env, inner_lo=env.inner_lo - 1.0)
     assert env != dataclasses.replace(env, method="taylor")
     assert env != dataclasses.replace(env, states=("a", "b", "c", "d"))
     assert tube != dataclasses.replace(tube, segment_lo=None)

@@ -19,7 +19,9 @@ def test_envelope_plot_has_band_nominal_and_samples() -> None:
     fig = plot_envelope(env, smp, states=["z_s", "theta"], max_samples=5, title="t")
     ax = [a for a in fig.axes if a.get_visible()]
     assert len(ax) == 2
-    assert len(ax[0].collections) == 1  # the band
+    assert len(ax[0].collections) == 2  # the band and the certified inner band
+    labels = [t.get_text() for t in ax[0].get_legend().get_texts()]
+    assert "certified inner bound" in labels
     assert len(ax[0].lines) == 5 + 2 + 1  # samples, the sampled hull, nominal
     assert ax[0].get_ylabel() == "$z_s$ [m]"
 
@@ -37,7 +39,7 @@ def test_overlay_and_width_ratio() -> None:
     p = simulate(MacPherson.paper(), T, x0=SNAP)
     a = simulate(MacPherson.paper_active(), T, x0=SNAP)
     fig = plot_overlay({"passive": p, "active": a})
-    assert len(fig.axes[0].collections) == 2
+    assert len(fig.axes[0].collections) == 2  # point models: no inner band to draw
     m = MacPherson.paper_uncertain()
     envs = {k: simulate(m, T, x0=SNAP, method=k) for k in ("horner", "scaling_squaring")}
     fig = plot_width_ratio(envs, sample(m, T, x0=SNAP, n_random=3))
@@ -48,5 +50,5 @@ def test_tube_is_drawn_as_a_second_band() -> None:
     env = simulate(MacPherson.paper_uncertain(), T, x0=SNAP, tube=True)
     fig = plot_envelope(env, states=["z_s"])
     ax = [a for a in fig.axes if a.get_visible()]
-    assert len(ax[0].collections) == 2  # the envelope and the tube
+    assert len(ax[0].collections) == 3  # the envelope, the tube and the inner band
     assert "tube (between grid points)" in [t.get_text() for t in ax[0].get_legend().get_texts()]

@@ -279,8 +279,15 @@ def test_envelope_fields_and_csv(tmp_path: object) -> None:
         rows = list(csv.reader(f))
     assert rows[0][:4] == ["t", "z_s_lo", "z_s_hi", "z_s_nominal"]
     back = np.array([[float(v) for v in r] for r in rows[1:]])
-    np.testing.assert_array_equal(back[:, 1::3], env.lo)  # bounds survive exactly
-    np.testing.assert_array_equal(back[:, 2::3], env.hi)
+    column = {name: k for k, name in enumerate(rows[0])}
+
+    def read(suffix: str) -> np.ndarray:
+        return back[:, [column[f"{s}_{suffix}"] for s in env.states]]
+
+    np.testing.assert_array_equal(read("lo"), env.lo)  # bounds survive exactly
+    np.testing.assert_array_equal(read("hi"), env.hi)
+    np.testing.assert_array_equal(read("inner_lo"), env.inner_lo)
+    np.testing.assert_array_equal(read("inner_hi"), env.inner_hi)
     with pytest.raises(ValueError, match="unknown state 'phi'"):
         env.state("phi")
     with pytest.raises(ValueError, match="trajectories must have shape"):
@@ -399,8 +406,17 @@ def test_tube_csv_and_bounds_at_errors(tmp_path: object) -> None:
     env.to_csv(path)
     with open(path) as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["t", "x0_lo", "x0_hi", "x0_nominal", "x0_step_lo", "x0_step_hi"]
-    assert float(rows[1][4]) == env.segment_lo[0, 0] and rows[3][4:] == ["", ""]
+    assert rows[0] == [
+        "t",
+        "x0_lo",
+        "x0_hi",
+        "x0_nominal",
+        "x0_step_lo",
+        "x0_step_hi",
+        "x0_inner_lo",
+        "x0_inner_hi",
+    ]
+    assert float(rows[1][4]) == env.segment_lo[0, 0] and rows[3][4:6] == ["", ""]
     # exp(-a t) on [0, 0.5] for a in [1, 2] lies in [e^-1, 1]
     assert env.segment_lo[0, 0] <= math.exp(-1.0) and env.segment_hi[0, 0] >= 1.0
     with pytest.raises(ValueError, match="must lie in"):

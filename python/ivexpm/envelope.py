@@ -34,6 +34,12 @@ class Envelope:
         the listed times only.
     segment_lo, segment_hi : ndarray, shape (k - 1, n), or None
         For a tube: bounds of x_i(t) for all t in [t_k, t_k+1], row k.
+    inner_lo, inner_hi : ndarray, shape (k, n), or None
+        Certified inner bounds (see :mod:`ivexpm.inner`): every value in
+        ``[inner_lo, inner_hi]`` is taken by x_i(t_k) for some parameter in
+        the box, so the true range lies between them and ``[lo, hi]``. Empty
+        where ``inner_lo > inner_hi`` (a point box, or a state the box does
+        not move). None when not computed.
     """
 
     times: NDArray[np.float64]
@@ -45,11 +51,13 @@ class Envelope:
     tube: bool = False
     segment_lo: NDArray[np.float64] | None = None
     segment_hi: NDArray[np.float64] | None = None
+    inner_lo: NDArray[np.float64] | None = None
+    inner_hi: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         # The bounds are a guarantee: read-only copies, so that neither the
         # caller's arrays nor later writes can change them.
-        for name in ("times", "lo", "hi", "nominal", "segment_lo", "segment_hi"):
+        for name in _ARRAYS:
             value = getattr(self, name)
             if value is not None:
                 frozen = np.array(value, dtype=np.float64)
@@ -65,6 +73,65 @@ class Envelope:
     def bounded(self) -> bool:
         """True when every bound is finite."""
         return bool(np.isfinite(self.lo).all() and np.isfinite(self.hi).all())
+
+    @property
+    def inner_width(self) -> NDArray[np.float64]:
+        """``inner_hi - inner_lo``, zero where the inner bound is empty; (k, n).
+
+        Raises ``ValueError`` when the envelope has no inner bounds.
+        """
+        ilo, ihi = self._inner()
+        return np.maximum(ihi - ilo, 0.0)
+
+    def tightness(self) -> NDArray[np.float64]:
+        """Outer width over inner width for each (time, state), shape (k, n).
+
+        The true hull lies between the two bounds, so this is a certified
+        upper bound of how much the envelope overestimates it: 1.0 is exact.
+        It is 1.0 where both widths are zero (t = 0, a state the box does
+        not move) and ``inf`` where only the inner bound is empty.
+
+        >>> import numpy as np
+        >>> env = Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.array([[0.0], [2.0]]),
+        ...                np.zeros((2, 1)), ("x",), "tight",
+        ...                inner_lo=np.zeros((2, 1)), inner_hi=np.array([[0.0], [1.6]]))
+        >>> env.tightness()[:, 0].tolist()
+        [1.0, 1.25]
+        """
+        outer = self.width
+        inner = self.inner_width
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(inner > 0, outer / np.where(inner > 0, inner, 1.0), np.inf)
+        return np.where(outer <= 0, 1.0, ratio)
+
+    def tightness_summary(self, floor: float = 1e-3) -> str:
+        """One line: the worst and median tightness where the inner width
+        exceeds ``floor`` times the state's peak |x| (below, the ratio of two
+        rounding-sized widths says nothing about the method).
+
+        >>> import numpy as np
+        >>> env = Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.array([[0.0], [2.0]]),
+        ...                np.zeros((2, 1)), ("x",), "tight",
+        ...                inner_lo=np.zeros((2, 1)), inner_hi=np.array([[0.0], [1.6]]))
+        >>> env.tightness_summary()
+        'outer / inner width: worst 1.25, median 1.25 (1 of 2 points above 0.001 of the peak)'
+        """
+        ratio = self.tightness()
+        peak = np.maximum(np.abs(self.lo), np.abs(self.hi))
+        peak = np.where(np.isfinite(peak), peak, 0.0).max(axis=0)
+        weighs = self.inner_width > floor * peak
+        if not weighs.any():
+            return f"outer / inner width: no point above {floor:g} of the peak"
+        r = ratio[weighs]
+        return (
+            f"outer / inner width: worst {r.max():.4g}, median {np.median(r):.4g}"
+            f" ({int(weighs.sum())} of {weighs.size} points above {floor:g} of the peak)"
+        )
+
+    def _inner(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if self.inner_lo is None or self.inner_hi is None:
+            raise ValueError("this envelope has no inner bounds: simulate(..., inner=True)")
+        return self.inner_lo, self.inner_hi
 
     def state(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The (lo, hi) columns of one state, by name."""
@@ -129,8 +196,14 @@ class Envelope:
         """Writes one row per time: t, then lo, hi and nominal for each state.
 
         A tube adds ``<state>_step_lo`` and ``<state>_step_hi``: the bounds
-        from this row's time to the next (empty on the last row).
+        from this row's time to the next (empty on the last row). Inner
+        bounds add ``<state>_inner_lo`` and ``<state>_inner_hi``.
         """
+        inner = (
+            (self.inner_lo, self.inner_hi)
+            if self.inner_lo is not None and self.inner_hi is not None
+            else None
+        )
         seg = (
             (self.segment_lo, self.segment_hi)
             if self.segment_lo is not None and self.segment_hi is not None
@@ -143,6 +216,8 @@ class Envelope:
                 header += [f"{s}_lo", f"{s}_hi", f"{s}_nominal"]
                 if seg is not None:
                     header += [f"{s}_step_lo", f"{s}_step_hi"]
+                if inner is not None:
+                    header += [f"{s}_inner_lo", f"{s}_inner_hi"]
             w.writerow(header)
             for k, t in enumerate(self.times):
                 row: list[Any] = [repr(float(t))]
@@ -152,6 +227,8 @@ class Envelope:
                     if seg is not None:
                         last = k == len(self.times) - 1
                         row += ["", ""] if last else [repr(float(b[k, i])) for b in seg]
+                    if inner is not None:
+                        row += [repr(float(b[k, i])) for b in inner]
                 w.writerow(row)
 
     def __eq__(self, other: object) -> bool:
@@ -168,17 +245,7 @@ class Envelope:
             return NotImplemented
         if (self.states, self.method, self.tube) != (other.states, other.method, other.tube):
             return False
-        return all(
-            _same(a, b)
-            for a, b in (
-                (self.times, other.times),
-                (self.lo, other.lo),
-                (self.hi, other.hi),
-                (self.nominal, other.nominal),
-                (self.segment_lo, other.segment_lo),
-                (self.segment_hi, other.segment_hi),
-            )
-        )
+        return all(_same(getattr(self, name), getattr(other, name)) for name in _ARRAYS)
 
     # Its arrays can change in place, so an envelope is not hashable.
     __hash__ = None  # type: ignore[assignment]
@@ -188,14 +255,28 @@ class Envelope:
 
         >>> Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.ones((2, 1)),
         ...          np.full((2, 1), 0.5), ("x",), "tight")
-        <Envelope: 2 times in [0, 1], states=('x',), method='tight', bounded=True, tube=False>
+        ... # doctest: +NORMALIZE_WHITESPACE
+        <Envelope: 2 times in [0, 1], states=('x',), method='tight', bounded=True,
+         tube=False, inner=False>
         """
         span = f" in [{self.times[0]:g}, {self.times[-1]:g}]" if len(self.times) else ""
         return (
             f"<Envelope: {len(self.times)} times{span},"
             f" states={self.states}, method={self.method!r}, bounded={self.bounded},"
-            f" tube={self.tube}>"
+            f" tube={self.tube}, inner={self.inner_lo is not None}>"
         )
+
+
+_ARRAYS = (
+    "times",
+    "lo",
+    "hi",
+    "nominal",
+    "segment_lo",
+    "segment_hi",
+    "inner_lo",
+    "inner_hi",
+)
 
 
 def _same(a: NDArray[np.float64] | None, b: NDArray[np.float64] | None) -> bool:

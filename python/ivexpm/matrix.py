@@ -233,6 +233,20 @@ class IntervalMatrix:
     def __rmul__(self, other: Operand) -> IntervalMatrix:
         return self._elementwise("mul", other, reflected=True)
 
+    def __truediv__(self, other: Operand) -> IntervalMatrix:
+        """Entrywise quotients, each enclosing ``{x / y}`` as IEEE 1788 defines it:
+        unbounded where a divisor contains zero, and ``ValueError`` where a
+        divisor is [0, 0].
+
+        >>> q = IntervalMatrix([1.0, 2.0]) / 3.0
+        >>> bool(q.lo[0] <= 1 / 3 <= q.hi[0]), bool(q.lo[0] < q.hi[0])
+        (True, True)
+        """
+        return self._elementwise("div", other)
+
+    def __rtruediv__(self, other: Operand) -> IntervalMatrix:
+        return self._elementwise("div", other, reflected=True)
+
     def __neg__(self) -> IntervalMatrix:
         return IntervalMatrix._trusted(-self._hi, -self._lo)
 

@@ -28,13 +28,13 @@ from dataclasses import dataclass
 from typing import Any, Union
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ivexpm import _exact
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._monotone import Dual, Dual2, enclose
-from ivexpm._validate import real
+from ivexpm._validate import as_float_array, real
 from ivexpm.matrix import IntervalMatrix
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
@@ -374,6 +374,53 @@ class MacPherson:
         B2 = np.zeros((*shape, 4, 1))
         B2[..., 1, 0], B2[..., 3, 0] = e["b2_2"], e["b2_4"]
         return A, B2
+
+    @nearest_rounding
+    def enclose_points(
+        self, values: Mapping[str, ArrayLike]
+    ) -> tuple[IntervalMatrix, IntervalMatrix]:
+        """Rigorous A and B2 (road) at a batch of parameter values: the
+        enclosing counterpart of :meth:`point_matrices`.
+
+        ``values`` maps parameter names to equal-length 1-D arrays of P
+        values; the other parameters keep the model's own (interval) values.
+        Returns interval matrices of shape (P, 4, 4) and (P, 4, 1), each
+        containing the exact matrices at its point.
+
+        >>> m = MacPherson.paper()
+        >>> A, B2 = m.enclose_points({"ks": [20000.0, 22000.0]})
+        >>> A.shape, bool(A.contains(m.replace(ks=22000.0).point_matrices()[0])[1].all())
+        ((2, 4, 4), True)
+        """
+        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        sizes = set()
+        for name, v in values.items():
+            if name not in PHYSICAL:
+                raise ValueError(f"unknown parameter {name!r}; expected one of {PHYSICAL}")
+            arr = as_float_array(v, name)
+            if arr.ndim != 1:
+                raise ValueError(f"{name} must be a 1-D array of values, got shape {arr.shape}")
+            sizes.add(arr.size)
+            p[name] = IntervalMatrix(arr)
+        if len(sizes) != 1:
+            raise ValueError("values must hold equal-length arrays, at least one")
+        (P,) = sizes
+        cells = _entries(p, self._geometry)
+
+        def fill(out: tuple[Any, Any], at: tuple[Any, ...], key: str) -> None:
+            # An IntervalMatrix of P values, or an Interval where no varying
+            # parameter enters the entry: both broadcast.
+            out[0][at], out[1][at] = cells[key].lo, cells[key].hi
+
+        A = (np.zeros((P, 4, 4)), np.zeros((P, 4, 4)))
+        for out in A:
+            out[:, 0, 1] = out[:, 2, 3] = 1.0
+        for (i, j), key in _A_LAYOUT.items():
+            fill(A, (slice(None), i, j), key)
+        B2 = (np.zeros((P, 4, 1)), np.zeros((P, 4, 1)))
+        for row, key in ((1, "b2_2"), (3, "b2_4")):
+            fill(B2, (slice(None), row, 0), key)
+        return IntervalMatrix._trusted(*A), IntervalMatrix._trusted(*B2)
 
     # -- the nonlinear model --------------------------------------------------
     def rhs(

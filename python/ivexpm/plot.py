@@ -104,6 +104,20 @@ def plot_envelope(
                 linewidth=0,
                 label="tube (between grid points)",
             )
+        inner = envelope.inner_lo is not None and envelope.inner_hi is not None
+        if inner and (envelope.inner_hi[:, i] > envelope.inner_lo[:, i]).any():  # type: ignore[index]
+            # The certified inner band: values some parameter certainly gives.
+            ilo, ihi = envelope.inner_lo[:, i], envelope.inner_hi[:, i]  # type: ignore[index]
+            ax.fill_between(
+                envelope.times,
+                ilo,
+                np.maximum(ihi, ilo),
+                where=ihi >= ilo,
+                color=color,
+                alpha=0.55,
+                linewidth=0,
+                label="certified inner bound",
+            )
         if samples is not None:
             for k, traj in enumerate(samples.trajectories[:max_samples, :, i]):
                 ax.plot(

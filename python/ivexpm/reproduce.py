@@ -269,6 +269,11 @@ def write(
         factor = f"{DIVERGENCE_FACTOR:g}x"
         print(f"First time each envelope exceeds {factor} the sampled hull:", file=stream)
         print(table, file=stream)
+        print("\nCertified tightness of the tight envelopes (outer / inner width):", file=stream)
+        for c in UNCERTAIN_CASES:
+            tight_env = results.envelopes[c.name, "tight"]
+            if tight_env.inner_lo is not None:
+                print(f"  {c.name}: {tight_env.tightness_summary()}", file=stream)
         s = results.settling
         print(
             "\nBody settling time (|z_s| < 2 mm, nominal):"

@@ -20,6 +20,7 @@ from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array, flag
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
+from ivexpm.inner import inner_bounds
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
@@ -123,6 +124,7 @@ def simulate(
     taylor_levels: int | None = None,
     taylor_pieces: int | None = None,
     tube: bool = False,
+    inner: bool | None = None,
     progress: bool = False,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
@@ -179,6 +181,12 @@ def simulate(
     tube : bool
         Also bound every time between grid points (see :mod:`ivexpm.tube`):
         the envelope's ``segment_lo``/``segment_hi`` and ``bounds_at``.
+    inner : bool, optional
+        Also compute certified inner bounds (:mod:`ivexpm.inner`): values
+        the response certainly takes, from rigorous point solutions, so that
+        :meth:`Envelope.tightness` bounds the envelope's overestimation.
+        Default: on for ``method="tight"``, off for the paper's schemes.
+        Needs a bounded box.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -213,6 +221,8 @@ def simulate(
     if second_order is not None:
         second_order = flag(second_order, "second_order")
     tube = flag(tube, "tube")
+    if inner is not None:
+        inner = flag(inner, "inner")
     progress = flag(progress, "progress")
     road = check_road(road)
     A, B, A_nom, B_nom, states = system_matrices(system)
@@ -256,11 +266,28 @@ def simulate(
             X = response(A_aug, t[sl], method)
             lo[sl], hi[sl] = X.lo, X.hi
     nominal = response(A_nom_aug, t, "scaling_squaring").mid[:, :n]
-    if not tube:
-        return Envelope(t, lo[:, :n], hi[:, :n], nominal, states, method)
-    seg_lo, seg_hi = segments(A_aug, t, lo, hi)
+    inner_lo = inner_hi = None
+    if inner is None:
+        inner = family is not None
+    if inner:
+        if not bounded:
+            raise ValueError("inner bounds need a bounded box: A has infinite entries")
+        of = family if family is not None else parametric_family(system, road)
+        if of.points is None or of.ends is None:
+            raise ValueError(
+                "inner bounds need a family with points and ends (see ParametricMatrix)"
+            )
+        if of.ends[0].size:
+            inner_lo, inner_hi = inner_bounds(of.points, of.ends[0], of.ends[2], t, x_aug, n)
+        else:
+            # No parameter: the envelope is the one point solution, and its
+            # (empty) inner bound is that solution's bounds swapped.
+            inner_lo, inner_hi = hi[:, :n], lo[:, :n]
+    seg_lo = seg_hi = None
+    if tube:
+        seg_lo, seg_hi = (s[:, :n] for s in segments(A_aug, t, lo, hi))
     return Envelope(
-        t, lo[:, :n], hi[:, :n], nominal, states, method, True, seg_lo[:, :n], seg_hi[:, :n]
+        t, lo[:, :n], hi[:, :n], nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi
     )
 
 
@@ -309,6 +336,7 @@ def _augmented_family(
         left, right = split(k)
         return _augmented_family(left, B, road), _augmented_family(right, B, road)
 
+    points = family.points
     return tight.ParametricMatrix(
         lambda: (pad(family.box, True), [pad(D, False) for D in family.derivatives]),
         family.radius,
@@ -320,6 +348,7 @@ def _augmented_family(
         None if family.second is None else {k: pad(v, False) for k, v in family.second.items()},
         None if slopes_at is None else lambda keys: [pad(D, False) for D in slopes_at(keys)],
         family.ends,
+        None if points is None else lambda values: pad(points(values), True),
     )
 
 
@@ -395,6 +424,10 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         ss = model.state_space()
         return augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True), derivatives
 
+    def points(values: NDArray[np.float64]) -> IntervalMatrix:
+        A_p, B_p = model.enclose_points({n: values[:, k] for k, n in enumerate(names)})
+        return augmented(A_p.lo, A_p.hi, B_p.lo, B_p.hi, constant=True)
+
     return tight.ParametricMatrix(
         whole,
         radius,
@@ -404,6 +437,7 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         second_matrices,
         derivatives_at,
         (lows, centre, highs),
+        points,
     )
 
 

@@ -101,6 +101,10 @@ class ParametricMatrix:
     # The box as (lo, centre, hi) floats, the centre being the one ``at`` uses
     # (optional): the Taylor-model bounds need the exact offsets of the faces.
     ends: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    # Rigorous thin enclosures of A at parameter values (P, d) inside the box,
+    # (P, N, N) (optional): the point solutions of the certified inner bounds
+    # (ivexpm.inner) are computed on them.
+    points: Callable[[FloatArray], IntervalMatrix] | None = None
 
     # cached_property writes the instance's __dict__ directly, which a frozen
     # dataclass allows.
@@ -1158,6 +1162,13 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
             halves.append(entry_family(IntervalMatrix(nlo, nhi)))
         return halves[0], halves[1]
 
+    def points(values: FloatArray) -> IntervalMatrix:
+        # The entries are the parameters: a point is a float matrix, exact.
+        out = np.repeat(mid[None], values.shape[0], axis=0)
+        for col, (i, j) in enumerate(where):
+            out[:, i, j] = values[:, col]
+        return IntervalMatrix(out)
+
     # Affine in its entries: the derivatives are constant, the second ones zero.
     sel = lo < hi
     return ParametricMatrix(
@@ -1169,6 +1180,7 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
         {},
         _constant(derivatives),
         (lo[sel], mid[sel], hi[sel]),
+        points,
     )
 
 
@@ -1277,6 +1289,9 @@ def function_family(
         left_hi[k] = right_lo[k] = centre[k]
         return function_family(f, plo, left_hi), function_family(f, right_lo, phi)
 
+    def at_values(values: FloatArray) -> IntervalMatrix:
+        return _function_points(f, values, n)
+
     return ParametricMatrix(
         lambda: (box, derivatives),
         radius,
@@ -1286,7 +1301,43 @@ def function_family(
         second,
         derivatives_at,
         (plo, centre, phi),
+        at_values,
     )
+
+
+def _function_points(
+    f: Callable[[Sequence[Any]], Any], values: FloatArray, n: int
+) -> IntervalMatrix:
+    """Rigorous enclosures of f at a batch of points (P, d): (P, n, n).
+
+    f runs once on batched intervals (an IntervalMatrix of shape (P,) per
+    parameter), which its ``+ - * /`` and constants accept like Intervals do;
+    where f does something a batch cannot (a comparison, ``**``), it runs
+    point by point on Intervals instead.
+    """
+    P = values.shape[0]
+    lo = np.empty((P, n, n))
+    hi = np.empty((P, n, n))
+    try:
+        cells = f([IntervalMatrix(values[:, j]) for j in range(values.shape[1])])
+        for i in range(n):
+            for j in range(n):
+                c = cells[i][j]
+                if isinstance(c, IntervalMatrix):
+                    if c.shape != (P,):
+                        raise TypeError
+                    lo[:, i, j], hi[:, i, j] = c.lo, c.hi
+                else:
+                    v = Interval(c)
+                    lo[:, i, j], hi[:, i, j] = v.lo, v.hi
+    except Exception:
+        for k, p in enumerate(values):
+            cells = f([Interval(float(v)) for v in p])
+            for i in range(n):
+                for j in range(n):
+                    v = Interval(cells[i][j])
+                    lo[k, i, j], hi[k, i, j] = v.lo, v.hi
+    return IntervalMatrix._trusted(lo, hi)
 
 
 def _cells(
@@ -1437,6 +1488,13 @@ def affine_family(
         left_hi[k], right_lo[k] = m, m
         return affine_family(a0, mats, a, left_hi), affine_family(a0, mats, right_lo, b)
 
+    def points(values: FloatArray) -> IntervalMatrix:
+        # A0 + sum p_k A_k for a batch of p, each product and sum rounded outward.
+        out = A0_I
+        for Ak, v in zip(terms_I, values.T):
+            out = out + Ak * IntervalMatrix(v[:, None, None])
+        return out + IntervalMatrix(np.zeros((len(values), *a0.shape)))
+
     return ParametricMatrix(
         lambda: (box, terms_I),
         radius,
@@ -1446,4 +1504,5 @@ def affine_family(
         {},
         _constant(terms_I),
         (plo, centre, phi),
+        points,
     )

@@ -1,0 +1,255 @@
+"""Certified inner bounds: values the response certainly takes, so an envelope can
+say how tight it is.
+
+For a parameter box P and one (time, state), the set {x_i(t; p) : p in P} is an
+interval, since x_i(t; .) is continuous and P is connected. Take any points
+p_1, ..., p_m of P and rigorous enclosures [a_j, b_j] of x_i(t; p_j). Each
+x_i(t; p_j) lies in the true range, so the range contains the hull of these
+values, and with it [min_j b_j, max_j a_j] whenever that is not empty. That
+is the inner bound: ``inner_lo = min_j b_j`` and ``inner_hi = max_j a_j``.
+Every value between them is reached by some parameter in the box, so the
+true hull lies between the inner bound and any guaranteed (outer) envelope.
+
+Which points are used does not affect rigour, only how wide the inner bound
+is. They are chosen in floating point: the box's vertices, its centre and
+random points, then, at a subset of the times, a projected gradient search
+from the best of them towards each state's maximum and minimum. The points
+found join the candidates, and for every (time, state) the best candidate
+in each direction is then solved rigorously, by the core's exponential of
+the interval matrix A(p) t at that one time.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ivexpm.exponential import expm
+from ivexpm.matrix import IntervalMatrix
+
+FloatArray = NDArray[np.float64]
+PointsAt = Callable[[FloatArray], IntervalMatrix]
+
+# The random points of the box among the candidates (besides its vertices and
+# centre), drawn from a fixed seed so that results repeat.
+RANDOM_POINTS = 64
+# Above this many parameters, this many random vertices stand for the 2^d.
+MAX_VERTEX_DIMENSION = 10
+# The times at which the local search runs (evenly spread over the grid); the
+# maximisers it finds serve every time, since they move continuously with t.
+SEARCH_TIMES = 48
+# Projected gradient steps per search, each trying the step lengths below (in
+# units of the box's half-widths) along the normalised gradient.
+SEARCH_ITERATIONS = 5
+SEARCH_STEPS = (1.0, 0.3, 0.1, 0.03)
+# The finite-difference step of the search's gradient, in half-widths.
+GRADIENT_STEP = 1e-4
+# Above this condition number of its eigenvector basis, a point's float
+# trajectory is taken from the core's exponential instead.
+_MAX_CONDITION = 1e8
+
+
+def inner_bounds(
+    points_at: PointsAt,
+    lows: FloatArray,
+    highs: FloatArray,
+    times: FloatArray,
+    x0: FloatArray,
+    n: int,
+    *,
+    random_points: int = RANDOM_POINTS,
+    search: bool = True,
+    seed: int = 0,
+) -> tuple[FloatArray, FloatArray]:
+    """Certified inner bounds (inner_lo, inner_hi), each (k, n), of the response
+    x(t) = exp(A(p) t) x0 over the box [lows, highs], first n states.
+
+    ``points_at(values)`` must return rigorous enclosures of A at parameter
+    values (P, d) of the box, (P, N, N). Where ``inner_lo > inner_hi`` the
+    inner bound is empty (as for a box of one point, whose single solution
+    has a width of rounding): only values between the two are certain.
+
+    >>> import numpy as np
+    >>> from ivexpm.tight import affine_family
+    >>> fam = affine_family([[-1.0]], [[[1.0]]], [-0.5], [0.5])   # x' = (p - 1) x
+    >>> lo, hi = inner_bounds(fam.points, np.array([-0.5]), np.array([0.5]),
+    ...                       np.array([1.0]), np.array([1.0]), 1)
+    >>> bool(np.exp(-1.5) <= lo[0, 0] < np.exp(-1.5) + 1e-9)
+    True
+    >>> bool(np.exp(-0.5) - 1e-9 < hi[0, 0] <= np.exp(-0.5))
+    True
+    """
+    lows = np.asarray(lows, dtype=np.float64)
+    highs = np.asarray(highs, dtype=np.float64)
+    if lows.size == 0:
+        raise ValueError(
+            "inner bounds need at least one parameter; a point system's"
+            " envelope is its own point solution"
+        )
+    t = np.asarray(times, dtype=np.float64)
+    x0 = np.asarray(x0, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+
+    candidates = _candidates(lows, highs, random_points, rng)
+    X = float_trajectories(points_at(candidates).mid, t, x0)[..., :n]
+    if search and lows.size and t.size:
+        found = _search(points_at, candidates, X, (lows, highs), t, x0, n)
+        if len(found):
+            candidates = np.concatenate([candidates, found])
+            X = np.concatenate([X, float_trajectories(points_at(found).mid, t, x0)[..., :n]])
+    best_hi = X.argmax(axis=0)  # (k, n): the candidate that reaches highest
+    best_lo = X.argmin(axis=0)
+    return _certify(points_at, candidates, best_lo, best_hi, t, x0, n)
+
+
+def _candidates(
+    lows: FloatArray, highs: FloatArray, random_points: int, rng: np.random.Generator
+) -> FloatArray:
+    """The vertices (or random ones for many parameters), the centre and random points."""
+    d = lows.size
+    if d <= MAX_VERTEX_DIMENSION:
+        corners = np.array(list(itertools.product((0, 1), repeat=d)), dtype=np.float64)
+        corners = corners.reshape(2**d, d)
+    else:
+        corners = rng.integers(0, 2, size=(2**MAX_VERTEX_DIMENSION, d)).astype(np.float64)
+    inside = rng.random((random_points, d))
+    unit = np.concatenate([corners, np.full((1, d), 0.5), inside])
+    # lows + u (highs - lows), clipped: rounding must not leave the box.
+    return np.clip(lows + unit * (highs - lows), lows, highs)
+
+
+def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
+    """exp(A_j t_k) x0 in floating point, (J, k, N), for selecting points (not rigorous).
+
+    By the eigen-decomposition of each A_j; where its basis is ill-conditioned
+    (a defective or nearly defective matrix) the core's exponential is used.
+    """
+    J, N = A.shape[0], A.shape[-1]
+    out = np.empty((J, t.size, N))
+    if J == 0:
+        return out
+    w, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    good = np.isfinite(cond) & (cond < _MAX_CONDITION)
+    if good.any():
+        Vg = V[good]
+        c = np.linalg.solve(Vg, np.broadcast_to(x0.astype(complex), (Vg.shape[0], N))[..., None])
+        E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[:, None, :, 0]
+        out[good] = np.einsum("jim,jkm->jki", Vg, E).real
+    for j in np.flatnonzero(~good):
+        out[j] = expm(IntervalMatrix(A[j]), t).mid @ x0
+    return out
+
+
+def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
+    """exp(A_p t_p) x0 in floating point for pairs of a matrix and a time: (P, N)."""
+    P, N = A.shape[0], A.shape[-1]
+    out = np.empty((P, N))
+    if P == 0:
+        return out
+    w, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    good = np.isfinite(cond) & (cond < _MAX_CONDITION)
+    if good.any():
+        Vg = V[good]
+        c = np.linalg.solve(Vg, np.broadcast_to(x0.astype(complex), (Vg.shape[0], N))[..., None])
+        e = np.exp(w[good] * t[good][:, None]) * c[..., 0]
+        out[good] = np.einsum("pim,pm->pi", Vg, e).real
+    for j in np.flatnonzero(~good):
+        out[j] = expm(IntervalMatrix(A[j]), float(t[j])).mid @ x0
+    return out
+
+
+def _search(
+    points_at: PointsAt,
+    candidates: FloatArray,
+    X: FloatArray,
+    box: tuple[FloatArray, FloatArray],
+    t: FloatArray,
+    x0: FloatArray,
+    n: int,
+) -> FloatArray:
+    """Points that push each state up and down at a subset of the times: a
+    projected gradient ascent from the best candidate, in the box's unit
+    coordinates u (p = centre + half u, u in [-1, 1]^d)."""
+    lows, highs = box
+    centre = 0.5 * lows + 0.5 * highs
+    half = 0.5 * highs - 0.5 * lows
+    d = centre.size
+    moving = half > 0
+    if not moving.any():
+        return np.empty((0, d))
+    ks = np.unique(np.linspace(0, t.size - 1, min(SEARCH_TIMES, t.size)).round().astype(int))
+    ks = ks[t[ks] > 0]
+    if ks.size == 0:
+        return np.empty((0, d))
+    # One search per (time, state, direction): sign +1 maximises, -1 minimises.
+    k_idx, i_idx, sign = (
+        a.ravel() for a in np.meshgrid(ks, np.arange(n), np.array([1.0, -1.0]), indexing="ij")
+    )
+    start = np.where(sign > 0, X[:, k_idx, i_idx].argmax(axis=0), X[:, k_idx, i_idx].argmin(axis=0))
+    safe_half = np.where(moving, half, 1.0)
+    u = np.where(moving, (candidates[start] - centre) / safe_half, 0.0)
+    u = np.clip(u, -1.0, 1.0)
+    S = u.shape[0]
+
+    def value(us: FloatArray, reps: int) -> FloatArray:
+        p = np.clip(centre + half * us, lows, highs)
+        A = points_at(p).mid
+        x = float_responses(A, np.tile(t[k_idx], reps), x0)
+        out: FloatArray = np.tile(sign, reps) * x[np.arange(len(p)), np.tile(i_idx, reps)]
+        return out
+
+    f = value(u, 1)
+    eye = np.eye(d)[moving]
+    for _ in range(SEARCH_ITERATIONS):
+        # Forward differences, stepping inwards at the box's faces.
+        sign_step = np.where(u[:, moving] + GRADIENT_STEP > 1.0, -1.0, 1.0)  # (S, m)
+        probes = u[:, None, :] + GRADIENT_STEP * sign_step[:, :, None] * eye[None]
+        fp = value(probes.transpose(1, 0, 2).reshape(-1, d), eye.shape[0]).reshape(-1, S).T
+        grad = np.zeros((S, d))
+        grad[:, moving] = (fp - f[:, None]) / (GRADIENT_STEP * sign_step)
+        scale = np.abs(grad).max(axis=1, keepdims=True)
+        direction = np.divide(grad, scale, out=np.zeros_like(grad), where=scale > 0)
+        trials = np.clip(u[None] + np.array(SEARCH_STEPS)[:, None, None] * direction[None], -1, 1)
+        ft = value(trials.reshape(-1, d), len(SEARCH_STEPS)).reshape(len(SEARCH_STEPS), S)
+        pick = ft.argmax(axis=0)
+        better = ft[pick, np.arange(S)] > f
+        if not better.any():
+            break
+        u[better] = trials[pick[better], np.flatnonzero(better)]
+        f[better] = ft[pick[better], np.flatnonzero(better)]
+    return np.unique(np.clip(centre + half * u, lows, highs), axis=0)
+
+
+def _certify(
+    points_at: PointsAt,
+    candidates: FloatArray,
+    best_lo: NDArray[np.intp],
+    best_hi: NDArray[np.intp],
+    t: FloatArray,
+    x0: FloatArray,
+    n: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Rigorous solutions at each (candidate, time) pair the bounds use, and the
+    inner bounds they give."""
+    K = t.size
+    ks = np.broadcast_to(np.arange(K)[:, None], best_lo.shape)
+    # Each (candidate j, time k) pair once, coded j K + k.
+    code_lo = best_lo * K + ks
+    code_hi = best_hi * K + ks
+    codes = np.unique(np.concatenate([code_lo.ravel(), code_hi.ravel()]))
+    j, k = np.divmod(codes, K)
+    A = points_at(candidates[j])
+    # A(p) t as an interval matrix (each product rounded outward), then its
+    # exponential at time 1, for every pair in one batched call.
+    scaled = A * IntervalMatrix(t[k][:, None, None])
+    X = expm(scaled, 1.0) @ IntervalMatrix(x0[:, None])
+    lo_all, hi_all = X.lo[..., 0], X.hi[..., 0]
+    states = np.broadcast_to(np.arange(n)[None, :], best_lo.shape)
+    inner_lo = hi_all[np.searchsorted(codes, code_lo), states]
+    inner_hi = lo_all[np.searchsorted(codes, code_hi), states]
+    return inner_lo, inner_hi
