@@ -106,8 +106,9 @@ class Envelope:
 
     def tightness_summary(self, floor: float = 1e-3) -> str:
         """One line: the worst and median tightness where the inner width
-        exceeds ``floor`` times the state's peak |x| (below, the ratio of two
-        rounding-sized widths says nothing about the method).
+        exceeds ``floor`` times the state's peak |x| (the largest value its
+        inner bounds certainly reach); below, the ratio of two rounding-sized
+        widths says nothing about the method.
 
         >>> import numpy as np
         >>> env = Envelope(np.array([0.0, 1.0]), np.zeros((2, 1)), np.array([[0.0], [2.0]]),
@@ -117,8 +118,10 @@ class Envelope:
         'outer / inner width: worst 1.25, median 1.25 (1 of 2 points above 0.001 of the peak)'
         """
         ratio = self.tightness()
-        peak = np.maximum(np.abs(self.lo), np.abs(self.hi))
-        peak = np.where(np.isfinite(peak), peak, 0.0).max(axis=0)
+        ilo, ihi = self._inner()
+        # The peak of values the response certainly takes: a loose outer
+        # bound must not raise the floor.
+        peak = np.maximum(np.abs(ilo), np.abs(ihi)).max(axis=0)
         weighs = self.inner_width > floor * peak
         if not weighs.any():
             return f"outer / inner width: no point above {floor:g} of the peak"

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,6 +62,7 @@ def inner_bounds(
     n: int,
     *,
     random_points: int = RANDOM_POINTS,
+    vertices: bool = True,
     search: bool = True,
     seed: int = 0,
 ) -> tuple[FloatArray, FloatArray]:
@@ -92,25 +94,82 @@ def inner_bounds(
     t = np.asarray(times, dtype=np.float64)
     x0 = np.asarray(x0, dtype=np.float64)
     rng = np.random.default_rng(seed)
+    candidates, X = _explore(points_at, lows, highs, t, x0, n, random_points, vertices, search, rng)
+    best_hi = X.argmax(axis=0)  # (k, n): the candidate that reaches highest
+    best_lo = X.argmin(axis=0)
+    every = np.ones(best_lo.shape, dtype=bool)
+    return _certify(points_at, candidates, best_lo, best_hi, every, every, t, x0, n)
 
-    candidates = _candidates(lows, highs, random_points, rng)
+
+def _explore(
+    points_at: PointsAt,
+    lows: FloatArray,
+    highs: FloatArray,
+    t: FloatArray,
+    x0: FloatArray,
+    n: int,
+    random_points: int,
+    vertices: bool,
+    search: bool,
+    rng: np.random.Generator,
+) -> tuple[FloatArray, FloatArray]:
+    """Candidate points (J, d) and their float trajectories (J, k, n)."""
+    candidates = _candidates(lows, highs, random_points, vertices, rng)
     X = float_trajectories(points_at(candidates).mid, t, x0)[..., :n]
-    if search and lows.size and t.size:
+    if search and t.size:
         found = _search(points_at, candidates, X, (lows, highs), t, x0, n)
         if len(found):
             candidates = np.concatenate([candidates, found])
             X = np.concatenate([X, float_trajectories(points_at(found).mid, t, x0)[..., :n]])
-    best_hi = X.argmax(axis=0)  # (k, n): the candidate that reaches highest
+    return candidates, X
+
+
+def improve(
+    points_at: PointsAt,
+    lows: FloatArray,
+    highs: FloatArray,
+    times: FloatArray,
+    x0: FloatArray,
+    n: int,
+    inner_lo: FloatArray,
+    inner_hi: FloatArray,
+    *,
+    random_points: int = 8,
+    seed: int = 0,
+) -> tuple[FloatArray, FloatArray]:
+    """Inner bounds at least as wide as (inner_lo, inner_hi), from more point
+    solutions: the centre of the sub-box [lows, highs], random points and a
+    search inside it. The union is valid since every bound is the min (or max)
+    of point solutions' bounds, whatever points they came from.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    candidates, X = _explore(points_at, lows, highs, t, x0, n, random_points, False, True, rng)
+    best_hi = X.argmax(axis=0)
     best_lo = X.argmin(axis=0)
-    return _certify(points_at, candidates, best_lo, best_hi, t, x0, n)
+    # Only where a candidate beats the current bound in floating point (by
+    # more than its rounding could explain) is it worth a rigorous solution.
+    scale = 1e-12 * np.maximum(np.abs(inner_lo), np.abs(inner_hi))
+    need_hi = np.take_along_axis(X, best_hi[None], 0)[0] > inner_hi + scale
+    need_lo = np.take_along_axis(X, best_lo[None], 0)[0] < inner_lo - scale
+    if not (need_hi.any() or need_lo.any()):
+        return inner_lo, inner_hi
+    lo, hi = _certify(points_at, candidates, best_lo, best_hi, need_lo, need_hi, t, x0, n)
+    return np.minimum(inner_lo, lo), np.maximum(inner_hi, hi)
 
 
 def _candidates(
-    lows: FloatArray, highs: FloatArray, random_points: int, rng: np.random.Generator
+    lows: FloatArray,
+    highs: FloatArray,
+    random_points: int,
+    vertices: bool,
+    rng: np.random.Generator,
 ) -> FloatArray:
     """The vertices (or random ones for many parameters), the centre and random points."""
     d = lows.size
-    if d <= MAX_VERTEX_DIMENSION:
+    if not vertices:
+        corners = np.empty((0, d))
+    elif d <= MAX_VERTEX_DIMENSION:
         corners = np.array(list(itertools.product((0, 1), repeat=d)), dtype=np.float64)
         corners = corners.reshape(2**d, d)
     else:
@@ -131,17 +190,39 @@ def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArr
     out = np.empty((J, t.size, N))
     if J == 0:
         return out
-    w, V = np.linalg.eig(A)
-    cond = np.linalg.cond(V)
-    good = np.isfinite(cond) & (cond < _MAX_CONDITION)
+    w, V, c, good = _modes(A, x0)
     if good.any():
-        Vg = V[good]
-        c = np.linalg.solve(Vg, np.broadcast_to(x0.astype(complex), (Vg.shape[0], N))[..., None])
-        E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[:, None, :, 0]
-        out[good] = np.einsum("jim,jkm->jki", Vg, E).real
+        E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[good][:, None, :]
+        out[good] = np.einsum("jim,jkm->jki", V[good], E).real
     for j in np.flatnonzero(~good):
         out[j] = expm(IntervalMatrix(A[j]), t).mid @ x0
     return out
+
+
+def _modes(
+    A: FloatArray, x0: FloatArray
+) -> tuple[
+    NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128], NDArray[np.bool_]
+]:
+    """Eigenvalues w, eigenvectors V and modal coordinates c = V^-1 x0 of each
+    A_j, and where the basis is well-conditioned enough to use them."""
+    w, V = np.linalg.eig(A)
+    with np.errstate(all="ignore"):
+        try:
+            Vi = np.linalg.inv(V)
+        except np.linalg.LinAlgError:  # one singular basis: invert one by one
+            Vi = np.stack([_inverse_or_nan(v) for v in V])
+        cond = np.abs(V).sum(axis=-2).max(axis=-1) * np.abs(Vi).sum(axis=-2).max(axis=-1)
+        c = np.einsum("jmi,i->jm", Vi, x0.astype(complex))
+    good = np.isfinite(cond) & (cond < _MAX_CONDITION) & np.isfinite(c).all(axis=-1)
+    return w, V, c, good
+
+
+def _inverse_or_nan(v: NDArray[Any]) -> NDArray[Any]:
+    try:
+        return np.linalg.inv(v)
+    except np.linalg.LinAlgError:
+        return np.full_like(v, np.nan)
 
 
 def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
@@ -150,14 +231,10 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
     out = np.empty((P, N))
     if P == 0:
         return out
-    w, V = np.linalg.eig(A)
-    cond = np.linalg.cond(V)
-    good = np.isfinite(cond) & (cond < _MAX_CONDITION)
+    w, V, c, good = _modes(A, x0)
     if good.any():
-        Vg = V[good]
-        c = np.linalg.solve(Vg, np.broadcast_to(x0.astype(complex), (Vg.shape[0], N))[..., None])
-        e = np.exp(w[good] * t[good][:, None]) * c[..., 0]
-        out[good] = np.einsum("pim,pm->pi", Vg, e).real
+        e = np.exp(w[good] * t[good][:, None]) * c[good]
+        out[good] = np.einsum("pim,pm->pi", V[good], e).real
     for j in np.flatnonzero(~good):
         out[j] = expm(IntervalMatrix(A[j]), float(t[j])).mid @ x0
     return out
@@ -230,18 +307,21 @@ def _certify(
     candidates: FloatArray,
     best_lo: NDArray[np.intp],
     best_hi: NDArray[np.intp],
+    need_lo: NDArray[np.bool_],
+    need_hi: NDArray[np.bool_],
     t: FloatArray,
     x0: FloatArray,
     n: int,
 ) -> tuple[FloatArray, FloatArray]:
-    """Rigorous solutions at each (candidate, time) pair the bounds use, and the
-    inner bounds they give."""
+    """Rigorous solutions at each (candidate, time) pair the bounds use where
+    they are needed, and the inner bounds they give (+inf and -inf elsewhere,
+    which leave any bound they are combined with unchanged)."""
     K = t.size
     ks = np.broadcast_to(np.arange(K)[:, None], best_lo.shape)
     # Each (candidate j, time k) pair once, coded j K + k.
     code_lo = best_lo * K + ks
     code_hi = best_hi * K + ks
-    codes = np.unique(np.concatenate([code_lo.ravel(), code_hi.ravel()]))
+    codes = np.unique(np.concatenate([code_lo[need_lo], code_hi[need_hi]]))
     j, k = np.divmod(codes, K)
     A = points_at(candidates[j])
     # A(p) t as an interval matrix (each product rounded outward), then its
@@ -250,6 +330,8 @@ def _certify(
     X = expm(scaled, 1.0) @ IntervalMatrix(x0[:, None])
     lo_all, hi_all = X.lo[..., 0], X.hi[..., 0]
     states = np.broadcast_to(np.arange(n)[None, :], best_lo.shape)
-    inner_lo = hi_all[np.searchsorted(codes, code_lo), states]
-    inner_hi = lo_all[np.searchsorted(codes, code_hi), states]
+    at_lo = np.minimum(np.searchsorted(codes, code_lo), codes.size - 1)
+    at_hi = np.minimum(np.searchsorted(codes, code_hi), codes.size - 1)
+    inner_lo = np.where(need_lo, hi_all[at_lo, states], np.inf)
+    inner_hi = np.where(need_hi, lo_all[at_hi, states], -np.inf)
     return inner_lo, inner_hi

@@ -14,10 +14,10 @@ from typing import Any, Union, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import tight
+from ivexpm import refine, tight
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._progress import progress as progress_bar
-from ivexpm._validate import as_float_array, flag
+from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
 from ivexpm.inner import inner_bounds
@@ -33,6 +33,9 @@ System = Union[MacPherson, tight.ParametricMatrix, tuple[Any, Any]]
 BEST_METHOD = "tight"
 SIMULATION_METHODS = ("tight", *METHODS)
 DEFAULT_TIMES = np.linspace(0.0, 10.0, 1001)
+# The largest ``max_pieces`` accepted: each piece costs up to one tight
+# enclosure of its own (about 0.1 s on the default grid).
+MAX_PIECES_LIMIT = 65_536
 # Times per call to the core when a progress bar is shown.
 _CHUNK = 50
 
@@ -125,6 +128,9 @@ def simulate(
     taylor_pieces: int | None = None,
     tube: bool = False,
     inner: bool | None = None,
+    tol: float | None = None,
+    budget: float | None = None,
+    max_pieces: int | None = None,
     progress: bool = False,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
@@ -187,6 +193,20 @@ def simulate(
         :meth:`Envelope.tightness` bounds the envelope's overestimation.
         Default: on for ``method="tight"``, off for the paper's schemes.
         Needs a bounded box.
+    tol : float, optional
+        For ``method="tight"`` with inner bounds: bisect the parameter box
+        (:mod:`ivexpm.refine`) until every bound lies within ``tol`` times
+        the state's peak |x| of the inner bound, or until the budget runs
+        out. Default :data:`ivexpm.refine.TOL` (0.01); the paper's box meets
+        it without a bisection. ``0`` refines until the budget ends.
+    budget : float, optional
+        The refinement's time limit in seconds; None (the default) sets none.
+        However it stops, the envelope is guaranteed.
+    max_pieces : int, optional
+        The most pieces the refinement may cut the box into: default
+        :data:`ivexpm.refine.MAX_PIECES` (64), at most
+        :data:`MAX_PIECES_LIMIT`; 1 turns the refinement off. Unlike a time
+        budget it gives the same envelope on any machine.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -224,6 +244,17 @@ def simulate(
     if inner is not None:
         inner = flag(inner, "inner")
     progress = flag(progress, "progress")
+    tol_value = refine.TOL if tol is None else real(tol, "tol")
+    if not tol_value >= 0:
+        raise ValueError(f"tol must be >= 0, got {tol_value}")
+    seconds = None if budget is None else real(budget, "budget")
+    if seconds is not None and not seconds >= 0:
+        raise ValueError(f"budget must be a number of seconds >= 0, got {seconds}")
+    pieces = (
+        refine.MAX_PIECES
+        if max_pieces is None
+        else count(max_pieces, "max_pieces", MAX_PIECES_LIMIT, minimum=1)
+    )
     road = check_road(road)
     A, B, A_nom, B_nom, states = system_matrices(system)
     n = A.shape[0]
@@ -279,6 +310,20 @@ def simulate(
             )
         if of.ends[0].size:
             inner_lo, inner_hi = inner_bounds(of.points, of.ends[0], of.ends[2], t, x_aug, n)
+            if family is not None and pieces > 1:
+                lo[:, :n], hi[:, :n], inner_lo, inner_hi, _ = refine.refine(
+                    family,
+                    t,
+                    x_aug,
+                    lo[:, :n],
+                    hi[:, :n],
+                    inner_lo,
+                    inner_hi,
+                    _piece_bound(x_aug, n, splits, second_order),
+                    tol=tol_value,
+                    budget=seconds,
+                    max_pieces=pieces,
+                )
         else:
             # No parameter: the envelope is the one point solution, and its
             # (empty) inner bound is that solution's bounds swapped.
@@ -289,6 +334,29 @@ def simulate(
     return Envelope(
         t, lo[:, :n], hi[:, :n], nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi
     )
+
+
+def _piece_bound(
+    x_aug: NDArray[np.float64], n: int, splits: int | None, second_order: bool | None
+) -> refine.PieceBound:
+    """The tight enclosure of one piece of the box, first n states. The pieces
+    take the place of the Taylor models' own, so each piece is modelled whole."""
+
+    def bound(
+        piece: tight.ParametricMatrix, ts: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        ylo, yhi = tight.enclose(
+            piece,
+            ts,
+            x_aug[:, None],
+            splits=splits,
+            second_order=second_order,
+            taylor_levels=0,
+            taylor_pieces=1,
+        )
+        return ylo[:, :n, 0], yhi[:, :n, 0]
+
+    return bound
 
 
 def parametric_family(system: System, road: Input | None) -> tight.ParametricMatrix:
