@@ -38,6 +38,7 @@ FIGURES = [
     "fig11_active_transient.png",
     "fig12_active_harmonic.png",
     "width_ratio_passive_transient.png",
+    "wide_passive_transient.png",
 ]
 
 
@@ -52,6 +53,7 @@ def test_reproduce_writes_figures_csv_and_table(tmp_path: object) -> None:
     assert r.returncode == 0, r.stderr
     assert "| passive_transient |" in r.stdout and "settling" in r.stdout
     assert "passive_transient: outer / inner width: worst" in r.stdout
+    assert "wide_transient: outer / inner width" in r.stdout
     assert "reproduce" in r.stderr  # the progress bar
     for name in FIGURES:
         with open(f"{out}/{name}", "rb") as f:

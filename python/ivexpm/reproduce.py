@@ -21,7 +21,7 @@ from ivexpm._validate import count
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, TIGHT
 from ivexpm.inputs import SNAP, Input, Sine
-from ivexpm.models import MacPherson
+from ivexpm.models import DEFAULTS, PAPER_UNCERTAINTY, MacPherson
 from ivexpm.sampling import Samples, sample
 from ivexpm.simulation import DEFAULT_TIMES, simulate
 
@@ -68,6 +68,21 @@ UNCERTAIN_CASES = (
         None,
         HARMONIC,
     ),
+)
+
+
+def wide_model() -> MacPherson:
+    """The paper's suspension with all five physical parameters at ±10 %: the
+    range a designer explores (the load alone moves m_s by about that much)."""
+    return MacPherson(
+        **{n: (DEFAULTS[n] * (1 - WIDE), DEFAULTS[n] * (1 + WIDE)) for n in PAPER_UNCERTAINTY}
+    )
+
+
+# The relative half-width of every uncertain parameter in the wide case.
+WIDE = 0.1
+WIDE_CASE = Case(
+    "wide_transient", "passive, snap, all five parameters ±10 %", wide_model, SNAP, None
 )
 
 
@@ -137,6 +152,7 @@ def run(
         ),
     )
     tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in ALL_METHODS]
+    tasks.append((WIDE_CASE, TIGHT))
     envelopes: dict[tuple[str, str], Envelope] = {}
     samples: dict[str, Samples] = {}
     for case, method in progress_bar(tasks, "reproduce", progress):
@@ -252,6 +268,15 @@ def write(
         ),
         "tight_passive_transient.png",
     )
+    save(
+        plot.plot_envelope(
+            env[WIDE_CASE.name, TIGHT],
+            smp[WIDE_CASE.name],
+            states=["z_s", "theta"],
+            title="Passive snap, all five parameters ±10 %: envelope and certified inner band",
+        ),
+        "wide_passive_transient.png",
+    )
     for c in UNCERTAIN_CASES:
         save(
             plot.plot_width_ratio(
@@ -270,8 +295,8 @@ def write(
         print(f"First time each envelope exceeds {factor} the sampled hull:", file=stream)
         print(table, file=stream)
         print("\nCertified tightness of the tight envelopes (outer / inner width):", file=stream)
-        for c in UNCERTAIN_CASES:
-            tight_env = results.envelopes[c.name, "tight"]
+        for c in (*UNCERTAIN_CASES, WIDE_CASE):
+            tight_env = results.envelopes[c.name, TIGHT]
             if tight_env.inner_lo is not None:
                 print(f"  {c.name}: {tight_env.tightness_summary()}", file=stream)
         s = results.settling
