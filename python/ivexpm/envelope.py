@@ -115,7 +115,7 @@ class Envelope:
         ...                np.zeros((2, 1)), ("x",), "tight",
         ...                inner_lo=np.zeros((2, 1)), inner_hi=np.array([[0.0], [1.6]]))
         >>> env.tightness_summary()
-        'outer / inner width: worst 1.25, median 1.25 (1 of 2 points above 0.001 of the peak)'
+        'outer / inner width: worst 1.2500, median 1.2500 (1 of 2 points above 0.001 of the peak)'
         """
         ratio = self.tightness()
         ilo, ihi = self._inner()
@@ -127,7 +127,7 @@ class Envelope:
             return f"outer / inner width: no point above {floor:g} of the peak"
         r = ratio[weighs]
         return (
-            f"outer / inner width: worst {r.max():.4g}, median {np.median(r):.4g}"
+            f"outer / inner width: worst {_ratio(r.max())}, median {_ratio(np.median(r))}"
             f" ({int(weighs.sum())} of {weighs.size} points above {floor:g} of the peak)"
         )
 
@@ -280,6 +280,11 @@ _ARRAYS = (
     "inner_lo",
     "inner_hi",
 )
+
+
+def _ratio(x: float) -> str:
+    """A ratio near 1 with four decimals (1.0004 is not 1), a large one in four digits."""
+    return f"{x:.4f}" if x < 10 else f"{x:.4g}"
 
 
 def _same(a: NDArray[np.float64] | None, b: NDArray[np.float64] | None) -> bool:
