@@ -36,7 +36,8 @@ def paper_runs() -> ivexpm.reproduce.Results:
 
 
 def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) -> None:
-    assert len(paper_runs.envelopes) == 7 * len(ALL_METHODS)
+    # Seven paper cases with every method, and the wide box with the tight one.
+    assert len(paper_runs.envelopes) == 7 * len(ALL_METHODS) + 1
     for (case, method), env in paper_runs.envelopes.items():
         smp = paper_runs.samples[case]
         assert smp.trajectories.shape[1:] == (1001, 4)

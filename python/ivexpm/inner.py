@@ -33,6 +33,7 @@ from ivexpm.matrix import IntervalMatrix
 
 FloatArray = NDArray[np.float64]
 PointsAt = Callable[[FloatArray], IntervalMatrix]
+FloatsAt = Callable[[FloatArray], FloatArray]
 
 # The random points of the box among the candidates (besides its vertices and
 # centre), drawn from a fixed seed so that results repeat.
@@ -65,12 +66,14 @@ def inner_bounds(
     vertices: bool = True,
     search: bool = True,
     seed: int = 0,
+    floats_at: FloatsAt | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Certified inner bounds (inner_lo, inner_hi), each (k, n), of the response
     x(t) = exp(A(p) t) x0 over the box [lows, highs], first n states.
 
     ``points_at(values)`` must return rigorous enclosures of A at parameter
-    values (P, d) of the box, (P, N, N). Where ``inner_lo > inner_hi`` the
+    values (P, d) of the box, (P, N, N); ``floats_at``, if given, the same
+    in floating point, to rank points faster. Where ``inner_lo > inner_hi`` the
     inner bound is empty (as for a box of one point, whose single solution
     has a width of rounding): only values between the two are certain.
 
@@ -94,7 +97,8 @@ def inner_bounds(
     t = np.asarray(times, dtype=np.float64)
     x0 = np.asarray(x0, dtype=np.float64)
     rng = np.random.default_rng(seed)
-    candidates, X = _explore(points_at, lows, highs, t, x0, n, random_points, vertices, search, rng)
+    floats = floats_at if floats_at is not None else (lambda v: points_at(v).mid)
+    candidates, X = _explore(floats, lows, highs, t, x0, n, random_points, vertices, search, rng)
     best_hi = X.argmax(axis=0)  # (k, n): the candidate that reaches highest
     best_lo = X.argmin(axis=0)
     every = np.ones(best_lo.shape, dtype=bool)
@@ -102,7 +106,7 @@ def inner_bounds(
 
 
 def _explore(
-    points_at: PointsAt,
+    floats_at: FloatsAt,
     lows: FloatArray,
     highs: FloatArray,
     t: FloatArray,
@@ -115,12 +119,12 @@ def _explore(
 ) -> tuple[FloatArray, FloatArray]:
     """Candidate points (J, d) and their float trajectories (J, k, n)."""
     candidates = _candidates(lows, highs, random_points, vertices, rng)
-    X = float_trajectories(points_at(candidates).mid, t, x0)[..., :n]
+    X = float_trajectories(floats_at(candidates), t, x0)[..., :n]
     if search and t.size:
-        found = _search(points_at, candidates, X, (lows, highs), t, x0, n)
+        found = _search(floats_at, candidates, X, (lows, highs), t, x0, n)
         if len(found):
             candidates = np.concatenate([candidates, found])
-            X = np.concatenate([X, float_trajectories(points_at(found).mid, t, x0)[..., :n]])
+            X = np.concatenate([X, float_trajectories(floats_at(found), t, x0)[..., :n]])
     return candidates, X
 
 
@@ -136,6 +140,7 @@ def improve(
     *,
     random_points: int = 8,
     seed: int = 0,
+    floats_at: FloatsAt | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Inner bounds at least as wide as (inner_lo, inner_hi), from more point
     solutions: the centre of the sub-box [lows, highs], random points and a
@@ -144,7 +149,8 @@ def improve(
     """
     t = np.asarray(times, dtype=np.float64)
     rng = np.random.default_rng(seed)
-    candidates, X = _explore(points_at, lows, highs, t, x0, n, random_points, False, True, rng)
+    floats = floats_at if floats_at is not None else (lambda v: points_at(v).mid)
+    candidates, X = _explore(floats, lows, highs, t, x0, n, random_points, False, True, rng)
     best_hi = X.argmax(axis=0)
     best_lo = X.argmin(axis=0)
     # Only where a candidate beats the current bound in floating point (by
@@ -241,7 +247,7 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
 
 
 def _search(
-    points_at: PointsAt,
+    floats_at: FloatsAt,
     candidates: FloatArray,
     X: FloatArray,
     box: tuple[FloatArray, FloatArray],
@@ -275,8 +281,7 @@ def _search(
 
     def value(us: FloatArray, reps: int) -> FloatArray:
         p = np.clip(centre + half * us, lows, highs)
-        A = points_at(p).mid
-        x = float_responses(A, np.tile(t[k_idx], reps), x0)
+        x = float_responses(floats_at(p), np.tile(t[k_idx], reps), x0)
         out: FloatArray = np.tile(sign, reps) * x[np.arange(len(p)), np.tile(i_idx, reps)]
         return out
 
@@ -294,7 +299,8 @@ def _search(
         trials = np.clip(u[None] + np.array(SEARCH_STEPS)[:, None, None] * direction[None], -1, 1)
         ft = value(trials.reshape(-1, d), len(SEARCH_STEPS)).reshape(len(SEARCH_STEPS), S)
         pick = ft.argmax(axis=0)
-        better = ft[pick, np.arange(S)] > f
+        # Improvements of rounding size do not move any bound.
+        better = ft[pick, np.arange(S)] > f + 1e-12 * np.abs(f)
         if not better.any():
             break
         u[better] = trials[pick[better], np.flatnonzero(better)]

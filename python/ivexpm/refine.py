@@ -172,6 +172,7 @@ def refine(
                     inner_lo[focus],
                     inner_hi[focus],
                     seed=info.enclosures,
+                    floats_at=half.float_points,
                 )
             if active.any():
                 plo, phi = piece_bound(half, times[active])
@@ -238,7 +239,8 @@ def _split_axis(
     for j in range(d):
         pts[1 + 2 * j, j] = lows[j]
         pts[2 + 2 * j, j] = highs[j]
-    X = float_trajectories(family.points(pts).mid, times, x0)[..., :n]  # (2d+1, k, n)
+    floats = family.float_points(pts) if family.float_points else family.points(pts).mid
+    X = float_trajectories(floats, times, x0)[..., :n]  # (2d+1, k, n)
     scale = np.abs(X[0]).max(axis=0) + 1e-300
     c = X[0]
     score = np.full(d, -1.0)

@@ -309,7 +309,9 @@ def simulate(
                 "inner bounds need a family with points and ends (see ParametricMatrix)"
             )
         if of.ends[0].size:
-            inner_lo, inner_hi = inner_bounds(of.points, of.ends[0], of.ends[2], t, x_aug, n)
+            inner_lo, inner_hi = inner_bounds(
+                of.points, of.ends[0], of.ends[2], t, x_aug, n, floats_at=of.float_points
+            )
             if family is not None and pieces > 1:
                 lo[:, :n], hi[:, :n], inner_lo, inner_hi, _ = refine.refine(
                     family,
@@ -399,6 +401,12 @@ def _augmented_family(
     slopes_at = family.derivatives_at
     split = family.split
 
+    def pad_floats(values: NDArray[np.float64]) -> NDArray[np.float64]:
+        assert family.float_points is not None
+        a = family.float_points(values)
+        b = np.broadcast_to(B.mid, (a.shape[0], n, 1))
+        return augment(a, a, b, b, np.zeros(n), road)[0]
+
     def halves(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
         assert split is not None
         left, right = split(k)
@@ -417,6 +425,7 @@ def _augmented_family(
         None if slopes_at is None else lambda keys: [pad(D, False) for D in slopes_at(keys)],
         family.ends,
         None if points is None else lambda values: pad(points(values), True),
+        None if family.float_points is None else lambda values: pad_floats(values),
     )
 
 
@@ -496,6 +505,10 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         A_p, B_p = model.enclose_points({n: values[:, k] for k, n in enumerate(names)})
         return augmented(A_p.lo, A_p.hi, B_p.lo, B_p.hi, constant=True)
 
+    def float_points(values: NDArray[np.float64]) -> NDArray[np.float64]:
+        A_f, B_f = model.point_matrices({n: values[:, k] for k, n in enumerate(names)})
+        return augment(A_f, A_f, B_f, B_f, zero, road)[0]
+
     return tight.ParametricMatrix(
         whole,
         radius,
@@ -506,6 +519,7 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
         derivatives_at,
         (lows, centre, highs),
         points,
+        float_points,
     )
 
 

@@ -105,6 +105,9 @@ class ParametricMatrix:
     # (P, N, N) (optional): the point solutions of the certified inner bounds
     # (ivexpm.inner) are computed on them.
     points: Callable[[FloatArray], IntervalMatrix] | None = None
+    # The same in floating point, (P, N, N), where that is much cheaper
+    # (optional): the inner bounds' search only ranks points with it.
+    float_points: Callable[[FloatArray], FloatArray] | None = None
 
     # cached_property writes the instance's __dict__ directly, which a frozen
     # dataclass allows.
@@ -1292,6 +1295,9 @@ def function_family(
     def at_values(values: FloatArray) -> IntervalMatrix:
         return _function_points(f, values, n)
 
+    def floats_at(values: FloatArray) -> FloatArray:
+        return _function_floats(f, values, n)
+
     return ParametricMatrix(
         lambda: (box, derivatives),
         radius,
@@ -1302,7 +1308,24 @@ def function_family(
         derivatives_at,
         (plo, centre, phi),
         at_values,
+        floats_at,
     )
+
+
+def _function_floats(f: Callable[[Sequence[Any]], Any], values: FloatArray, n: int) -> FloatArray:
+    """f at a batch of points in floating point, (P, n, n), for ranking points
+    only; where f cannot run on float arrays, the rigorous enclosures' midpoints."""
+    P = values.shape[0]
+    out = np.empty((P, n, n))
+    try:
+        with np.errstate(all="ignore"):
+            cells = f([values[:, j] for j in range(values.shape[1])])
+            for i in range(n):
+                for j in range(n):
+                    out[:, i, j] = np.broadcast_to(np.asarray(cells[i][j], dtype=np.float64), (P,))
+    except Exception:
+        return _function_points(f, values, n).mid
+    return out
 
 
 def _function_points(
