@@ -94,7 +94,7 @@ def expm(
         powers, its Horner form (eq. 3), or Horner on ``A t / 2^s`` followed by
         ``s`` exact squarings (eq. 4, the default). ``"tight"`` treats each
         entry of nonzero width as a parameter and uses :mod:`ivexpm.tight`:
-        modal coordinates, sensitivities, monotonicity and, for up to 6
+        modal coordinates, sensitivities, monotonicity and, for up to 12
         uncertain entries, Taylor models in them, so it reaches the exact hull
         where the signs of the derivatives can be certified. It is slower, and
         takes no ``order``/``squarings``.

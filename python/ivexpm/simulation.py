@@ -161,7 +161,7 @@ def simulate(
         For ``method="tight"``: add the Hessian terms, which tighten the
         envelope where monotonicity cannot be certified, at d(d+1)/2 more
         block kernels per squaring for d uncertain parameters. Default: on
-        for d <= 6 (see the README for the measured trade-off). Only
+        for d <= 12 (:data:`ivexpm.tight.SECOND_ORDER_MAX`). Only
         ``True``, ``False`` (numpy's too) and ``None`` are accepted.
     splits : int, optional
         For ``method="tight"``: levels of bisection of the parameter box where

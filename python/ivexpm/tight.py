@@ -288,9 +288,12 @@ def tight_applies(n: int, d: int, stacklevel: int) -> bool:
     return False
 
 
-# Second order by default up to this many parameters: its pass shares exp(B t)
-# and the gradients, so it costs about 3x the first order for d = 5.
-SECOND_ORDER_MAX = 6
+# Second order by default up to this many parameters. Its cost grows gently
+# with d, and first order alone is far wider on any but tiny boxes: on a
+# 6-state chain at ±2 %, 101 times, second order takes 2.0 / 2.3 / 3.1 / 4.6 s
+# for d = 6 / 7 / 9 / 12 (first order 0.6-0.9 s) and reaches a worst certified
+# tightness of 1.43 / 1.66 / 1.99 / 1.99 (first order 481-675).
+SECOND_ORDER_MAX = 12
 
 # With the Taylor models, the interval Hessian over the box (d (d + 1) / 2 more
 # 3x3-block kernels per squaring) runs only up to this many parameters. Beyond,
