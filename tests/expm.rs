@@ -443,3 +443,278 @@ fn a_requested_interrupt_stops_a_large_exponential() {
     });
     assert_eq!(batch.unwrap_err(), ivexpm::Error::Interrupted);
 }
+
+/// exp(A t) of a float matrix in fixed point with `FRAC` fractional bits
+/// (Taylor on A t / 2^s with ||A t / 2^s|| <= 2^-10, then s squarings, every
+/// product truncated). Its error, about 2^(s - FRAC) amplified by the norms
+/// of the squares, is hundreds of bits below any float width: a reference
+/// for containment.
+mod fixed {
+    use num_bigint::BigInt;
+    use num_rational::BigRational;
+    use num_traits::{One, ToPrimitive, Zero};
+
+    pub const FRAC: usize = 600;
+
+    pub fn fix(x: f64) -> BigInt {
+        let r = BigRational::from_float(x).expect("finite")
+            * BigRational::from_integer(BigInt::one() << FRAC);
+        r.floor().to_integer()
+    }
+
+    pub fn fix_ceil(x: f64) -> BigInt {
+        let r = BigRational::from_float(x).expect("finite")
+            * BigRational::from_integer(BigInt::one() << FRAC);
+        r.ceil().to_integer()
+    }
+
+    fn mul(a: &[BigInt], b: &[BigInt], n: usize) -> Vec<BigInt> {
+        let mut out = vec![BigInt::zero(); n * n];
+        for j in 0..n {
+            for i in 0..n {
+                let mut s = BigInt::zero();
+                for k in 0..n {
+                    s += &a[i + k * n] * &b[k + j * n];
+                }
+                out[i + j * n] = s >> FRAC;
+            }
+        }
+        out
+    }
+
+    /// Column-major exp(A t), scaled by 2^FRAC.
+    pub fn expm(a: &[f64], n: usize, t: f64) -> Vec<BigInt> {
+        let ft = fix(t);
+        let x: Vec<BigInt> = a.iter().map(|&v| (fix(v) * &ft) >> FRAC).collect();
+        let norm = (0..n)
+            .map(|i| (0..n).map(|j| a[i + j * n].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+            * t.abs();
+        let mut s = 10;
+        while norm / 2f64.powi(s - 10) > 1.0 {
+            s += 1;
+        }
+        let x: Vec<BigInt> = x.into_iter().map(|v| v >> s as usize).collect();
+        let one = BigInt::one() << FRAC;
+        let identity = |m: &mut Vec<BigInt>| {
+            for i in 0..n {
+                m[i + i * n] += &one;
+            }
+        };
+        let mut e = vec![BigInt::zero(); n * n];
+        identity(&mut e);
+        for k in (1..=60u32).rev() {
+            let mut p = mul(&x, &e, n);
+            for v in p.iter_mut() {
+                *v = &*v / BigInt::from(k);
+            }
+            identity(&mut p);
+            e = p;
+        }
+        for _ in 0..s {
+            e = mul(&e, &e, n);
+        }
+        e
+    }
+
+    /// Whether every entry of `m` (bounds floored and ceiled to fixed point)
+    /// contains the reference's, up to 2^-(FRAC - 200).
+    pub fn contains(
+        m: &ivexpm::IntervalMatrix,
+        reference: &[BigInt],
+        n: usize,
+    ) -> Result<(), String> {
+        let tol = BigInt::one() << 200;
+        for j in 0..n {
+            for i in 0..n {
+                let v = m.get(i, j);
+                let r = &reference[i + j * n];
+                if fix(v.lo()) > r + &tol || fix_ceil(v.hi()) < r - &tol {
+                    let approx = r.to_f64().unwrap_or(f64::NAN) / 2f64.powi(FRAC as i32);
+                    return Err(format!("({i}, {j}): {v:?} misses {approx:e}"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The paper's nominal MacPherson A (`MacPherson.paper().state_space().A.mid`).
+fn macpherson() -> DMatrix<f64> {
+    dmatrix![
+        0.0, 1.0, 0.0, 0.0;
+        -12.043318318697281, 0.0, 7.341281576697991, 1.1492405214984451;
+        0.0, 0.0, 0.0, 1.0;
+        -22476.004773844055, 0.0, -8447.271960699542, -70.01816453921836
+    ]
+}
+
+/// The relative width of a point matrix's enclosure: the widest entry over
+/// the largest midpoint, and the same for the response to `x0`.
+fn relative_widths(e: &IntervalMatrix, x0: &[f64]) -> (f64, f64) {
+    let n = e.shape().0;
+    let (mut w, mut m) = (0.0f64, 0.0f64);
+    let mut worst_state = 0.0f64;
+    for i in 0..n {
+        let (mut xw, mut xm) = (0.0, 0.0);
+        for (j, &x) in x0.iter().enumerate() {
+            let v = e.get(i, j);
+            w = w.max(v.wid());
+            m = m.max(v.mid().abs());
+            xw += v.wid() * x.abs();
+            xm += v.mid() * x;
+        }
+        let xm: f64 = xm;
+        worst_state = worst_state.max(xw / xm.abs());
+    }
+    (w / m, worst_state)
+}
+
+/// A point matrix at ||A t|| ~ 3e5 (the paper's model at 10 s): the modal
+/// enclosure contains the exact exponential and is 1e-12 wide, where scaling
+/// and squaring alone gave 3.8e-10.
+#[test]
+fn a_point_matrix_at_a_large_norm_is_enclosed_to_full_precision() {
+    let a = macpherson();
+    let ia = IntervalMatrix::point(&a).unwrap();
+    for t in [10.0, 1.0, 0.37, -0.05] {
+        let e = expm(&ia, t, Method::ScalingSquaring, Options::default()).unwrap();
+        let reference = fixed::expm(a.as_slice(), 4, t);
+        fixed::contains(&e.matrix, &reference, 4).unwrap_or_else(|m| panic!("t = {t}: {m}"));
+        let direct = expm(
+            &ia,
+            t,
+            Method::ScalingSquaring,
+            Options {
+                order: None,
+                squarings: Some(e.squarings),
+            },
+        )
+        .unwrap();
+        for (x, y) in e.matrix.as_slice().iter().zip(direct.matrix.as_slice()) {
+            assert!(x.subset(*y), "t = {t}: {x:?} is not inside {y:?}");
+        }
+        let (matrix, response) = relative_widths(&e.matrix, &[0.1, 0.0, 0.0, 0.0]);
+        if t == 10.0 {
+            assert!(
+                matrix <= 1e-12 && response <= 1e-12,
+                "{matrix:e} {response:e}"
+            );
+            let (before, _) = relative_widths(&direct.matrix, &[0.1, 0.0, 0.0, 0.0]);
+            assert!(before > 100.0 * matrix, "{before:e} vs {matrix:e}");
+        }
+    }
+}
+
+/// Sampled point matrices T D T^-1 (real eigenvalues and rotations, stable
+/// and growing, n = 1 to 6) at times where ||A t|| is large: every enclosure
+/// contains the fixed-point exponential and lies inside scaling and
+/// squaring's, and on most the modal path gains digits.
+#[test]
+fn sampled_point_matrices_contain_the_exact_exponential() {
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
+    let mut rng = StdRng::seed_from_u64(7);
+    let (mut cases, mut better) = (0, 0);
+    for case in 0..60 {
+        let n = 1 + case % 6;
+        let mut d = DMatrix::<f64>::zeros(n, n);
+        let mut k = 0;
+        while k < n {
+            if k + 1 < n && rng.random::<f64>() < 0.6 {
+                let (s, w) = (rng.random_range(-3.0..0.3), rng.random_range(0.5..60.0));
+                d[(k, k)] = s;
+                d[(k + 1, k + 1)] = s;
+                d[(k, k + 1)] = w;
+                d[(k + 1, k)] = -w;
+                k += 2;
+            } else {
+                d[(k, k)] = rng.random_range(-40.0..0.5);
+                k += 1;
+            }
+        }
+        let t0 = DMatrix::from_fn(n, n, |i, j| {
+            rng.random_range(-1.0..1.0) + if i == j { 2.0 } else { 0.0 }
+        });
+        let a = &t0 * d * t0.clone().try_inverse().unwrap();
+        let t = [10.0, 3.0, -0.7, 25.0][case % 4];
+        let ia = IntervalMatrix::point(&a).unwrap();
+        let e = expm(&ia, t, Method::ScalingSquaring, Options::default()).unwrap();
+        let reference = fixed::expm(a.as_slice(), n, t);
+        fixed::contains(&e.matrix, &reference, n).unwrap_or_else(|m| panic!("case {case}: {m}"));
+        let direct = expm(
+            &ia,
+            t,
+            Method::ScalingSquaring,
+            Options {
+                order: None,
+                squarings: Some(e.squarings),
+            },
+        )
+        .unwrap();
+        fixed::contains(&direct.matrix, &reference, n).unwrap();
+        let x0 = vec![1.0; n];
+        let (new, _) = relative_widths(&e.matrix, &x0);
+        let (old, _) = relative_widths(&direct.matrix, &x0);
+        assert!(new <= old, "case {case}");
+        if e.squarings >= 6 {
+            cases += 1;
+            if new < 0.1 * old {
+                better += 1;
+            }
+        }
+    }
+    assert!(
+        cases >= 30 && better * 10 >= cases * 8,
+        "{better} of {cases}"
+    );
+}
+
+/// Where no modal basis verifies (a Jordan block, a repeated rotation, a
+/// zero matrix, a stiff triangle) the result is still an enclosure, and no
+/// step panics.
+#[test]
+fn defective_and_repeated_spectra_are_still_enclosed() {
+    let r = [[-0.5, 20.0], [-20.0, -0.5]];
+    let cases: Vec<DMatrix<f64>> = vec![
+        dmatrix![-1.0, 50.0; 0.0, -1.0],
+        DMatrix::from_fn(
+            4,
+            4,
+            |i, j| if i / 2 == j / 2 { r[i % 2][j % 2] } else { 0.0 },
+        ),
+        DMatrix::zeros(3, 3),
+        dmatrix![-1000.0, 1.0; 0.0, -0.5],
+        dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 1.0; 0.0, 0.0, 0.0].scale(100.0),
+        dmatrix![-64.0],
+        dmatrix![3.0, 40.0; -40.0, 3.0],
+    ];
+    for (c, a) in cases.iter().enumerate() {
+        let n = a.nrows();
+        for t in [20.0, 2.0, -1.5] {
+            let ia = IntervalMatrix::point(a).unwrap();
+            let e = expm(&ia, t, Method::ScalingSquaring, Options::default()).unwrap();
+            if !e.bounded {
+                continue; // e^(+1500): the direct enclosure overflows as well
+            }
+            let reference = fixed::expm(a.as_slice(), n, t);
+            fixed::contains(&e.matrix, &reference, n)
+                .unwrap_or_else(|m| panic!("case {c}, t = {t}: {m}"));
+        }
+    }
+}
+
+/// A nearly point matrix (radii 1e-13 of the entries) takes the modal path
+/// too: the enclosure contains the exponential of its corners.
+#[test]
+fn a_nearly_point_matrix_contains_its_corners() {
+    let a = macpherson();
+    let lo = a.map(|v| v - 1e-13 * v.abs());
+    let hi = a.map(|v| v + 1e-13 * v.abs());
+    let ia = IntervalMatrix::new(&lo, &hi).unwrap();
+    let e = expm(&ia, 10.0, Method::ScalingSquaring, Options::default()).unwrap();
+    for m in [&lo, &hi, &a] {
+        let reference = fixed::expm(m.as_slice(), 4, 10.0);
+        fixed::contains(&e.matrix, &reference, 4).unwrap();
+    }
+}

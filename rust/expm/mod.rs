@@ -10,6 +10,7 @@
 
 mod balance;
 mod horner;
+mod modal;
 mod remainder;
 mod scaling_squaring;
 mod sensitivity;
@@ -140,8 +141,95 @@ pub fn expm(a: &IntervalMatrix, t: f64, method: Method, opts: Options) -> Result
 /// The enclosure of `exp(A t)` for a checked square `a` (column-major n x n)
 /// and a finite `t`, written to `outs[0]`, and those at `t 2^i` (one more
 /// squaring each, for scaling_squaring with automatic parameters) to `outs[i]`:
-/// on the stack for small n, else by [`enclose_general`].
+/// on the stack for small n, else by [`enclose_general`], and for a point
+/// matrix with a large `||A t||` intersected with the modal enclosure.
 fn enclose_into(
+    a: &[Interval],
+    n: usize,
+    t: f64,
+    method: Method,
+    opts: Options,
+    outs: &mut [&mut [Interval]],
+) -> Result<Vec<ExpmParams>, Error> {
+    enclose_shared(a, n, t, method, opts, outs, None)
+}
+
+/// A modal basis of one matrix, computed by the first job of a batch that
+/// needs it and shared by the others (the basis costs several times the
+/// enclosure at one time).
+type SharedBasis = std::sync::OnceLock<Option<modal::Modal>>;
+
+/// [`enclose_into`], with the modal basis of `a` kept in `shared` if given.
+fn enclose_shared(
+    a: &[Interval],
+    n: usize,
+    t: f64,
+    method: Method,
+    opts: Options,
+    outs: &mut [&mut [Interval]],
+    shared: Option<&SharedBasis>,
+) -> Result<Vec<ExpmParams>, Error> {
+    let mut params = enclose_direct(a, n, t, method, opts, outs)?;
+    if chains_apply(method, opts)
+        && params
+            .first()
+            .is_some_and(|p| p.squarings >= MODAL_SQUARINGS)
+        && n <= modal::MAX_N
+        && norm_rad(a, n, n) <= MODAL_WIDTH * norm_inf_upper(a, n, n)
+    {
+        let local;
+        let basis = match shared {
+            Some(cell) => cell.get_or_init(|| modal::Modal::new(a, n)),
+            None => {
+                local = modal::Modal::new(a, n);
+                &local
+            }
+        };
+        if let Some(basis) = basis {
+            refine_modal(basis, t, &mut params, outs);
+        }
+    }
+    Ok(params)
+}
+
+/// From this many squarings on (`||A t|| > 2^(s-1)` after balancing), a
+/// point matrix's scaling and squaring has lost enough bits to its squarings
+/// (about one each) that the modal enclosure is worth its cost.
+const MODAL_SQUARINGS: u32 = 6;
+/// The modal path is for point matrices, and those whose radii are below
+/// this share of their norm: wider ones get most of their width from `A`,
+/// which scaling and squaring follows well.
+const MODAL_WIDTH: f64 = 1.0 / (1u64 << 30) as f64;
+
+/// Intersects each `outs[i]` (at `t 2^i`) with the modal enclosure
+/// (see `modal.rs`), where the basis can be verified: both contain `exp(M t)`
+/// for every `M` in `A`, so their intersection does too.
+fn refine_modal(
+    basis: &modal::Modal,
+    t: f64,
+    params: &mut [ExpmParams],
+    outs: &mut [&mut [Interval]],
+) {
+    for (i, (out, p)) in outs.iter_mut().zip(params.iter_mut()).enumerate() {
+        if crate::interrupt::requested() {
+            return; // the direct enclosures stand
+        }
+        let ti = t * exp2i(i as i32); // exact: doubling a float
+        let Some(m) = basis.enclose(ti) else {
+            continue;
+        };
+        for (o, v) in out.iter_mut().zip(&m) {
+            if let Ok(x) = o.intersection(*v) {
+                *o = x;
+            }
+        }
+        p.bounded = out.iter().all(|v| v.is_bounded());
+    }
+}
+
+/// The scaling-and-squaring (or Horner, Taylor) enclosure alone: on the
+/// stack for small n, else by [`enclose_general`].
+fn enclose_direct(
     a: &[Interval],
     n: usize,
     t: f64,
@@ -322,10 +410,20 @@ pub fn expm_batch_into(
         // One result per job, in the order of the chains: block `k * count + j`
         // is (t_k, A_j) and needs no bookkeeping (nor an allocation per job).
         let token = crate::interrupt::current();
+        let bases: Vec<SharedBasis> = (0..count).map(|_| SharedBasis::new()).collect();
         let run = |(idx, block): (usize, &mut [Interval])| {
             let (k, j) = (idx / count, idx % count);
             job(&token, || {
-                enclose_into(&a[j * nn..][..nn], n, times[k], method, opts, &mut [block])
+                let a_j = &a[j * nn..][..nn];
+                enclose_shared(
+                    a_j,
+                    n,
+                    times[k],
+                    method,
+                    opts,
+                    &mut [block],
+                    Some(&bases[j]),
+                )
             })
             .map(|p| p[0])
         };
@@ -353,10 +451,12 @@ pub fn expm_batch_into(
         }
     }
     let token = crate::interrupt::current();
+    let bases: Vec<SharedBasis> = (0..count).map(|_| SharedBasis::new()).collect();
     let run = |(j, chain, mut outs): Job<'_>| {
         let a_j = &a[j * nn..][..nn];
+        let t = times[chain[0]];
         job(&token, || {
-            enclose_into(a_j, n, times[chain[0]], method, opts, &mut outs)
+            enclose_shared(a_j, n, t, method, opts, &mut outs, Some(&bases[j]))
         })
         .map(|p| (j, chain, p))
     };
