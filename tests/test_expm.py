@@ -163,3 +163,25 @@ def test_large_batch_runs_in_parallel_and_matches() -> None:
     E = expm(A, 1.0)
     for k in (0, 150, 299):
         np.testing.assert_array_equal(E.lo[k], expm(A[k], 1.0).lo)
+
+
+def test_nominal_macpherson_at_ten_seconds_to_full_precision() -> None:
+    """The paper's nominal A at t = 10 s (||A t|| ~ 3e5): relative width <= 1e-12
+    for the matrix and the transient's response, containing mpmath's exponential
+    of the exact float matrix (40 digits)."""
+    from ivexpm import MacPherson
+    from ivexpm.inputs import SNAP
+
+    A = np.asarray(MacPherson.paper().state_space().A.mid, dtype=float)
+    t = 10.0
+    E = expm(IntervalMatrix(A), t)
+    lo, hi = np.asarray(E.lo), np.asarray(E.hi)
+    mp.dps = 40
+    exact = mp.expm(mp.matrix(A.tolist()) * t)
+    for i, j in itertools.product(range(4), range(4)):
+        assert mpf(float(lo[i, j])) <= exact[i, j] <= mpf(float(hi[i, j])), (i, j)
+    width, mid = hi - lo, 0.5 * (lo + hi)
+    assert width.max() / np.abs(mid).max() <= 1e-12
+    x0 = np.asarray(SNAP, dtype=float)
+    response = np.abs(width) @ np.abs(x0) / np.abs(mid @ x0)
+    assert response.max() <= 1e-12, response

@@ -41,7 +41,13 @@ def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) ->
         smp = paper_runs.samples[case]
         assert smp.trajectories.shape[1:] == (1001, 4)
         assert smp.trajectories.shape[0] in (1, 2**5 + 200, 2 + 200)
-        outside = env.outside(smp.trajectories)
+        # The samples are float solutions (one exponential, then 1000 steps), off by
+        # about 1e-12 of each state's scale; point envelopes are now narrower than that
+        # (the modal enclosure of a point matrix), so a sample counts as outside only
+        # beyond that error.
+        x = smp.trajectories
+        slack = 1e-10 * np.abs(x).max(axis=(0, 1))
+        outside = (x < env.lo - slack) | (x > env.hi + slack)
         assert not outside.any(), (case, method, int(outside.sum()))
         assert not np.isnan(env.lo).any() and not np.isnan(env.hi).any()
 
