@@ -92,6 +92,12 @@ def test_wide_suspension_box_is_refined_and_still_encloses_the_samples() -> None
     assert (env.inner_hi[nonempty] <= env.hi[nonempty]).all()
 
 
+def test_refinement_shows_a_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.linspace(0.0, 1.0, 11)
+    simulate(wide(0.1), t, x0=SNAP, max_pieces=4, progress=True)
+    assert "refine (pieces)" in capsys.readouterr().err
+
+
 def test_paper_box_needs_no_refinement() -> None:
     m = MacPherson.paper_uncertain()
     t = np.linspace(0.0, 10.0, 101)

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ivexpm import tight
+from ivexpm._progress import counter
 from ivexpm.inner import float_trajectories, improve
 
 FloatArray = NDArray[np.float64]
@@ -93,6 +94,7 @@ def refine(
     tol: float = TOL,
     budget: float | None = None,
     max_pieces: int = MAX_PIECES,
+    progress: bool = False,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, RefineInfo]:
     """A tighter envelope (lo, hi), each (k, n), of the whole box: the union of
     bounds on pieces of it, best-first, until every bound is within ``tol`` of
@@ -108,7 +110,7 @@ def refine(
     info = RefineInfo()
     peaks = _peaks(lo, hi, inner_lo, inner_hi)
     slack = tol * peaks
-    counter = itertools.count()
+    order = itertools.count()
 
     def excess(a: FloatArray, b: FloatArray) -> FloatArray:
         with np.errstate(invalid="ignore"):
@@ -119,13 +121,15 @@ def refine(
 
     def leaf(fam: tight.ParametricMatrix, a: FloatArray, b: FloatArray) -> _Leaf:
         over = (excess(a, b) - slack) / np.where(slack > 0, slack, 1.0)
-        return _Leaf(-float(over.max(initial=-np.inf)), next(counter), fam, a, b)
+        return _Leaf(-float(over.max(initial=-np.inf)), next(order), fam, a, b)
 
     widths = _widths(family)
     inner_lo = inner_lo.copy()
     inner_hi = inner_hi.copy()
     heap = [leaf(family, lo.copy(), hi.copy())]
     done: list[_Leaf] = []
+    bar = counter(max_pieces, "refine (pieces)", progress and heap[0].priority < 0)
+    bar.update(1)
     while heap:
         worst = heapq.heappop(heap)
         # Priorities were set against the inner bounds of their time; those
@@ -180,6 +184,10 @@ def refine(
                 a[active] = np.maximum(a[active], plo)
                 b[active] = np.minimum(b[active], phi)
             heapq.heappush(heap, leaf(half, a, b))
+        bar.update(1)
+        # The priority is (excess - tol peak) / (tol peak).
+        bar.set_postfix_str(f"excess {(1 - heap[0].priority) * tol:.3g} of the peak")
+    bar.close()
     leaves = heap + done
     if done and not heap:
         info.stopped = "indivisible"

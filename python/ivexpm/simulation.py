@@ -325,6 +325,7 @@ def simulate(
                     tol=tol_value,
                     budget=seconds,
                     max_pieces=pieces,
+                    progress=progress,
                 )
         else:
             # No parameter: the envelope is the one point solution, and its
