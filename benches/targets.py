@@ -1,6 +1,6 @@
 """Issue 14's targets, measured in one run: tightness, excess, inner bounds, speed.
 
-Run:  python benches/targets.py            (about 10 minutes on the 2-core VM)
+Run:  python benches/targets.py            (4-10 minutes on the 2-core VM, by its load)
       python benches/targets.py --quick    (201 times, 100 random samples: a smoke run)
       python benches/targets.py --full     (1001 times for every run, also the
                                             max_pieces=256 rows, which default to 401)
@@ -10,7 +10,10 @@ Run:  python benches/targets.py            (about 10 minutes on the 2-core VM)
 It prints three things, in markdown:
 
 1. One row per run (a system, its box, its input, the simulate settings): the
-   wall time of ``simulate``, the misses (sampled states outside [lo, hi]),
+   wall time of ``simulate``, the misses (sampled states outside [lo, hi],
+   then how many of them stay outside when solved again in 40 digits with
+   mpmath: the stepped scipy solutions drift by up to ~1e-12, which shows
+   where an envelope is that tight; only a confirmed miss is a bug),
    the worst width ratio against the sampled hull and against that hull
    joined with the envelope's certified inner bound, the worst excess, the
    certified outer/inner ratio, and how the inner bound compares with the
@@ -59,6 +62,7 @@ from ivexpm.tight import function_family
 HARMONIC = Sine(0.02, 10.0)
 FLOOR = 1e-3  # share of the peak below which a hull width is not compared
 FULL_TIMES = 1001  # the grid the timing targets are stated for
+RECHECK = 400  # sampled misses solved again in 40 digits, per run
 
 # --------------------------------------------------------------------------
 # The systems
@@ -367,7 +371,8 @@ class Run:
     times: int
     seconds: float
     samples: int
-    misses: int
+    misses: int  # scipy values outside [lo, hi]
+    confirmed: int  # of those, still outside when solved in 40 digits
     miss_notes: list[str] = field(default_factory=list)
     ratio_hull: float = float("nan")  # worst width / polished sampled hull width
     ratio_join: float = float("nan")  # worst width / width of hull joined with inner
@@ -378,6 +383,7 @@ class Run:
     inner_cover: float = float("nan")  # smallest inner width / sampled hull width
     inner_cover_share: float = float("nan")  # share of compared points at >= 0.99
     compared: int = 0
+    nonfinite: int = 0  # NaN or infinite bounds in the envelope
 
 
 def measure(
@@ -415,29 +421,40 @@ def measure(
     entries = np.unique(np.concatenate([worst, worst_excess]))
     found = polish(case, P, X, times, entries, hull_lo, hull_hi) if polished > 0 else []
 
-    # Misses: sampled values, then polished optima, outside the envelope.
-    out = (X < lo) | (X > hi)
-    misses = int(out.sum())
-    notes = []
-    for s, k, i in np.argwhere(out)[:5]:
-        exact = confirm(case, P[s], float(times[k]), int(i))
+    # Misses: sampled values, then polished optima, outside the envelope. The
+    # stepped scipy solutions carry rounding of their own (up to ~1e-12 after
+    # a thousand steps), so each miss is solved again in 40 digits; a miss
+    # that survives is a bug. Beyond RECHECK of them, the rest count as bugs.
+    out = ~((lo <= X) & (X <= hi))  # a NaN bound counts as a miss
+    suspects = [(P[s], int(k), int(i), float(X[s, k, i])) for s, k, i in np.argwhere(out)]
+    suspects += [f for f in found if not lo[f[1], f[2]] <= f[3] <= hi[f[1], f[2]]]
+    confirmed, notes = max(len(suspects) - RECHECK, 0), []
+    for p, k, i, value in suspects[:RECHECK]:
+        exact = confirm(case, p, float(times[k]), i)
+        if not lo[k, i] <= exact <= hi[k, i]:
+            confirmed += 1
+            if len(notes) < 5:
+                notes.append(
+                    f"p={p.tolist()} t={times[k]!r} state {i}: scipy {value!r},"
+                    f" mpmath {exact!r}, envelope [{lo[k, i]!r}, {hi[k, i]!r}]"
+                )
+    if suspects:
+        gap = max(max(lo[k, i] - v, v - hi[k, i]) for _, k, i, v in suspects)
         notes.append(
-            f"sample p={P[s].tolist()} t={times[k]:g} state {i}: scipy {X[s, k, i]!r},"
-            f" mpmath {exact!r}, envelope [{lo[k, i]!r}, {hi[k, i]!r}]"
-        )
-    for p, k, i, value in found:
-        if not lo[k, i] <= value <= hi[k, i]:
-            misses += 1
-            exact = confirm(case, p, float(times[k]), i)
-            notes.append(
-                f"optimum p={p.tolist()} t={times[k]:g} state {i}: scipy {value!r},"
-                f" mpmath {exact!r}, envelope [{lo[k, i]!r}, {hi[k, i]!r}]"
+            f"{len(suspects)} scipy values outside, by up to {gap:.3g};"
+            f" {min(len(suspects), RECHECK)} rechecked in 40 digits, {confirmed} confirmed"
+            + (
+                f" (the {len(suspects) - RECHECK} not rechecked count as confirmed)"
+                if len(suspects) > RECHECK
+                else ""
             )
+        )
 
     jlo, jhi, peak = joined(hull_lo, hull_hi)
     keep = ((jhi - jlo) > FLOOR * peak) & later
-    run = Run(case.label, settings, count, seconds, P.shape[0], misses, notes)
+    run = Run(case.label, settings, count, seconds, P.shape[0], len(suspects), confirmed, notes)
     run.compared = int(keep.sum())
+    run.nonfinite = int((~np.isfinite(lo)).sum() + (~np.isfinite(hi)).sum())
     if keep.any():
         run.ratio_hull = float((env.width[keep] / (hull_hi - hull_lo)[keep]).max())
         run.ratio_join = float((env.width[keep] / (jhi - jlo)[keep]).max())
@@ -503,13 +520,15 @@ def pct(x: float) -> str:
 def print_run(run: Run) -> None:
     print(
         f"| {run.label} | {run.settings} | {run.times} | {run.seconds:.2f} s | {run.samples}"
-        f" | {run.misses} | {fmt(run.ratio_hull)} | {fmt(run.ratio_join)}"
+        f" | {run.misses} / {run.confirmed} | {fmt(run.ratio_hull)} | {fmt(run.ratio_join)}"
         f" | {pct(run.excess_hull)} | {pct(run.excess_join)} | {fmt(run.certified)}"
         f" | {run.inner_outside} | {fmt(run.inner_cover)} | {pct(run.inner_cover_share)} |",
         flush=True,
     )
     for note in run.miss_notes:
-        print(f"|   MISS: {note} |", flush=True)
+        print(f"|   misses: {note} |", flush=True)
+    if run.nonfinite:
+        print(f"|   ANOMALY: {run.nonfinite} non-finite bounds |", flush=True)
 
 
 def verdict(ok: bool) -> str:
@@ -540,7 +559,7 @@ def main() -> None:
         f" RAYON_NUM_THREADS {threads}\n"
     )
     print(
-        "| case | settings | times | simulate | samples | misses | width / hull"
+        "| case | settings | times | simulate | samples | misses: scipy / 40 digits | width / hull"
         " | width / (hull + inner) | excess / hull | excess / (hull + inner)"
         " | outer / inner | inner outside outer | inner / hull, min | inner >= 0.99 hull |"
     )
@@ -594,8 +613,19 @@ def main() -> None:
     print("| target | case | measured | goal | result |")
     print("|---|---|---|---|---|")
 
+    tally = {True: 0, False: 0}
+
     def row(target: str, case: str, measured: str, goal: str, ok: bool, note: str = "") -> None:
+        tally[ok] += 1
         print(f"| {target} | {case} | {measured} | {goal} | {verdict(ok)}{note} |")
+
+    def miss_row(target: str, case: str, run: Run) -> None:
+        measured = f"{run.confirmed}" + (
+            f" ({run.misses} scipy values outside, not confirmed in 40 digits)"
+            if run.misses > run.confirmed
+            else ""
+        )
+        row(target, case, measured, "0", run.confirmed == 0)
 
     def ratio_row(target: str, run: Run, limit: float) -> None:
         note = ""
@@ -646,7 +676,8 @@ def main() -> None:
         elif group == "paper":
             ratio_row("paper box: width / polished hull", run, 1.01)
         elif group == "family":
-            row("family: misses", run.label, str(run.misses), "0", run.misses == 0)
+            case = f"{run.label}, {run.settings}"
+            miss_row("family: misses", case, run)
             ratio_row("family: width / hull", run, 1.10)
             time_row("family: time", run, 5.0)
     median_ours = float(np.median(ours))
@@ -665,9 +696,10 @@ def main() -> None:
         "<= 60 ms",
         median_ours <= 0.060,
     )
-    for _, run in runs:
+    for group, run in runs:
         case = f"{run.label}, {run.settings}"
-        row("0 misses", case, str(run.misses), "0", run.misses == 0)
+        if group != "family":  # the families' rows above have it
+            miss_row("0 misses", case, run)
         row(
             "inner inside outer",
             case,
@@ -683,7 +715,8 @@ def main() -> None:
             ">= 0.99",
             bool(run.inner_cover >= 0.99),
         )
-    print(f"\ntotal run time: {time.perf_counter() - started:.0f} s")
+    print(f"\n{tally[True]} met, {tally[False]} missed (rows marked n/a are not counted)")
+    print(f"total run time: {time.perf_counter() - started:.0f} s")
 
 
 if __name__ == "__main__":

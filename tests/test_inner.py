@@ -160,3 +160,24 @@ def test_tightness_and_its_errors() -> None:
     assert simulate(m, [0.0, 0.5], x0=SNAP, method="scaling_squaring").inner_lo is None
     with pytest.raises(TypeError, match="inner"):
         simulate(m, [0.0, 0.5], x0=SNAP, inner="yes")  # type: ignore[arg-type]
+
+
+def test_overflowing_boxes_give_valid_inner_bounds_without_warnings() -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        pair = (IntervalMatrix([[-1.0]], [[800.0]]), np.zeros((1, 1)))
+        env = simulate(pair, [0.0, 0.5, 1.0, 10.0], x0=[1.0])
+        fam = function_family(lambda p: [[p[0], 1.0], [0.0, -p[1]]], [-1.0, 1.0], [700.0, 2.0])
+        env2 = simulate(fam, [0.0, 1.0, 10.0], x0=[1.0, 1.0])
+    for e in (env, env2):
+        assert e.inner_lo is not None and e.inner_hi is not None
+        for a in (e.lo, e.hi, e.inner_lo, e.inner_hi):
+            assert not np.isnan(a).any()
+        ok = e.inner_lo <= e.inner_hi
+        assert (e.lo[ok] <= e.inner_lo[ok]).all() and (e.inner_hi[ok] <= e.hi[ok]).all()
+    # e^(800 t) overflows: the inner bound still holds values the box reaches.
+    assert env.inner_hi[2, 0] > 1e300
+    # x1 = e^(-p1 t) for p1 in [1, 2], whatever p0 does.
+    assert _exp(-2.0) <= env2.inner_lo[1, 1] and env2.inner_hi[1, 1] <= _exp(-1.0)

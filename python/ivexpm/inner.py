@@ -99,10 +99,17 @@ def inner_bounds(
     rng = np.random.default_rng(seed)
     floats = floats_at if floats_at is not None else (lambda v: points_at(v).mid)
     candidates, X = _explore(floats, lows, highs, t, x0, n, random_points, vertices, search, rng)
-    best_hi = X.argmax(axis=0)  # (k, n): the candidate that reaches highest
-    best_lo = X.argmin(axis=0)
+    best_lo, best_hi = _extremes(X)  # (k, n): the candidates that reach lowest, highest
     every = np.ones(best_lo.shape, dtype=bool)
     return _certify(points_at, candidates, best_lo, best_hi, every, every, t, x0, n)
+
+
+def _extremes(X: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For each (time, state), the candidates with the lowest and the highest
+    float value, NaN (an overflowed point) counting as neither."""
+    lowest = np.where(np.isnan(X), np.inf, X).argmin(axis=0)
+    highest = np.where(np.isnan(X), -np.inf, X).argmax(axis=0)
+    return lowest, highest
 
 
 def _explore(
@@ -151,13 +158,13 @@ def improve(
     rng = np.random.default_rng(seed)
     floats = floats_at if floats_at is not None else (lambda v: points_at(v).mid)
     candidates, X = _explore(floats, lows, highs, t, x0, n, random_points, False, True, rng)
-    best_hi = X.argmax(axis=0)
-    best_lo = X.argmin(axis=0)
+    best_lo, best_hi = _extremes(X)
     # Only where a candidate beats the current bound in floating point (by
     # more than its rounding could explain) is it worth a rigorous solution.
     scale = 1e-12 * np.maximum(np.abs(inner_lo), np.abs(inner_hi))
-    need_hi = np.take_along_axis(X, best_hi[None], 0)[0] > inner_hi + scale
-    need_lo = np.take_along_axis(X, best_lo[None], 0)[0] < inner_lo - scale
+    with np.errstate(invalid="ignore"):
+        need_hi = np.take_along_axis(X, best_hi[None], 0)[0] > inner_hi + scale
+        need_lo = np.take_along_axis(X, best_lo[None], 0)[0] < inner_lo - scale
     if not (need_hi.any() or need_lo.any()):
         return inner_lo, inner_hi
     lo, hi = _certify(points_at, candidates, best_lo, best_hi, need_lo, need_hi, t, x0, n)
@@ -198,11 +205,21 @@ def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArr
         return out
     w, V, c, good = _modes(A, x0)
     if good.any():
-        E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[good][:, None, :]
-        out[good] = np.einsum("jim,jkm->jki", V[good], E).real
+        # Overflow only ranks a point first or last; the rigorous solution decides.
+        with np.errstate(all="ignore"):
+            E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[good][:, None, :]
+            out[good] = np.einsum("jim,jkm->jki", V[good], E).real
     for j in np.flatnonzero(~good):
-        out[j] = expm(IntervalMatrix(A[j]), t).mid @ x0
+        out[j] = _fallback(A[j], t) @ x0
     return out
+
+
+def _fallback(a: FloatArray, t: FloatArray | float) -> FloatArray:
+    """exp(a t) from the core where the eigenbasis is unusable; NaN (a point that
+    ranks nowhere) where a is not finite."""
+    if not np.isfinite(a).all():
+        return np.full((*np.shape(t), *a.shape), np.nan)
+    return expm(IntervalMatrix(a), t).mid
 
 
 def _modes(
@@ -212,8 +229,8 @@ def _modes(
 ]:
     """Eigenvalues w, eigenvectors V and modal coordinates c = V^-1 x0 of each
     A_j, and where the basis is well-conditioned enough to use them."""
-    w, V = np.linalg.eig(A)
     with np.errstate(all="ignore"):
+        w, V = np.linalg.eig(np.where(np.isfinite(A), A, 0.0))
         try:
             Vi = np.linalg.inv(V)
         except np.linalg.LinAlgError:  # one singular basis: invert one by one
@@ -221,7 +238,7 @@ def _modes(
         cond = np.abs(V).sum(axis=-2).max(axis=-1) * np.abs(Vi).sum(axis=-2).max(axis=-1)
         c = np.einsum("jmi,i->jm", Vi, x0.astype(complex))
     good = np.isfinite(cond) & (cond < _MAX_CONDITION) & np.isfinite(c).all(axis=-1)
-    return w, V, c, good
+    return w, V, c, good & np.isfinite(A).all(axis=(-2, -1))
 
 
 def _inverse_or_nan(v: NDArray[Any]) -> NDArray[Any]:
@@ -239,14 +256,31 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
         return out
     w, V, c, good = _modes(A, x0)
     if good.any():
-        e = np.exp(w[good] * t[good][:, None]) * c[good]
-        out[good] = np.einsum("pim,pm->pi", V[good], e).real
+        with np.errstate(all="ignore"):
+            e = np.exp(w[good] * t[good][:, None]) * c[good]
+            out[good] = np.einsum("pim,pm->pi", V[good], e).real
     for j in np.flatnonzero(~good):
-        out[j] = expm(IntervalMatrix(A[j]), float(t[j])).mid @ x0
+        out[j] = _fallback(A[j], float(t[j])) @ x0
     return out
 
 
 def _search(
+    floats_at: FloatsAt,
+    candidates: FloatArray,
+    X: FloatArray,
+    box: tuple[FloatArray, FloatArray],
+    t: FloatArray,
+    x0: FloatArray,
+    n: int,
+) -> FloatArray:
+    """Points that push each state up and down at a subset of the times (see
+    :func:`_ascend`). It only ranks points, in floating point, so overflow and
+    invalid values in it are expected for extreme boxes and not reported."""
+    with np.errstate(all="ignore"):
+        return _ascend(floats_at, candidates, X, box, t, x0, n)
+
+
+def _ascend(
     floats_at: FloatsAt,
     candidates: FloatArray,
     X: FloatArray,
@@ -273,7 +307,8 @@ def _search(
     k_idx, i_idx, sign = (
         a.ravel() for a in np.meshgrid(ks, np.arange(n), np.array([1.0, -1.0]), indexing="ij")
     )
-    start = np.where(sign > 0, X[:, k_idx, i_idx].argmax(axis=0), X[:, k_idx, i_idx].argmin(axis=0))
+    lowest, highest = _extremes(X[:, k_idx, i_idx])
+    start = np.where(sign > 0, highest, lowest)
     safe_half = np.where(moving, half, 1.0)
     u = np.where(moving, (candidates[start] - centre) / safe_half, 0.0)
     u = np.clip(u, -1.0, 1.0)
@@ -283,7 +318,7 @@ def _search(
         p = np.clip(centre + half * us, lows, highs)
         x = float_responses(floats_at(p), np.tile(t[k_idx], reps), x0)
         out: FloatArray = np.tile(sign, reps) * x[np.arange(len(p)), np.tile(i_idx, reps)]
-        return out
+        return np.where(np.isnan(out), -np.inf, out)
 
     f = value(u, 1)
     eye = np.eye(d)[moving]
@@ -294,6 +329,7 @@ def _search(
         fp = value(probes.transpose(1, 0, 2).reshape(-1, d), eye.shape[0]).reshape(-1, S).T
         grad = np.zeros((S, d))
         grad[:, moving] = (fp - f[:, None]) / (GRADIENT_STEP * sign_step)
+        grad = np.nan_to_num(grad, nan=0.0, posinf=0.0, neginf=0.0)  # overflowed probes
         scale = np.abs(grad).max(axis=1, keepdims=True)
         direction = np.divide(grad, scale, out=np.zeros_like(grad), where=scale > 0)
         trials = np.clip(u[None] + np.array(SEARCH_STEPS)[:, None, None] * direction[None], -1, 1)

@@ -248,13 +248,14 @@ def _split_axis(
         pts[1 + 2 * j, j] = lows[j]
         pts[2 + 2 * j, j] = highs[j]
     floats = family.float_points(pts) if family.float_points else family.points(pts).mid
-    X = float_trajectories(floats, times, x0)[..., :n]  # (2d+1, k, n)
+    X = np.nan_to_num(float_trajectories(floats, times, x0)[..., :n])  # (2d+1, k, n)
     scale = np.abs(X[0]).max(axis=0) + 1e-300
     c = X[0]
     score = np.full(d, -1.0)
     for j in halvable:
         a, b = X[1 + 2 * j], X[2 + 2 * j]
-        moved = float(((np.abs(b - a) + np.abs(a + b - 2 * c)) / scale).sum())
+        with np.errstate(all="ignore"):  # a float estimate; overflow only ranks
+            moved = float(np.nan_to_num((np.abs(b - a) + np.abs(a + b - 2 * c)) / scale).sum())
         relative = (highs[j] - lows[j]) / widths.get(j, highs[j] - lows[j])
         # Relative widths are powers of two apart: they rank first.
         score[j] = np.log2(relative) * 1e6 + np.log1p(moved)
