@@ -20,7 +20,7 @@ from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
-from ivexpm.inner import inner_bounds
+from ivexpm.inner import improve, inner_bounds
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
@@ -312,6 +312,7 @@ def simulate(
             inner_lo, inner_hi = inner_bounds(
                 of.points, of.ends[0], of.ends[2], t, x_aug, n, floats_at=of.float_points
             )
+            inner_lo, inner_hi = _search_worst_times(of, t, x_aug, n, lo, hi, inner_lo, inner_hi)
             if family is not None and pieces > 1:
                 lo[:, :n], hi[:, :n], inner_lo, inner_hi, _ = refine.refine(
                     family,
@@ -337,6 +338,51 @@ def simulate(
     return Envelope(
         t, lo[:, :n], hi[:, :n], nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi
     )
+
+
+# The times at which the inner bound is searched again, over the whole box,
+# after the first pass: those where it falls furthest short of the envelope.
+WORST_TIMES = 16
+
+
+def _search_worst_times(
+    family: tight.ParametricMatrix,
+    t: NDArray[np.float64],
+    x_aug: NDArray[np.float64],
+    n: int,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    inner_lo: NDArray[np.float64],
+    inner_hi: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The inner bounds, widened by a second search at the times where the gap to
+    the envelope is largest (in units of each state's peak): the first pass
+    searches a fixed subset of times, and an extreme between them can escape it."""
+    assert family.points is not None and family.ends is not None
+    peak = np.maximum(np.abs(inner_lo), np.abs(inner_hi)).max(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gap = np.maximum(hi[:, :n] - inner_hi, inner_lo - lo[:, :n]) / np.where(peak > 0, peak, 1)
+    gap = np.where(np.isfinite(gap), gap, 0.0).max(axis=1)
+    rows = np.zeros(t.size, dtype=bool)
+    rows[np.argsort(-gap)[:WORST_TIMES]] = True
+    rows &= gap > 0
+    if not rows.any():
+        return inner_lo, inner_hi
+    inner_lo, inner_hi = inner_lo.copy(), inner_hi.copy()
+    inner_lo[rows], inner_hi[rows] = improve(
+        family.points,
+        family.ends[0],
+        family.ends[2],
+        t[rows],
+        x_aug,
+        n,
+        inner_lo[rows],
+        inner_hi[rows],
+        random_points=64,
+        seed=1,
+        floats_at=family.float_points,
+    )
+    return inner_lo, inner_hi
 
 
 def _piece_bound(
