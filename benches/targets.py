@@ -54,7 +54,7 @@ import numpy as np
 from scipy.linalg import expm as scipy_expm
 from scipy.optimize import minimize
 
-from ivexpm import MacPherson, simulate
+from ivexpm import IntervalMatrix, MacPherson, expm, simulate
 from ivexpm.inputs import SNAP, Sine, augment
 from ivexpm.models import DEFAULTS, PAPER_UNCERTAINTY
 from ivexpm.tight import function_family
@@ -505,6 +505,16 @@ def speed(rounds: int) -> tuple[list[float], list[float]]:
 # Report
 
 
+def point_precision() -> tuple[float, float]:
+    """The relative width of the paper's nominal A at t = 10 s, where ||A t|| is
+    about 2e5: of the matrix (widest entry over the largest) and of the snap's
+    state (widest over the largest |x|)."""
+    A = MacPherson.paper().state_space().A
+    E = expm(A, 10.0)
+    x = E @ IntervalMatrix(np.asarray(SNAP, dtype=float)[:, None])
+    return float(E.wid.max() / np.abs(E.mid).max()), float(x.wid.max() / np.abs(x.mid).max())
+
+
 def fmt(x: float, digits: int = 4) -> str:
     if np.isnan(x):
         return "-"
@@ -613,11 +623,25 @@ def main() -> None:
     print("| target | case | measured | goal | result |")
     print("|---|---|---|---|---|")
 
+    matrix_width, state_width = point_precision()
+    print(
+        "## Point matrix: the paper's nominal A at t = 10 s\n\n"
+        f"relative width: matrix {matrix_width:.2g}, snap state {state_width:.2g}\n"
+    )
+
     tally = {True: 0, False: 0}
 
     def row(target: str, case: str, measured: str, goal: str, ok: bool, note: str = "") -> None:
         tally[ok] += 1
         print(f"| {target} | {case} | {measured} | {goal} | {verdict(ok)}{note} |")
+
+    row(
+        "point matrix: relative width",
+        "paper nominal A, t = 10 s",
+        f"{matrix_width:.2g} (state {state_width:.2g})",
+        "<= 1e-12",
+        max(matrix_width, state_width) <= 1e-12,
+    )
 
     def miss_row(target: str, case: str, run: Run) -> None:
         measured = f"{run.confirmed}" + (
