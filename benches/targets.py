@@ -505,12 +505,14 @@ def speed(rounds: int) -> tuple[list[float], list[float]]:
 # Report
 
 
-def point_precision() -> tuple[float, float]:
+def point_precision(exact_floats: bool = True) -> tuple[float, float]:
     """The relative width of the paper's nominal A at t = 10 s, where ||A t|| is
     about 2e5: of the matrix (widest entry over the largest) and of the snap's
-    state (widest over the largest |x|)."""
+    state (widest over the largest |x|). With ``exact_floats`` A is the float
+    matrix nearest the model's; else the model's own enclosure of A, whose
+    rounding-sized width the exponential carries along."""
     A = MacPherson.paper().state_space().A
-    E = expm(A, 10.0)
+    E = expm(IntervalMatrix(A.mid) if exact_floats else A, 10.0)
     x = E @ IntervalMatrix(np.asarray(SNAP, dtype=float)[:, None])
     return float(E.wid.max() / np.abs(E.mid).max()), float(x.wid.max() / np.abs(x.mid).max())
 
@@ -624,9 +626,11 @@ def main() -> None:
     print("|---|---|---|---|---|")
 
     matrix_width, state_width = point_precision()
+    enclosed = point_precision(exact_floats=False)
     print(
         "## Point matrix: the paper's nominal A at t = 10 s\n\n"
-        f"relative width: matrix {matrix_width:.2g}, snap state {state_width:.2g}\n"
+        f"relative width: matrix {matrix_width:.2g}, snap state {state_width:.2g};"
+        f" from the model's enclosure of A: {enclosed[0]:.2g} and {enclosed[1]:.2g}\n"
     )
 
     tally = {True: 0, False: 0}
