@@ -503,7 +503,11 @@ def test_envelopes_differ_when_a_field_does() -> None:
     assert env != dataclasses.replace(env, inner_lo=env.inner_lo - 1.0)
     assert env != dataclasses.replace(env, method="taylor")
     assert env != dataclasses.replace(env, states=("a", "b", "c", "d"))
-    assert tube != dataclasses.replace(tube, segment_lo=None)
+    assert tube.segment_lo is not None
+    assert tube != dataclasses.replace(tube, segment_lo=tube.segment_lo - 1.0)
+    # One segment bound without the other is no tube: refused.
+    with pytest.raises(ValueError, match="must be given together"):
+        dataclasses.replace(tube, segment_lo=None)
     assert env != tube and env != "envelope"
 
 

@@ -107,7 +107,7 @@ def test_paper_box_needs_no_refinement() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"tol": -0.1}, ValueError, "tol must be >= 0"),
+        ({"tol": -0.1}, ValueError, "tol must be a finite number >= 0"),
         ({"tol": "small"}, TypeError, "tol must be a real number"),
         ({"budget": -1.0}, ValueError, "budget must be"),
         ({"budget": True}, TypeError, "budget must be a real number"),

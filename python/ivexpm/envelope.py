@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm._validate import as_float_array
+from ivexpm._validate import as_float_array, real
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +63,20 @@ class Envelope:
                 frozen = np.array(value, dtype=np.float64)
                 frozen.setflags(write=False)
                 object.__setattr__(self, name, frozen)
+        for pair in (("segment_lo", "segment_hi"), ("inner_lo", "inner_hi")):
+            a, b = (getattr(self, name) for name in pair)
+            if (a is None) != (b is None):
+                raise ValueError(f"{pair[0]} and {pair[1]} must be given together")
+        shape = self.lo.shape
+        for name in ("hi", "nominal", "inner_lo", "inner_hi"):
+            value = getattr(self, name)
+            if value is not None and value.shape != shape:
+                raise ValueError(f"{name} must have the shape of lo, {shape}, got {value.shape}")
+
+    def __reduce__(self) -> tuple[type[Envelope], tuple[Any, ...]]:
+        """Rebuilt through the constructor, so that a pickled or copied envelope's
+        bounds are read-only too (the default would skip ``__post_init__``)."""
+        return (Envelope, tuple(getattr(self, f) for f in _FIELDS))
 
     @property
     def width(self) -> NDArray[np.float64]:
@@ -117,6 +131,9 @@ class Envelope:
         >>> env.tightness_summary()
         'outer / inner width: worst 1.2500, median 1.2500 (1 of 2 points above 0.001 of the peak)'
         """
+        floor = real(floor, "floor")
+        if not (floor >= 0 and np.isfinite(floor)):
+            raise ValueError(f"floor must be a finite number >= 0, got {floor}")
         ratio = self.tightness()
         ilo, ihi = self._inner()
         # The peak of values the response certainly takes: a loose outer
@@ -270,6 +287,19 @@ class Envelope:
         )
 
 
+_FIELDS = (
+    "times",
+    "lo",
+    "hi",
+    "nominal",
+    "states",
+    "method",
+    "tube",
+    "segment_lo",
+    "segment_hi",
+    "inner_lo",
+    "inner_hi",
+)
 _ARRAYS = (
     "times",
     "lo",

@@ -189,8 +189,11 @@ def _candidates(
         corners = rng.integers(0, 2, size=(2**MAX_VERTEX_DIMENSION, d)).astype(np.float64)
     inside = rng.random((random_points, d))
     unit = np.concatenate([corners, np.full((1, d), 0.5), inside])
-    # lows + u (highs - lows), clipped: rounding must not leave the box.
-    return np.clip(lows + unit * (highs - lows), lows, highs)
+    # centre + half (2u - 1), clipped: highs - lows may overflow where the
+    # half-widths do not, and rounding must not leave the box.
+    centre = 0.5 * lows + 0.5 * highs
+    half = 0.5 * highs - 0.5 * lows
+    return np.clip(centre + half * (2.0 * unit - 1.0), lows, highs)
 
 
 def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:

@@ -206,6 +206,11 @@ class IntervalMatrix:
                 f"{op}: shapes {a.shape} and {b.shape} do not broadcast together"
             ) from None
         shape = alo.shape
+        if op == "div" and ((blo == 0) & (bhi == 0)).any():
+            at = tuple(int(i) for i in np.argwhere((blo == 0) & (bhi == 0))[0])
+            raise ValueError(
+                f"division by [0, 0] at entry {list(at)} of the divisor: the quotient is empty"
+            )
         lo, hi = _core.elementwise(
             op,
             np.ascontiguousarray(alo).ravel(),

@@ -26,6 +26,7 @@ guaranteed whenever it stops, and never wider than the one it started from.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import time
@@ -109,19 +110,29 @@ def refine(
     start = time.perf_counter()
     info = RefineInfo()
     peaks = _peaks(lo, hi, inner_lo, inner_hi)
-    slack = tol * peaks
+    # A state whose certain values overflow has no finite peak to measure by:
+    # any bound is within tolerance there.
+    slack = np.where(np.isinf(peaks), np.inf, tol * np.where(np.isinf(peaks), 0.0, peaks))
     order = itertools.count()
 
     def excess(a: FloatArray, b: FloatArray) -> FloatArray:
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):
             e = np.maximum(b - np.maximum(inner_hi, inner_lo), np.minimum(inner_lo, inner_hi) - a)
         # Where the inner bound is empty, compare with its own midpoint: the
         # outer bound must still shrink towards the point solutions.
         return np.where(np.isnan(e), np.inf, e)
 
+    def overshoot(a: FloatArray, b: FloatArray) -> FloatArray:
+        """(excess - slack) / slack: positive where a bound is not yet within tol."""
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            over = (excess(a, b) - slack) / np.where(slack > 0, slack, 1.0)
+        # An infinite slack (an overflowing inner bound) accepts any bound; an
+        # infinite excess over a finite one (inf - inf is NaN) accepts none.
+        over = np.where(np.isinf(slack), -1.0, over)
+        return np.where(np.isnan(over), np.inf, over)
+
     def leaf(fam: tight.ParametricMatrix, a: FloatArray, b: FloatArray) -> _Leaf:
-        over = (excess(a, b) - slack) / np.where(slack > 0, slack, 1.0)
-        return _Leaf(-float(over.max(initial=-np.inf)), next(order), fam, a, b)
+        return _Leaf(-float(overshoot(a, b).max(initial=-np.inf)), next(order), fam, a, b)
 
     widths = _widths(family)
     inner_lo = inner_lo.copy()
@@ -149,8 +160,8 @@ def refine(
             info.stopped = "time"
             heap.append(worst)
             break
-        over = (excess(worst.lo, worst.hi) - slack) / np.where(slack > 0, slack, 1.0)
-        active = (over > 0).any(axis=1)
+        over = overshoot(worst.lo, worst.hi)
+        active: NDArray[np.bool_] = np.asarray((over > 0).any(axis=1))
         # The times where this piece exceeds the most: where its halves are
         # searched for point solutions beyond the inner bound.
         focus = np.zeros_like(active)
@@ -160,29 +171,24 @@ def refine(
         if j is None or worst.family.split is None:
             done.append(worst)  # nothing left to halve here
             continue
-        for half in worst.family.split(j):
-            a, b = worst.lo.copy(), worst.hi.copy()
-            if focus.any() and half.points is not None and half.ends is not None:
-                # Point solutions inside the half: where an extreme lies in
-                # it, the inner bound grows towards it (the box-wide search
-                # may have stopped at another local extreme).
-                inner_lo[focus], inner_hi[focus] = improve(
-                    half.points,
-                    half.ends[0],
-                    half.ends[2],
-                    times[focus],
-                    x0,
-                    lo.shape[1],
-                    inner_lo[focus],
-                    inner_hi[focus],
-                    seed=info.enclosures,
-                    floats_at=half.float_points,
-                )
-            if active.any():
-                plo, phi = piece_bound(half, times[active])
-                info.enclosures += 1
-                a[active] = np.maximum(a[active], plo)
-                b[active] = np.minimum(b[active], phi)
+        # Both halves at once (the core releases the GIL); neither writes
+        # shared state, and their inner bounds are merged afterwards.
+        job = functools.partial(
+            _enclose_half,
+            parent=worst,
+            active=active,
+            focus=focus,
+            times=times,
+            x0=x0,
+            n=lo.shape[1],
+            inner=(inner_lo[focus], inner_hi[focus]),
+            seed=info.enclosures,
+            piece_bound=piece_bound,
+        )
+        for half, a, b, ilo, ihi in tight._parallel_map(job, worst.family.split(j)):
+            inner_lo[focus] = np.minimum(inner_lo[focus], ilo)
+            inner_hi[focus] = np.maximum(inner_hi[focus], ihi)
+            info.enclosures += int(active.any())
             heapq.heappush(heap, leaf(half, a, b))
         bar.update(1)
         # The priority is (excess - tol peak) / (tol peak).
@@ -194,9 +200,51 @@ def refine(
     out_lo = np.min([f.lo for f in leaves], axis=0)
     out_hi = np.max([f.hi for f in leaves], axis=0)
     info.pieces = len(leaves)
-    info.excess = float((excess(out_lo, out_hi) / peaks).max(initial=0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = excess(out_lo, out_hi) / peaks
+    info.excess = float(np.where(np.isnan(ratio), np.inf, ratio).max(initial=0.0))
     info.seconds = time.perf_counter() - start
     return out_lo, out_hi, inner_lo, inner_hi, info
+
+
+def _enclose_half(
+    half: tight.ParametricMatrix,
+    *,
+    parent: _Leaf,
+    active: NDArray[np.bool_],
+    focus: NDArray[np.bool_],
+    times: FloatArray,
+    x0: FloatArray,
+    n: int,
+    inner: tuple[FloatArray, FloatArray],
+    seed: int,
+    piece_bound: PieceBound,
+) -> tuple[tight.ParametricMatrix, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """A half's bounds (its parent's, intersected with its own at the active
+    times) and the inner bounds at the focus times, widened by point solutions
+    inside the half."""
+    a, b = parent.lo.copy(), parent.hi.copy()
+    ilo, ihi = inner
+    if focus.any() and half.points is not None and half.ends is not None:
+        # Where an extreme lies in the half, the inner bound grows towards it
+        # (the box-wide search may have stopped at another local extreme).
+        ilo, ihi = improve(
+            half.points,
+            half.ends[0],
+            half.ends[2],
+            times[focus],
+            x0,
+            n,
+            ilo,
+            ihi,
+            seed=seed,
+            floats_at=half.float_points,
+        )
+    if active.any():
+        plo, phi = piece_bound(half, times[active])
+        a[active] = np.maximum(a[active], plo)
+        b[active] = np.minimum(b[active], phi)
+    return half, a, b, ilo, ihi
 
 
 def _peaks(

@@ -8,6 +8,7 @@ the envelope holds for every A in the interval matrix, at every time.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any, Union, cast
 
@@ -245,8 +246,11 @@ def simulate(
         inner = flag(inner, "inner")
     progress = flag(progress, "progress")
     tol_value = refine.TOL if tol is None else real(tol, "tol")
-    if not tol_value >= 0:
-        raise ValueError(f"tol must be >= 0, got {tol_value}")
+    if not (tol_value >= 0 and math.isfinite(tol_value)):
+        raise ValueError(
+            f"tol must be a finite number >= 0 (max_pieces=1 turns the refinement off),"
+            f" got {tol_value}"
+        )
     seconds = None if budget is None else real(budget, "budget")
     if seconds is not None and not seconds >= 0:
         raise ValueError(f"budget must be a number of seconds >= 0, got {seconds}")
@@ -299,7 +303,8 @@ def simulate(
     nominal = response(A_nom_aug, t, "scaling_squaring").mid[:, :n]
     inner_lo = inner_hi = None
     if inner is None:
-        inner = family is not None
+        # On for the tight method, where the family can solve points.
+        inner = family is not None and family.points is not None and family.ends is not None
     if inner:
         if not bounded:
             raise ValueError("inner bounds need a bounded box: A has infinite entries")
@@ -332,6 +337,14 @@ def simulate(
             # No parameter: the envelope is the one point solution, and its
             # (empty) inner bound is that solution's bounds swapped.
             inner_lo, inner_hi = hi[:, :n], lo[:, :n]
+    if inner_lo is not None and inner_hi is not None:
+        # Clamped into the envelope, still rigorous: a nonempty inner bound lies
+        # in the true range, inside [lo, hi] already; an empty one (its ends are
+        # point solutions' bounds, swapped) may stick out by rounding, and
+        # clamping it can at most make it the one point lo = hi, which is then
+        # the solution's exact value.
+        inner_lo = np.minimum(inner_lo, hi[:, :n])
+        inner_hi = np.maximum(inner_hi, lo[:, :n])
     seg_lo = seg_hi = None
     if tube:
         seg_lo, seg_hi = (s[:, :n] for s in segments(A_aug, t, lo, hi))
