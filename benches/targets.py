@@ -621,10 +621,6 @@ def main() -> None:
     print(f"scipy Monte Carlo, 1000 samples: {', '.join(f'{1e3 * t:.0f}' for t in mc)} ms")
     print(f"Monte Carlo / ivexpm per round: {', '.join(f'{r:.2f}' for r in pair)}\n")
 
-    print("## Targets\n")
-    print("| target | case | measured | goal | result |")
-    print("|---|---|---|---|---|")
-
     matrix_width, state_width = point_precision()
     enclosed = point_precision(exact_floats=False)
     print(
@@ -632,6 +628,10 @@ def main() -> None:
         f"relative width: matrix {matrix_width:.2g}, snap state {state_width:.2g};"
         f" from the model's enclosure of A: {enclosed[0]:.2g} and {enclosed[1]:.2g}\n"
     )
+
+    print("## Targets\n")
+    print("| target | case | measured | goal | result |")
+    print("|---|---|---|---|---|")
 
     tally = {True: 0, False: 0}
 
