@@ -263,7 +263,8 @@ def _widths(family: tight.ParametricMatrix) -> dict[int, float]:
     if family.ends is None:
         return {}
     lows, _, highs = family.ends
-    return {j: float(highs[j] - lows[j]) for j in range(lows.size)}
+    # Half-widths: a full width can overflow where they do not.
+    return {j: float(0.5 * highs[j] - 0.5 * lows[j]) for j in range(lows.size)}
 
 
 def _split_axis(
@@ -283,11 +284,11 @@ def _split_axis(
     lows, centre, highs = family.ends
     d = centre.size
     # Halves narrower than rounding would only repeat their parent.
+    half = 0.5 * highs - 0.5 * lows
     halvable = [
         j
         for j in range(d)
-        if lows[j] < centre[j] < highs[j]
-        and highs[j] - lows[j] > tight.MIN_PIECE_SHARE * abs(centre[j])
+        if lows[j] < centre[j] < highs[j] and half[j] > tight.MIN_PIECE_SHARE * abs(centre[j])
     ]
     if not halvable or times.size == 0:
         return halvable[0] if halvable else None
@@ -304,7 +305,8 @@ def _split_axis(
         a, b = X[1 + 2 * j], X[2 + 2 * j]
         with np.errstate(all="ignore"):  # a float estimate; overflow only ranks
             moved = float(np.nan_to_num((np.abs(b - a) + np.abs(a + b - 2 * c)) / scale).sum())
-        relative = (highs[j] - lows[j]) / widths.get(j, highs[j] - lows[j])
+        whole = widths.get(j, 0.0)
+        relative = half[j] / whole if whole > 0 else 1.0
         # Relative widths are powers of two apart: they rank first.
-        score[j] = np.log2(relative) * 1e6 + np.log1p(moved)
+        score[j] = np.log2(max(relative, 2.0**-1074)) * 1e6 + np.log1p(moved)
     return int(np.argmax(score))
