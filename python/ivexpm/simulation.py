@@ -354,8 +354,11 @@ def simulate(
 
 
 # The times at which the inner bound is searched again, over the whole box,
-# after the first pass: those where it falls furthest short of the envelope.
-WORST_TIMES = 16
+# after the first pass: those where it falls furthest short of the envelope,
+# among those where the gap exceeds this share of the inner width (an
+# envelope already that tight leaves little for a search to find).
+WORST_TIMES = 64
+WORST_GAP = 0.01
 
 
 def _search_worst_times(
@@ -373,9 +376,11 @@ def _search_worst_times(
     searches a fixed subset of times, and an extreme between them can escape it."""
     assert family.points is not None and family.ends is not None
     peak = np.maximum(np.abs(inner_lo), np.abs(inner_hi)).max(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        gap = np.maximum(hi[:, :n] - inner_hi, inner_lo - lo[:, :n]) / np.where(peak > 0, peak, 1)
-    gap = np.where(np.isfinite(gap), gap, 0.0).max(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        gaps = np.maximum(hi[:, :n] - inner_hi, inner_lo - lo[:, :n])
+        loose = gaps > WORST_GAP * np.maximum(inner_hi - inner_lo, 0.0)
+        gap = gaps / np.where(peak > 0, peak, 1)
+    gap = np.where(np.isfinite(gap) & loose, gap, 0.0).max(axis=1)
     rows = np.zeros(t.size, dtype=bool)
     rows[np.argsort(-gap)[:WORST_TIMES]] = True
     rows &= gap > 0
