@@ -570,6 +570,16 @@ fn relative_widths(e: &IntervalMatrix, x0: &[f64]) -> (f64, f64) {
     (w / m, worst_state)
 }
 
+/// Scaling and squaring alone at the given number of squarings: an explicit
+/// override, which the modal path never refines.
+fn direct_expm(ia: &IntervalMatrix, t: f64, squarings: u32) -> ivexpm::Expm {
+    let opts = Options {
+        order: None,
+        squarings: Some(squarings),
+    };
+    expm(ia, t, Method::ScalingSquaring, opts).unwrap()
+}
+
 /// A point matrix at ||A t|| ~ 3e5 (the paper's model at 10 s): the modal
 /// enclosure contains the exact exponential and is 1e-12 wide, where scaling
 /// and squaring alone gave 3.8e-10.
@@ -581,16 +591,7 @@ fn a_point_matrix_at_a_large_norm_is_enclosed_to_full_precision() {
         let e = expm(&ia, t, Method::ScalingSquaring, Options::default()).unwrap();
         let reference = fixed::expm(a.as_slice(), 4, t);
         fixed::contains(&e.matrix, &reference, 4).unwrap_or_else(|m| panic!("t = {t}: {m}"));
-        let direct = expm(
-            &ia,
-            t,
-            Method::ScalingSquaring,
-            Options {
-                order: None,
-                squarings: Some(e.squarings),
-            },
-        )
-        .unwrap();
+        let direct = direct_expm(&ia, t, e.squarings);
         for (x, y) in e.matrix.as_slice().iter().zip(direct.matrix.as_slice()) {
             assert!(x.subset(*y), "t = {t}: {x:?} is not inside {y:?}");
         }
@@ -642,16 +643,7 @@ fn sampled_point_matrices_contain_the_exact_exponential() {
         let e = expm(&ia, t, Method::ScalingSquaring, Options::default()).unwrap();
         let reference = fixed::expm(a.as_slice(), n, t);
         fixed::contains(&e.matrix, &reference, n).unwrap_or_else(|m| panic!("case {case}: {m}"));
-        let direct = expm(
-            &ia,
-            t,
-            Method::ScalingSquaring,
-            Options {
-                order: None,
-                squarings: Some(e.squarings),
-            },
-        )
-        .unwrap();
+        let direct = direct_expm(&ia, t, e.squarings);
         fixed::contains(&direct.matrix, &reference, n).unwrap();
         let x0 = vec![1.0; n];
         let (new, _) = relative_widths(&e.matrix, &x0);

@@ -83,7 +83,7 @@ def test_wide_suspension_box_is_refined_and_still_encloses_the_samples() -> None
     coarse = simulate(m, t, x0=SNAP, max_pieces=1)
     env = simulate(m, t, x0=SNAP, max_pieces=12)
     assert (env.lo >= coarse.lo).all() and (env.hi <= coarse.hi).all()
-    assert (env.width.sum() < 0.9 * coarse.width.sum()).all()
+    assert env.width.sum() < 0.9 * coarse.width.sum()
     s = sample(m, t, x0=SNAP, n_random=100)
     assert env.contains(s.trajectories)
     assert env.inner_lo is not None and env.inner_hi is not None

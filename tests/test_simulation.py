@@ -16,13 +16,16 @@ from ivexpm.inputs import SNAP, Sine, Step
 from ivexpm.models import PHYSICAL
 from ivexpm.reproduce import (
     ALL_METHODS,
+    FIXED_CASES,
     NOISE,
     UNCERTAIN_CASES,
+    WIDE_CASE,
+    Case,
     divergence_time,
     run,
     settling_time,
 )
-from ivexpm.sampling import sample
+from ivexpm.sampling import Samples, sample
 from model_oracle import matrices_mp
 from oracle import expm_mp
 
@@ -42,15 +45,65 @@ def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) ->
         smp = paper_runs.samples[case]
         assert smp.trajectories.shape[1:] == (1001, 4)
         assert smp.trajectories.shape[0] in (1, 2**5 + 200, 2 + 200)
-        # The samples are float solutions (one exponential, then 1000 steps), off by
-        # about 1e-12 of each state's scale; point envelopes are now narrower than that
-        # (the modal enclosure of a point matrix), so a sample counts as outside only
-        # beyond that error.
-        x = smp.trajectories
-        slack = 1e-10 * np.abs(x).max(axis=(0, 1))
-        outside = (x < env.lo - slack) | (x > env.hi + slack)
-        assert not outside.any(), (case, method, int(outside.sum()))
         assert not np.isnan(env.lo).any() and not np.isnan(env.hi).any()
+        # The samples are float solutions (one exponential, then 1000 steps), off by
+        # about 1e-12 of each state's scale, and point envelopes are narrower than
+        # that (the modal enclosure of a point matrix). So a sample outside is solved
+        # again at 50 digits, and that exact state must lie inside.
+        outside = env.outside(smp.trajectories)
+        for s in np.unique(np.argwhere(outside)[:, 0]):
+            ks, states = np.nonzero(outside[s])
+            exact = _exact_states(CASES[case], smp, int(s), env.times[np.unique(ks)])
+            for k, i in zip(ks, states):
+                x = exact[float(env.times[k])][i]
+                assert env.lo[k, i] <= x <= env.hi[k, i], (case, method, int(s), k, i)
+
+
+CASES = {c.name: c for c in (*UNCERTAIN_CASES, *FIXED_CASES, WIDE_CASE)}
+
+
+def _exact_states(case: Case, smp: Samples, s: int, times: np.ndarray) -> dict[float, list[mpf]]:
+    """The states of sample ``s`` of ``case`` at ``times``, at 50 digits: the model
+    at the sample's parameter values, stepped by exp(M H) and finished with
+    exp(M r), where t = k H + r exactly."""
+    model = case.model()
+    values = {n: getattr(model, n) for n in PHYSICAL}
+    values.update({n: float(v[s]) for n, v in smp.parameters.items()})
+    out = {}
+    with mp.workdps(50):
+        M, x = _augmented_mp(model, values, list(case.x0 or [0.0] * 4), case.road)
+        E = expm_mp(M, H, digits=45)
+        k = 0
+        for t in sorted(float(v) for v in times):
+            while (k + 1) * H <= t:
+                x = _apply(E, x)
+                k += 1
+            r = t - k * H  # exact: t and k H are within H of each other
+            out[t] = (_apply(expm_mp(M, r, digits=45), x) if r > 0 else x)[:4]
+    return out
+
+
+def _apply(E: list[list[mpf]], x: list[mpf]) -> list[mpf]:
+    return [mp.fsum(E[i][j] * x[j] for j in range(len(x))) for i in range(len(x))]
+
+
+def _augmented_mp(
+    model: MacPherson, values: dict, x0: list[float], road: Sine | Step | None
+) -> tuple[list[list[mpf]], list[mpf]]:
+    """The augmented matrix and initial state (see ivexpm.inputs.augment) at 50 digits."""
+    A, B2 = matrices_mp(model, values)
+    n = 4
+    M = [row + [] for row in A]
+    x = [mpf(v) for v in x0]
+    if road is not None:
+        W, w0 = road.dynamics()
+        m = W.shape[0]
+        M = [row + [mpf(0)] * m for row in M]
+        for i in range(n):
+            M[i][n] = B2[i]
+        M += [[mpf(0)] * n + [mpf(float(v)) for v in W[r]] for r in range(m)]
+        x += [mpf(float(v)) for v in w0]
+    return M, x
 
 
 # The first time each scheme's envelope exceeds 10x the sampled hull, on the
@@ -136,26 +189,15 @@ def _oracle(model: MacPherson, x0: list[float], road: Sine | Step | None) -> lis
     """x(t) at TIMES by stepping exp(M H), with M the augmented matrix at 50 digits."""
     values = {n: getattr(model, n) for n in PHYSICAL}
     with mp.workdps(50):
-        A, B2 = matrices_mp(model, values)
-        n = 4
-        M = [row + [] for row in A]
-        x = [mpf(v) for v in x0]
-        if road is not None:
-            W, w0 = road.dynamics()
-            m = W.shape[0]
-            M = [row + [mpf(0)] * m for row in M]
-            for i in range(n):
-                M[i][n] = B2[i]
-            M += [[mpf(0)] * n + [mpf(float(v)) for v in W[r]] for r in range(m)]
-            x += [mpf(float(v)) for v in w0]
+        M, x = _augmented_mp(model, values, x0, road)
         E = expm_mp(M, H, digits=45)
         out = []
         k = 0
         for t in TIMES:
             while k * H < t:
-                x = [mp.fsum(E[i][j] * x[j] for j in range(len(x))) for i in range(len(x))]
+                x = _apply(E, x)
                 k += 1
-            out.append(x[:n])
+            out.append(x[:4])
         return out
 
 

@@ -267,23 +267,10 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
     return out
 
 
+# It only ranks points, in floating point: overflow and invalid values are
+# expected for extreme boxes and not reported.
+@np.errstate(all="ignore")
 def _search(
-    floats_at: FloatsAt,
-    candidates: FloatArray,
-    X: FloatArray,
-    box: tuple[FloatArray, FloatArray],
-    t: FloatArray,
-    x0: FloatArray,
-    n: int,
-) -> FloatArray:
-    """Points that push each state up and down at a subset of the times (see
-    :func:`_ascend`). It only ranks points, in floating point, so overflow and
-    invalid values in it are expected for extreme boxes and not reported."""
-    with np.errstate(all="ignore"):
-        return _ascend(floats_at, candidates, X, box, t, x0, n)
-
-
-def _ascend(
     floats_at: FloatsAt,
     candidates: FloatArray,
     X: FloatArray,

@@ -145,9 +145,10 @@ def refine(
         worst = heapq.heappop(heap)
         # Priorities were set against the inner bounds of their time; those
         # only widen, so a stored priority can only overstate: rescore lazily.
-        current = leaf(worst.family, worst.lo, worst.hi)
-        if current.priority > worst.priority:
-            heapq.heappush(heap, current)
+        over = overshoot(worst.lo, worst.hi)
+        priority = -float(over.max(initial=-np.inf))
+        if priority > worst.priority:
+            heapq.heappush(heap, _Leaf(priority, next(order), worst.family, worst.lo, worst.hi))
             continue
         if worst.priority >= 0:  # the worst piece is within tolerance: all are
             heap.append(worst)
@@ -160,7 +161,6 @@ def refine(
             info.stopped = "time"
             heap.append(worst)
             break
-        over = overshoot(worst.lo, worst.hi)
         active: NDArray[np.bool_] = np.asarray((over > 0).any(axis=1))
         # The times where this piece exceeds the most: where its halves are
         # searched for point solutions beyond the inner bound.

@@ -71,6 +71,13 @@ UNCERTAIN_CASES = (
 )
 
 
+FIXED_CASES = (
+    Case("passive_transient_fixed", "passive, snap, fixed", MacPherson.paper, SNAP, None),
+    Case("passive_harmonic_fixed", "passive, harmonic, fixed", MacPherson.paper, None, HARMONIC),
+    Case("active_transient_fixed", "skyhook 800, snap, fixed", MacPherson.paper_active, SNAP, None),
+)
+
+
 def wide_model() -> MacPherson:
     """The paper's suspension with all five physical parameters at ±10 %: the
     range a designer explores (the load alone moves m_s by about that much)."""
@@ -138,20 +145,9 @@ def run(
     """
     n_random = count(n_random, "n_random", SAMPLES_LIMIT)
     t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
-    fixed = (
-        Case("passive_transient_fixed", "passive, snap, fixed", MacPherson.paper, SNAP, None),
-        Case(
-            "passive_harmonic_fixed", "passive, harmonic, fixed", MacPherson.paper, None, HARMONIC
-        ),
-        Case(
-            "active_transient_fixed",
-            "skyhook 800, snap, fixed",
-            MacPherson.paper_active,
-            SNAP,
-            None,
-        ),
-    )
-    tasks: list[tuple[Case, str]] = [(c, m) for c in UNCERTAIN_CASES + fixed for m in ALL_METHODS]
+    tasks: list[tuple[Case, str]] = [
+        (c, m) for c in UNCERTAIN_CASES + FIXED_CASES for m in ALL_METHODS
+    ]
     tasks.append((WIDE_CASE, TIGHT))
     envelopes: dict[tuple[str, str], Envelope] = {}
     samples: dict[str, Samples] = {}
