@@ -10,11 +10,14 @@ import ivexpm
 import ivexpm._exact
 import ivexpm._monotone
 import ivexpm._validate
+import ivexpm.design
 import ivexpm.envelope
 import ivexpm.exponential
 import ivexpm.inputs
 import ivexpm.matrix
 import ivexpm.models
+import ivexpm.outputs
+import ivexpm.paving
 import ivexpm.plot
 import ivexpm.sampling
 import ivexpm.simulation
@@ -29,7 +32,10 @@ MODULES = [
     ivexpm._validate,
     ivexpm.envelope,
     ivexpm.inputs,
+    ivexpm.design,
     ivexpm.models,
+    ivexpm.outputs,
+    ivexpm.paving,
     ivexpm.plot,
     ivexpm.sampling,
     ivexpm.simulation,

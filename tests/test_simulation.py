@@ -337,7 +337,7 @@ def test_envelope_fields_and_csv(tmp_path: object) -> None:
     np.testing.assert_array_equal(read("hi"), env.hi)
     np.testing.assert_array_equal(read("inner_lo"), env.inner_lo)
     np.testing.assert_array_equal(read("inner_hi"), env.inner_hi)
-    with pytest.raises(ValueError, match="unknown state 'phi'"):
+    with pytest.raises(ValueError, match="unknown state or output 'phi'"):
         env.state("phi")
     with pytest.raises(ValueError, match="trajectories must have shape"):
         env.contains(np.zeros((2, 4)))

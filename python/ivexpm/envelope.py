@@ -25,7 +25,8 @@ class Envelope:
     nominal : ndarray, shape (k, n)
         The trajectory of the nominal (midpoint) system, for reference.
     states : tuple of str
-        The state names, in column order.
+        The column names, in order: the system's states, then the outputs
+        that are not states (``simulate(..., outputs=...)``).
     method : str
         The exponential scheme used.
     tube : bool
@@ -40,6 +41,9 @@ class Envelope:
         the box, so the true range lies between them and ``[lo, hi]``. Empty
         where ``inner_lo > inner_hi`` (a point box, or a state the box does
         not move). None when not computed.
+    outputs : tuple of str
+        The outputs asked for, by name (columns of the envelope; a state asked
+        for is its own column). Empty when none were.
     """
 
     times: NDArray[np.float64]
@@ -53,6 +57,7 @@ class Envelope:
     segment_hi: NDArray[np.float64] | None = None
     inner_lo: NDArray[np.float64] | None = None
     inner_hi: NDArray[np.float64] | None = None
+    outputs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         # The bounds are a guarantee: read-only copies, so that neither the
@@ -67,6 +72,10 @@ class Envelope:
             a, b = (getattr(self, name) for name in pair)
             if (a is None) != (b is None):
                 raise ValueError(f"{pair[0]} and {pair[1]} must be given together")
+        object.__setattr__(self, "outputs", tuple(self.outputs))
+        unknown = [o for o in self.outputs if o not in self.states]
+        if unknown:
+            raise ValueError(f"outputs {unknown} are not columns: states are {self.states}")
         shape = self.lo.shape
         for name in ("hi", "nominal", "inner_lo", "inner_hi"):
             value = getattr(self, name)
@@ -154,11 +163,17 @@ class Envelope:
         return self.inner_lo, self.inner_hi
 
     def state(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The (lo, hi) columns of one state, by name."""
-        if name not in self.states:
-            raise ValueError(f"unknown state {name!r}; expected one of {', '.join(self.states)}")
-        i = self.states.index(name)
+        """The (lo, hi) columns of one state or output, by name."""
+        i = self.column(name)
         return self.lo[:, i], self.hi[:, i]
+
+    def column(self, name: str) -> int:
+        """The column of a state or output, by name; ``ValueError`` if unknown."""
+        if not isinstance(name, str) or name not in self.states:
+            raise ValueError(
+                f"unknown state or output {name!r}; expected one of {', '.join(self.states)}"
+            )
+        return self.states.index(name)
 
     def bounds_at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Bounds (lo, hi), shape (..., n), valid at any times ``t`` in the grid's
@@ -263,7 +278,8 @@ class Envelope:
         """
         if not isinstance(other, Envelope):
             return NotImplemented
-        if (self.states, self.method, self.tube) != (other.states, other.method, other.tube):
+        mine = (self.states, self.method, self.tube, self.outputs)
+        if mine != (other.states, other.method, other.tube, other.outputs):
             return False
         return all(_same(getattr(self, name), getattr(other, name)) for name in _ARRAYS)
 
@@ -299,6 +315,7 @@ _FIELDS = (
     "segment_hi",
     "inner_lo",
     "inner_hi",
+    "outputs",
 )
 _ARRAYS = (
     "times",

@@ -422,6 +422,54 @@ class MacPherson:
             fill(B2, (slice(None), row, 0), key)
         return IntervalMatrix._trusted(*A), IntervalMatrix._trusted(*B2)
 
+    # -- outputs --------------------------------------------------------------
+    def output_rows(
+        self,
+    ) -> dict[
+        str, tuple[NDArray[np.float64], NDArray[np.float64], float, float, NDArray[np.float64]]
+    ]:
+        """The named outputs of ``simulate(..., outputs=...)``, linearized like A.
+
+        Each is y = C x + D z_r + K x', given as (C lo, C hi, D lo, D hi, K)
+        over the states (z_s, z_s_dot, theta, theta_dot); C's geometric
+        factors are enclosures, so lo and hi differ by rounding.
+
+        - ``body_acc``: z_s'', the body's vertical acceleration (m/s²).
+        - ``susp_travel``: the change in strut length l(theta) - l(0) ≈
+          l'(0) theta (m); negative as the wheel rises and the strut shortens.
+        - ``tyre_deflection``: z_C - z_r ≈ z_s + l_C cos(theta0) theta - z_r,
+          the wheel centre's height over the road (m), negative when the tyre
+          is compressed.
+        - ``z_s`` and ``theta`` are states, listed for completeness.
+
+        >>> rows = MacPherson.paper().output_rows()
+        >>> sorted(rows)
+        ['body_acc', 'susp_travel', 'theta', 'tyre_deflection', 'z_s']
+        >>> rows["body_acc"][4].tolist()   # z_s'' is the derivative of z_s_dot
+        [0.0, 1.0, 0.0, 0.0]
+        """
+        g = self._geometry
+        zero = np.zeros(4)
+
+        def row(c: dict[int, Any], d: float = 0.0, k: int | None = None) -> Any:
+            lo, hi = zero.copy(), zero.copy()
+            for i, v in c.items():
+                iv = _as_interval(v)
+                lo[i], hi[i] = iv.lo, iv.hi
+            kk = zero.copy()
+            if k is not None:
+                kk[k] = 1.0
+            return lo, hi, d, d, kk
+
+        tyre = g.L * g.c  # an enclosure of l_C cos(theta0)
+        return {
+            "z_s": row({0: 1.0}),
+            "theta": row({2: 1.0}),
+            "body_acc": row({}, k=1),
+            "susp_travel": row({2: g.P}),
+            "tyre_deflection": row({0: 1.0, 2: tyre}, d=-1.0),
+        }
+
     # -- the nonlinear model --------------------------------------------------
     def rhs(
         self,

@@ -25,6 +25,7 @@ from ivexpm.inner import improve, inner_bounds
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
+from ivexpm.outputs import resolve as resolve_outputs
 from ivexpm.tube import segments
 
 System = Union[MacPherson, tight.ParametricMatrix, tuple[Any, Any]]
@@ -132,6 +133,7 @@ def simulate(
     tol: float | None = None,
     budget: float | None = None,
     max_pieces: int | None = None,
+    outputs: Any = None,
     progress: bool = False,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
@@ -208,6 +210,13 @@ def simulate(
         :data:`ivexpm.refine.MAX_PIECES` (64), at most
         :data:`MAX_PIECES_LIMIT`; 1 turns the refinement off. Unlike a time
         budget it gives the same envelope on any machine.
+    outputs : sequence of str, or (C, D), optional
+        Outputs to enclose as columns of the envelope, after the states:
+        names (a state's, or a model's named outputs, such as
+        :meth:`ivexpm.models.MacPherson.output_rows`'s ``body_acc``), or
+        matrices C (m, n) and D (m,) of y = C x + D u, named ``y0``, ``y1``,
+        ... Each output keeps its dependency on the parameters (see
+        :mod:`ivexpm.outputs`), which bounding C times the state box would lose.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -272,6 +281,30 @@ def simulate(
     nlo, nhi, _ = augment(A_nom.lo, A_nom.hi, B_nom.lo, B_nom.hi, x, road)
     A_aug = IntervalMatrix(lo_aug, hi_aug)
     A_nom_aug = IntervalMatrix(nlo, nhi)
+    names, omap = (
+        ((), None)
+        if outputs is None
+        else resolve_outputs(
+            outputs,
+            states,
+            system.output_rows() if isinstance(system, MacPherson) else {},
+            x_aug.size,
+            road is not None,
+        )
+    )
+    plant = n  # the system's own states; the outputs follow them
+    if omap is not None:
+        with np.errstate(all="ignore"):
+            y0 = omap.start(A_aug, x_aug)
+            y0_nominal = omap.start(A_nom_aug, x_aug).mid[:, 0]
+        A_aug, A_nom_aug = omap.matrix(A_aug), omap.matrix(A_nom_aug)
+        x_aug = omap.initial(x_aug)
+        n = plant + omap.m
+        states = (*states, *omap.names)
+
+    def family_of(sys: System) -> tight.ParametricMatrix:
+        base = parametric_family(sys, road)
+        return base if omap is None else omap.family(base)
 
     def response(M: IntervalMatrix, ts: NDArray[np.float64], how: str) -> IntervalMatrix:
         return expm(M, ts, method=cast(Method, how)) @ x_aug
@@ -282,7 +315,7 @@ def simulate(
     bounded = bool(np.isfinite(A_aug.lo).all() and np.isfinite(A_aug.hi).all())
     if method == "tight" and not bounded:
         method = "scaling_squaring"  # no family over an unbounded box
-    family = parametric_family(system, road) if method == "tight" else None
+    family = family_of(system) if method == "tight" else None
     if family is not None and not tight.tight_applies(N, int(np.size(family.radius)), 3):
         family, method = None, "scaling_squaring"
     for sl in _chunks(t.size, progress, f"simulate ({method})"):
@@ -308,7 +341,7 @@ def simulate(
     if inner:
         if not bounded:
             raise ValueError("inner bounds need a bounded box: A has infinite entries")
-        of = family if family is not None else parametric_family(system, road)
+        of = family if family is not None else family_of(system)
         if of.points is None or of.ends is None:
             raise ValueError(
                 "inner bounds need a family with points and ends (see ParametricMatrix)"
@@ -348,9 +381,77 @@ def simulate(
     seg_lo = seg_hi = None
     if tube:
         seg_lo, seg_hi = (s[:, :n] for s in segments(A_aug, t, lo, hi))
+    lo, hi = lo[:, :n], hi[:, :n]
+    if omap is not None:
+        # The columns hold y(t) - y(0) so far.
+        lo, hi, seg_lo, seg_hi, inner_lo, inner_hi = _add_start(
+            y0, plant, lo, hi, seg_lo, seg_hi, inner_lo, inner_hi
+        )
+        nominal = nominal.copy()
+        nominal[:, plant:] += y0_nominal
     return Envelope(
-        t, lo[:, :n], hi[:, :n], nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi
+        t, lo, hi, nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi, names
     )
+
+
+def _sum_error(x: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[Any, Any]:
+    """(fl(x + a), exact sum - fl(x + a)) by Knuth's TwoSum, elementwise."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = x + a
+        v = s - x
+        e = (x - (s - v)) + (a - v)
+    return s, np.where(np.isfinite(s), e, 0.0)
+
+
+def _sum_down(x: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A lower bound of x + a: the rounded sum, one float lower where it rounded up."""
+    s, e = _sum_error(x, a)
+    return np.asarray(np.where(e < 0, np.nextafter(s, -np.inf), s), dtype=np.float64)
+
+
+def _sum_up(x: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """An upper bound of x + a."""
+    s, e = _sum_error(x, a)
+    return np.asarray(np.where(e > 0, np.nextafter(s, np.inf), s), dtype=np.float64)
+
+
+def _add_start(
+    y0: IntervalMatrix,
+    plant: int,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    seg_lo: NDArray[np.float64] | None,
+    seg_hi: NDArray[np.float64] | None,
+    inner_lo: NDArray[np.float64] | None,
+    inner_hi: NDArray[np.float64] | None,
+) -> tuple[Any, ...]:
+    """The output columns (after ``plant``) shifted by y(0): outward for the
+    envelope and the tube, inward for inner bounds. An inner bound stays only
+    where y(0) is a point; where it depends on p, the range of y(t) is not the
+    range of y(t) - y(0) shifted, and the inner bound is left empty."""
+    a, b = y0.lo[:, 0], y0.hi[:, 0]
+
+    def outward(x: NDArray[np.float64] | None, y: NDArray[np.float64] | None) -> tuple[Any, Any]:
+        if x is None or y is None:
+            return x, y
+        x, y = x.copy(), y.copy()
+        x[:, plant:] = _sum_down(x[:, plant:], a)
+        y[:, plant:] = _sum_up(y[:, plant:], b)
+        return x, y
+
+    lo, hi = outward(lo, hi)
+    seg_lo, seg_hi = outward(seg_lo, seg_hi)
+    if inner_lo is not None and inner_hi is not None:
+        inner_lo, inner_hi = inner_lo.copy(), inner_hi.copy()
+        point = a == b
+        ilo = _sum_up(inner_lo[:, plant:], a)
+        ihi = _sum_down(inner_hi[:, plant:], a)
+        inner_lo[:, plant:] = np.where(point, ilo, hi[:, plant:])
+        inner_hi[:, plant:] = np.where(point, ihi, lo[:, plant:])
+        # Clamped into the envelope, as simulate does for the states.
+        inner_lo = np.minimum(inner_lo, hi)
+        inner_hi = np.maximum(inner_hi, lo)
+    return lo, hi, seg_lo, seg_hi, inner_lo, inner_hi
 
 
 # The times at which the inner bound is searched again, over the whole box,

@@ -1,0 +1,554 @@
+"""Design by intervals: requirements in, a guaranteed map of the feasible designs out.
+
+The paper's design loop (its Fig. 2): the designer states requirements and the
+ranges of the design parameters, and the ranges that cannot meet them are
+pruned. :func:`pave` does it SIVIA-style. Each box of designs is simulated once
+over all it allows (its designs, their manufacturing tolerance and every
+uncertain value) and each requirement is judged on that envelope:
+
+- *feasible*: every requirement is met by the whole envelope, so by every
+  design in the box, whatever its tolerance and the uncertain values;
+- *infeasible*: some requirement is violated by the whole envelope, or by the
+  envelope of the box's designs at one fixed uncertain value (the centre or a
+  vertex of the uncertainty box). Then every design in the box fails it there;
+- *undetermined* otherwise: the box is bisected along its widest side (in
+  units of each design range) until it is smaller than ``eps``.
+
+Requirements are judged at the scenario's times; the argument that each
+verdict is rigorous is in docs/algorithms.md.
+
+>>> from ivexpm.models import MacPherson
+>>> snap = Scenario(x0=(0.1, 0.0, 0.0, 0.0), times=np.linspace(0.0, 3.0, 61))
+>>> paving = pave(MacPherson, design={"cp": (500.0, 4000.0)}, uncertain={"ms": (490.0, 510.0)},
+...               scenarios=[snap], requirements=[Settles("z_s", within=0.01, by=2.0)], eps=0.25)
+>>> sorted(paving.fractions())
+['feasible', 'infeasible', 'undetermined']
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ivexpm._progress import counter
+from ivexpm._validate import as_float_array, flag, real
+from ivexpm.inputs import Input, check_road
+from ivexpm.paving import FEASIBLE, INFEASIBLE, UNDETERMINED, Paving
+
+FloatArray = NDArray[np.float64]
+
+# A requirement's verdict on an envelope: met by every parameter in its box,
+# violated by every parameter, or neither.
+MET, VIOLATED = 1, -1
+# The scenario's default times: 0 to 5 s in steps of 20 ms.
+DEFAULT_TIMES = np.linspace(0.0, 5.0, 251)
+# simulate's settings for each box: no inner bounds (pave does not use them),
+# and the Taylor models on at most 8 pieces of the box, which decides most
+# boxes of the suspension example at about a third of the default's cost.
+SIMULATE_OPTIONS: dict[str, Any] = {"inner": False, "taylor_levels": 1, "taylor_pieces": 8}
+# The most box evaluations a paving may take: about 2^20 for eps = 2^-10 in 2-D.
+MAX_BOXES = 1_000_000
+
+
+# -- requirements ---------------------------------------------------------------
+class Requirement(Protocol):
+    """A requirement on one output: ``verdict`` judges an envelope's bounds,
+    ``holds`` one trajectory (for checks by sampling)."""
+
+    output: str
+    scenario: str | None
+
+    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int: ...
+
+    def holds(self, times: FloatArray, y: FloatArray) -> bool: ...
+
+    def margin(self, times: FloatArray, y: FloatArray) -> float: ...
+
+
+def _judge(ok_everywhere: bool, fails_somewhere: bool) -> int:
+    return MET if ok_everywhere else VIOLATED if fails_somewhere else UNDETERMINED
+
+
+def _positive(name: str, value: object) -> float:
+    v = real(value, name)
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f"{name} must be a finite number > 0, got {v}")
+    return v
+
+
+def _name(value: object, what: str) -> str:
+    if not isinstance(value, str):
+        raise TypeError(f"{what} must be an output's name (str), got {type(value).__name__}")
+    return value
+
+
+@dataclass(frozen=True)
+class Peak:
+    """|y(t)| <= limit for t in ``during`` (default: every time of the scenario).
+
+    >>> Peak("susp_travel", 0.05).verdict(np.array([0.0, 1.0]), np.array([-0.01, -0.02]),
+    ...                                    np.array([0.01, 0.03]))
+    1
+    """
+
+    output: str
+    limit: float
+    during: tuple[float, float] | None = None
+    scenario: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "output", _name(self.output, "output"))
+        object.__setattr__(self, "limit", _positive("limit", self.limit))
+        if self.during is not None:
+            t0, t1 = (real(v, "during") for v in self.during)
+            if not t0 <= t1:
+                raise ValueError(f"during must be (t0, t1) with t0 <= t1, got {self.during}")
+            object.__setattr__(self, "during", (t0, t1))
+
+    def _window(self, times: FloatArray) -> NDArray[np.bool_]:
+        if self.during is None:
+            return np.ones(times.shape, dtype=bool)
+        return (times >= self.during[0]) & (times <= self.during[1])
+
+    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
+        w = self._window(times)
+        lo, hi = lo[w], hi[w]
+        ok = bool(((lo >= -self.limit) & (hi <= self.limit)).all())
+        return _judge(ok, bool(((lo > self.limit) | (hi < -self.limit)).any()))
+
+    def holds(self, times: FloatArray, y: FloatArray) -> bool:
+        return bool((np.abs(y[self._window(times)]) <= self.limit).all())
+
+    def margin(self, times: FloatArray, y: FloatArray) -> float:
+        """How far one trajectory exceeds the limit, relative to it (> 0: violated)."""
+        w = y[self._window(times)]
+        return float(np.abs(w).max() / self.limit - 1.0) if w.size else -math.inf
+
+
+@dataclass(frozen=True)
+class Settles:
+    """|y(t)| <= within for every time t >= by of the scenario."""
+
+    output: str
+    within: float
+    by: float
+    scenario: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "output", _name(self.output, "output"))
+        object.__setattr__(self, "within", _positive("within", self.within))
+        by = real(self.by, "by")
+        if not (by >= 0 and math.isfinite(by)):
+            raise ValueError(f"by must be a finite time >= 0, got {by}")
+        object.__setattr__(self, "by", by)
+
+    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
+        return Peak(self.output, self.within, (self.by, math.inf)).verdict(times, lo, hi)
+
+    def holds(self, times: FloatArray, y: FloatArray) -> bool:
+        return Peak(self.output, self.within, (self.by, math.inf)).holds(times, y)
+
+    def margin(self, times: FloatArray, y: FloatArray) -> float:
+        return Peak(self.output, self.within, (self.by, math.inf)).margin(times, y)
+
+
+@dataclass(frozen=True)
+class Band:
+    """lo(t) <= y(t) <= hi(t): arrays over the scenario's times or callables of
+    them; NaN or an infinite bound leaves a time unconstrained on that side."""
+
+    output: str
+    lo: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
+    hi: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
+    scenario: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "output", _name(self.output, "output"))
+        if self.lo is None and self.hi is None:
+            raise ValueError("a Band needs lo, hi or both")
+
+    def _bounds(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        out = []
+        for side, value, fill in (("lo", self.lo, -np.inf), ("hi", self.hi, np.inf)):
+            if value is None:
+                out.append(np.full(times.shape, fill))
+                continue
+            v = value(times) if callable(value) else value
+            arr = np.broadcast_to(as_float_array(v, side), times.shape).astype(np.float64)
+            out.append(np.where(np.isnan(arr), fill, arr))
+        return out[0], out[1]
+
+    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
+        b_lo, b_hi = self._bounds(times)
+        ok = bool(((lo >= b_lo) & (hi <= b_hi)).all())
+        return _judge(ok, bool(((hi < b_lo) | (lo > b_hi)).any()))
+
+    def holds(self, times: FloatArray, y: FloatArray) -> bool:
+        b_lo, b_hi = self._bounds(times)
+        return bool(((y >= b_lo) & (y <= b_hi)).all())
+
+    def margin(self, times: FloatArray, y: FloatArray) -> float:
+        """The largest distance outside the band, relative to the band's scale."""
+        b_lo, b_hi = self._bounds(times)
+        with np.errstate(invalid="ignore"):
+            out = np.maximum(b_lo - y, y - b_hi)
+            finite = np.abs(np.r_[b_lo, b_hi])
+        scale = finite[np.isfinite(finite)].max(initial=0.0) or 1.0
+        return float(out.max() / scale) if out.size else -math.inf
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment every design must pass: an initial state, a road, times."""
+
+    x0: ArrayLike | None = None
+    road: Input | None = None
+    times: ArrayLike | None = None
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        from ivexpm.simulation import check_times
+
+        object.__setattr__(self, "road", check_road(self.road))
+        t = check_times(DEFAULT_TIMES if self.times is None else self.times)
+        t.setflags(write=False)
+        object.__setattr__(self, "times", t)
+        if self.x0 is not None:
+            x = as_float_array(self.x0, "x0").copy()
+            x.setflags(write=False)
+            object.__setattr__(self, "x0", x)
+
+
+# -- the problem ----------------------------------------------------------------
+@dataclass(frozen=True)
+class _Problem:
+    """Everything a box evaluation needs; picklable, so that Dask can ship it."""
+
+    model: Callable[..., Any]
+    names: tuple[str, ...]
+    uncertain: dict[str, tuple[float, float]]
+    tolerance: dict[str, float]
+    scenarios: tuple[Scenario, ...]
+    requirements: tuple[tuple[Requirement, ...], ...]  # per scenario
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def fixed_points(self) -> list[dict[str, float]]:
+        """The uncertain values the infeasibility test tries: the centre first,
+        then the vertices."""
+        if not self.uncertain:
+            return [{}]
+        centre = {k: 0.5 * (a + b) for k, (a, b) in self.uncertain.items()}
+        corners = [
+            dict(zip(self.uncertain, c)) for c in itertools.product(*self.uncertain.values())
+        ]
+        return [centre, *corners]
+
+    def realised(self, box: FloatArray) -> dict[str, tuple[float, float]]:
+        """The parameter ranges a design box realises: each design value d moves
+        to d ± tolerance |d|, so [lo - tol |lo|, hi + tol |hi|]."""
+        out = {}
+        for k, (a, b) in zip(self.names, box):
+            tol = self.tolerance.get(k, 0.0)
+            out[k] = (float(a - tol * abs(a)), float(b + tol * abs(b)))
+        return out
+
+    def envelope(self, params: Mapping[str, Any], s: int) -> Any:
+        from ivexpm.simulation import simulate
+
+        sc = self.scenarios[s]
+        outputs = sorted({r.output for r in self.requirements[s]})
+        return simulate(
+            self.model(**params),
+            sc.times,
+            x0=sc.x0,
+            road=sc.road,
+            outputs=outputs,
+            **self.options,
+        )
+
+    def worst_point(self, designs: Mapping[str, float], s: int) -> dict[str, float]:
+        """The fixed uncertain value at which the design ``designs`` comes
+        closest to failing scenario s, by floating-point simulation (it only
+        chooses where the rigorous test looks)."""
+        from ivexpm.simulation import simulate
+
+        sc = self.scenarios[s]
+        outputs = sorted({r.output for r in self.requirements[s]})
+        best, worst = -math.inf, self.fixed_points()[0]
+        for u in self.fixed_points():
+            env = simulate(
+                self.model(**{**designs, **u}),
+                sc.times,
+                x0=sc.x0,
+                road=sc.road,
+                outputs=outputs,
+                method="scaling_squaring",
+                inner=False,
+            )
+            score = max(
+                r.margin(env.times, env.nominal[:, env.column(r.output)])
+                for r in self.requirements[s]
+            )
+            if score > best:
+                best, worst = score, u
+        return worst
+
+    def verdicts(self, params: Mapping[str, Any], s: int) -> list[int]:
+        env = self.envelope(params, s)
+        t = env.times
+        return [r.verdict(t, *env.state(r.output)) for r in self.requirements[s]]
+
+
+def evaluate(problem: _Problem, box: FloatArray) -> int:
+    """FEASIBLE, INFEASIBLE or UNDETERMINED for one design box (module-level, so
+    that a Dask worker can run it)."""
+    everything = {**problem.uncertain, **problem.realised(box)}
+    open_scenarios = []
+    for s in range(len(problem.scenarios)):
+        v = problem.verdicts(everything, s)
+        if VIOLATED in v:
+            return INFEASIBLE
+        if any(x != MET for x in v):
+            open_scenarios.append(s)
+    if not open_scenarios:
+        return FEASIBLE
+    # Every design of the box at one uncertain value: the one where its centre
+    # design fails worst, found in floating point.
+    designs = {k: (float(a), float(b)) for k, (a, b) in zip(problem.names, box)}
+    centre = {k: 0.5 * (a + b) for k, (a, b) in designs.items()}
+    for s in open_scenarios:
+        u = problem.worst_point(centre, s)
+        if VIOLATED in problem.verdicts({**u, **designs}, s):
+            return INFEASIBLE
+    return UNDETERMINED
+
+
+# -- the paving -----------------------------------------------------------------
+def _ranges(name: str, given: Mapping[str, Any] | None) -> dict[str, tuple[float, float]]:
+    if given is None:
+        return {}
+    if not isinstance(given, Mapping):
+        raise TypeError(f"{name} must be a dict of name -> (lo, hi), got {type(given).__name__}")
+    out = {}
+    for k, v in given.items():
+        if not isinstance(k, str):
+            raise TypeError(f"{name} keys must be parameter names (str), got {k!r}")
+        try:
+            a, b = (real(x, f"{name}[{k!r}]") for x in v)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"{name}[{k!r}] must be a (lo, hi) pair of numbers, got {v!r}"
+            ) from None
+        if not (math.isfinite(a) and math.isfinite(b) and a <= b):
+            raise ValueError(f"{name}[{k!r}] must be finite with lo <= hi, got ({a}, {b})")
+        out[k] = (a, b)
+    return out
+
+
+def _problem(
+    model: Callable[..., Any],
+    design: Mapping[str, Any],
+    uncertain: Mapping[str, Any] | None,
+    tolerance: Mapping[str, Any] | None,
+    scenarios: Sequence[Scenario],
+    requirements: Sequence[Requirement],
+    options: Mapping[str, Any] | None,
+) -> _Problem:
+    if not callable(model):
+        raise TypeError(f"model must be callable (such as MacPherson), got {type(model).__name__}")
+    box = _ranges("design", design)
+    if not box:
+        raise ValueError("design must name at least one parameter and its (lo, hi) range")
+    for k, (a, b) in box.items():
+        if not a < b:
+            raise ValueError(f"design[{k!r}] must have lo < hi, got ({a}, {b})")
+    unc = _ranges("uncertain", uncertain)
+    both = set(box) & set(unc)
+    if both:
+        raise ValueError(f"{sorted(both)} are both design and uncertain parameters")
+    tol: dict[str, float] = {}
+    for k, v in (tolerance or {}).items():
+        if k not in box:
+            raise ValueError(f"tolerance[{k!r}]: {k!r} is not a design parameter")
+        t = real(v, f"tolerance[{k!r}]")
+        if not 0 <= t < 1:
+            raise ValueError(f"tolerance[{k!r}] must be a fraction in [0, 1), got {t}")
+        tol[k] = t
+    scs = tuple(scenarios)
+    if not scs:
+        raise ValueError("scenarios must hold at least one Scenario")
+    for i, sc in enumerate(scs):
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
+    names = [sc.name for sc in scs]
+    reqs = tuple(requirements)
+    if not reqs:
+        raise ValueError("requirements must hold at least one requirement")
+    per: list[list[Requirement]] = [[] for _ in scs]
+    for i, r in enumerate(reqs):
+        if not (hasattr(r, "verdict") and hasattr(r, "output")):
+            raise TypeError(f"requirements[{i}] must be a Peak, Settles or Band, got {r!r}")
+        if r.scenario is None:
+            for p in per:
+                p.append(r)
+        elif r.scenario in names:
+            per[names.index(r.scenario)].append(r)
+        else:
+            raise ValueError(
+                f"requirements[{i}] names scenario {r.scenario!r}; the scenarios are {names}"
+            )
+    opts = {**SIMULATE_OPTIONS, **dict(options or {})}
+    problem = _Problem(model, tuple(box), unc, tol, scs, tuple(tuple(p) for p in per), opts)
+    return problem
+
+
+def pave(
+    model: Callable[..., Any],
+    design: Mapping[str, Any],
+    uncertain: Mapping[str, Any] | None = None,
+    tolerance: Mapping[str, Any] | None = None,
+    scenarios: Sequence[Scenario] = (),
+    requirements: Sequence[Requirement] = (),
+    eps: float = 1.0 / 64,
+    *,
+    client: Any = None,
+    workers: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    progress: bool = False,
+) -> Paving:
+    """Paves the design box into feasible, infeasible and undetermined boxes.
+
+    Parameters
+    ----------
+    model : callable
+        Builds the system from keyword parameters, such as
+        :class:`~ivexpm.models.MacPherson`; a range is given as (lo, hi).
+    design : dict of name -> (lo, hi)
+        The ranges the designer chooses from; the paving's axes, in this order.
+    uncertain : dict of name -> (lo, hi), optional
+        Values every design must tolerate (a load, the paper's tolerances on
+        parameters that are not designed).
+    tolerance : dict of name -> float, optional
+        The manufacturing tolerance of a design parameter, relative: the
+        design value d is realised anywhere in d ± tolerance |d|.
+    scenarios : sequence of Scenario
+    requirements : sequence of Peak, Settles, Band
+        Each on the scenario it names, or on every scenario.
+    eps : float
+        The smallest box, as a fraction of each design range, in (0, 1].
+    client : dask.distributed.Client, optional
+        Evaluates the boxes of each level as Dask futures. Without one they
+        run on ``workers`` local threads (default 2).
+    options : dict, optional
+        Keywords for :func:`ivexpm.simulate`, over :data:`SIMULATE_OPTIONS`.
+    progress : bool
+        A progress bar over the box evaluations (with ``tqdm``).
+
+    Strategy: breadth first, one level of bisection at a time, every box of a
+    level evaluated at once (in parallel); nothing is cached between boxes,
+    since no two share a parameter box. The box is bisected, never the
+    uncertainty: a design box's envelope over the whole uncertainty is
+    judged, and, failing that, its designs at fixed uncertain values.
+    """
+    problem = _problem(model, design, uncertain, tolerance, scenarios, requirements, options)
+    e = real(eps, "eps")
+    if not 0 < e <= 1:
+        raise ValueError(f"eps must lie in (0, 1], got {e}")
+    progress = flag(progress, "progress")
+    whole = np.array([_ranges("design", design)[k] for k in problem.names], dtype=np.float64)
+    span = whole[:, 1] - whole[:, 0]
+    run = _runner(client, workers)
+    found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}
+    level = [whole]
+    evaluated = 0
+    bar = counter(1, "pave", progress)
+    try:
+        while level:
+            if evaluated + len(level) > MAX_BOXES:
+                raise ValueError(
+                    f"the paving would evaluate more than {MAX_BOXES} boxes; raise eps"
+                )
+            if hasattr(bar, "total"):
+                bar.total = evaluated + len(level)
+                bar.refresh()
+            verdicts = run(problem, level, bar)
+            evaluated += len(level)
+            nxt = []
+            for box, v in zip(level, verdicts):
+                widths = (box[:, 1] - box[:, 0]) / span
+                if v != UNDETERMINED or widths.max() <= e * (1 + 1e-12):
+                    found[v].append(box)
+                    continue
+                j = int(np.argmax(widths))
+                mid = 0.5 * (box[j, 0] + box[j, 1])
+                left, right = box.copy(), box.copy()
+                left[j, 1] = right[j, 0] = mid
+                nxt += [left, right]
+            level = nxt
+    finally:
+        bar.close()
+
+    def stacked(boxes: list[FloatArray]) -> FloatArray:
+        if not boxes:
+            return np.zeros((0, len(problem.names), 2))
+        arr = np.stack(boxes)
+        order = np.lexsort(arr.reshape(arr.shape[0], -1).T[::-1])
+        return arr[order]
+
+    return Paving(
+        problem.names,
+        whole,
+        stacked(found[FEASIBLE]),
+        stacked(found[INFEASIBLE]),
+        stacked(found[UNDETERMINED]),
+        eps=e,
+        evaluated=evaluated,
+    )
+
+
+Runner = Callable[[_Problem, list[FloatArray], Any], list[int]]
+
+
+def _runner(client: Any, workers: int | None) -> Runner:
+    """Evaluates a level's boxes: as Dask futures on ``client``, else on threads."""
+    if client is not None:
+        if not (hasattr(client, "map") and hasattr(client, "gather")):
+            raise TypeError(
+                f"client must be a dask.distributed.Client, got {type(client).__name__}"
+            )
+
+        def on_dask(problem: _Problem, boxes: list[FloatArray], bar: Any) -> list[int]:
+            from distributed import as_completed
+
+            futures = client.map(evaluate, [problem] * len(boxes), boxes, pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            out = [UNDETERMINED] * len(boxes)
+            for fut, v in as_completed(futures, with_results=True):  # type: ignore[no-untyped-call]
+                out[index[fut.key]] = int(v)
+                bar.update(1)
+            return out
+
+        return on_dask
+    n = 2 if workers is None else int(workers)
+    if n < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+
+    def local(problem: _Problem, boxes: list[FloatArray], bar: Any) -> list[int]:
+        def one(box: FloatArray) -> int:
+            v = evaluate(problem, box)
+            bar.update(1)
+            return v
+
+        if n == 1 or len(boxes) == 1:
+            return [one(b) for b in boxes]
+        with ThreadPoolExecutor(n) as pool:
+            return list(pool.map(one, boxes))
+
+    return local
