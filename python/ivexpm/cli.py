@@ -97,6 +97,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         help=f"time points in [0, 10] s (2 to {POINTS_LIMIT})",
     )
     rep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    des = sub.add_parser(
+        "design",
+        help="the suspension as a design problem: a guaranteed map of feasible (ks, cp)",
+    )
+    des.add_argument("--out", default="design", help="output directory (default: design)")
+    des.add_argument(
+        "--eps",
+        default="1/64",
+        help="the smallest box as a fraction of each range, such as 1/64 or 0.02 (default 1/64)",
+    )
+    des.add_argument(
+        "--skyhook", action="store_true", help="add c_sky in [0, 2000] as a third axis"
+    )
+    des.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
     if args.command == "paper-example":
         paper_example()
@@ -111,7 +125,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         times = np.linspace(0.0, 10.0, points)
         results = reproduce.run(times, n_random=samples, progress=not args.no_progress)
         reproduce.write(results, args.out, stream=sys.stdout)
+    elif args.command == "design":
+        from ivexpm import suspension_design
+
+        eps = _fraction(args.eps)
+        if eps is None:
+            parser.error(f"--eps must be a fraction in (0, 1] such as 1/64, got {args.eps!r}")
+        paving = suspension_design.run(eps, args.skyhook, progress=not args.no_progress)
+        suspension_design.write(paving, args.out, stream=sys.stdout)
     return 0
+
+
+def _fraction(text: str) -> float | None:
+    """'1/64' or '0.02' as a float in (0, 1]; None when it is not one."""
+    try:
+        if "/" in text:
+            num, den = text.split("/", 1)
+            value = float(num) / float(den)
+        else:
+            value = float(text)
+    except (ValueError, ZeroDivisionError):
+        return None
+    return value if 0 < value <= 1 else None
 
 
 if __name__ == "__main__":

@@ -62,8 +62,11 @@ class Requirement(Protocol):
     """A requirement on one output: ``verdict`` judges an envelope's bounds,
     ``holds`` one trajectory (for checks by sampling)."""
 
-    output: str
-    scenario: str | None
+    @property
+    def output(self) -> str: ...
+
+    @property
+    def scenario(self) -> str | None: ...
 
     def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int: ...
 
