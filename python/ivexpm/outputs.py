@@ -21,6 +21,15 @@ empty (the sum of two ranges of the same p is not their Minkowski sum).
 The derivatives of G follow from those of Ã by the product rule, so any
 family (a model, a ``function_family``, an interval matrix's entries) gains
 outputs without being written again.
+
+>>> from ivexpm import MacPherson, simulate
+>>> env = simulate(MacPherson.paper_uncertain(), [0.0, 1.0], x0=(0.1, 0.0, 0.0, 0.0),
+...                outputs=["z_s", "tyre_deflection"], inner=False)
+>>> env.states[4:], env.outputs
+(('tyre_deflection',), ('z_s', 'tyre_deflection'))
+>>> lo, hi = env.state("tyre_deflection")
+>>> bool(lo[1] <= env.nominal[1, 4] <= hi[1])
+True
 """
 
 from __future__ import annotations
