@@ -655,31 +655,25 @@ def main() -> None:
         )
         row(target, case, measured, "0", run.confirmed == 0)
 
-    def ratio_row(target: str, run: Run, limit: float) -> None:
-        note = ""
-        if not run.ratio_hull <= limit and run.ratio_join <= limit:
-            note = " (met against hull + inner)"
+    def limit_row(target: str, run: Run, limit: float, kind: str) -> None:
+        """A ratio or excess target, against the hull and against hull + inner."""
+        show = fmt if kind == "ratio" else pct
+        hull, join = getattr(run, f"{kind}_hull"), getattr(run, f"{kind}_join")
+        note = " (met against hull + inner)" if not hull <= limit and join <= limit else ""
         row(
             target,
             f"{run.label}, {run.settings}",
-            f"{fmt(run.ratio_hull)} (hull + inner {fmt(run.ratio_join)})",
-            f"<= {limit}",
-            bool(run.ratio_hull <= limit),
+            f"{show(hull)} (hull + inner {show(join)})",
+            f"<= {limit}" if kind == "ratio" else f"<= {pct(limit)}",
+            bool(hull <= limit),
             note,
         )
 
+    def ratio_row(target: str, run: Run, limit: float) -> None:
+        limit_row(target, run, limit, "ratio")
+
     def excess_row(target: str, run: Run, limit: float) -> None:
-        note = ""
-        if not run.excess_hull <= limit and run.excess_join <= limit:
-            note = " (met against hull + inner)"
-        row(
-            target,
-            f"{run.label}, {run.settings}",
-            f"{pct(run.excess_hull)} (hull + inner {pct(run.excess_join)})",
-            f"<= {pct(limit)}",
-            bool(run.excess_hull <= limit),
-            note,
-        )
+        limit_row(target, run, limit, "excess")
 
     def time_row(target: str, run: Run, limit: float) -> None:
         case = f"{run.label}, {run.settings}"

@@ -59,8 +59,8 @@ def _points(model: MacPherson, n_random: int) -> list[dict[str, float]]:
     pts = [dict(zip(box, c)) for c in itertools.product(*box.values())]
     rng = np.random.default_rng(7)
     pts += [{k: float(rng.uniform(lo, hi)) for k, (lo, hi) in box.items()} for _ in range(n_random)]
-    full = model.nominal.parameters
-    return [{**{k: float(v) for k, v in full.items() if k in box or True}, **p} for p in pts]
+    nominal = {k: float(v) for k, v in model.nominal.parameters.items()}
+    return [{**nominal, **p} for p in pts]
 
 
 @pytest.mark.parametrize("road, x0", [(None, SNAP), (HARMONIC, None)], ids=["snap", "harmonic"])
@@ -105,9 +105,7 @@ def test_matrix_outputs_match_named_ones() -> None:
 
 
 def test_function_family_outputs_and_inner_bounds() -> None:
-    # An oscillator x'' = -k x - c x'; its energy-like output x + x' and the
-    # acceleration through K (x'' is x_dot's derivative, so a matrix output of
-    # C = [[-k?]] is not available: use the derivative through a named state).
+    # An oscillator x'' = -k x - c x' with the output x + x', from a user family.
     fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -p[1]]], [3.8, 0.8], [4.2, 1.2])
     t = np.linspace(0.0, 3.0, 31)
     env = simulate(fam, t, x0=[1.0, 0.0], outputs=([[1.0, 1.0]], None))
@@ -120,7 +118,7 @@ def test_function_family_outputs_and_inner_bounds() -> None:
     for k, c in itertools.product((3.8, 4.0, 4.2), (0.8, 1.0, 1.2)):
         A = np.array([[0.0, 1.0], [-k, -c]])
         y = np.array([(sexpm(A * s) @ [1.0, 0.0]).sum() for s in t])
-        assert ((lo <= y + 1e-12) & (y - 1e-12 <= hi)).all()
+        assert ((lo <= y) & (y <= hi)).all()
 
 
 @pytest.mark.parametrize("method", ["taylor", "horner", "scaling_squaring"])

@@ -235,12 +235,17 @@ class _Problem:
     """Everything a box evaluation needs; picklable, so that Dask can ship it."""
 
     model: Callable[..., Any]
-    names: tuple[str, ...]
+    design: dict[str, tuple[float, float]]
     uncertain: dict[str, tuple[float, float]]
     tolerance: dict[str, float]
     scenarios: tuple[Scenario, ...]
     requirements: tuple[tuple[Requirement, ...], ...]  # per scenario
     options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The design axes, in the order of the ``design`` keys."""
+        return tuple(self.design)
 
     def fixed_points(self) -> list[dict[str, float]]:
         """The uncertain values the infeasibility test tries: the centre first,
@@ -408,8 +413,7 @@ def _problem(
                 f"requirements[{i}] names scenario {r.scenario!r}; the scenarios are {names}"
             )
     opts = {**SIMULATE_OPTIONS, **dict(options or {})}
-    problem = _Problem(model, tuple(box), unc, tol, scs, tuple(tuple(p) for p in per), opts)
-    return problem
+    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), opts)
 
 
 def pave(
@@ -465,7 +469,7 @@ def pave(
     if not 0 < e <= 1:
         raise ValueError(f"eps must lie in (0, 1], got {e}")
     progress = flag(progress, "progress")
-    whole = np.array([_ranges("design", design)[k] for k in problem.names], dtype=np.float64)
+    whole = np.array(list(problem.design.values()), dtype=np.float64)
     span = whole[:, 1] - whole[:, 0]
     run = _runner(client, workers)
     found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ivexpm._validate import as_float_array
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.tight import ParametricMatrix
 
@@ -78,25 +79,18 @@ class OutputMap:
 
     def embed(self, M: IntervalMatrix, H: IntervalMatrix) -> IntervalMatrix:
         """[[M, 0], [H, 0]] in G's state order; M (..., N, N), H (..., m, N)."""
+        return IntervalMatrix._trusted(self._embed(M.lo, H.lo), self._embed(M.hi, H.hi))
+
+    def _embed(self, M: FloatArray, H: FloatArray) -> FloatArray:
         N = M.shape[-1]
-        size = N + self.m
-        where = self.order(N)
         batch = np.broadcast_shapes(M.shape[:-2], H.shape[:-2])
-        out = []
-        for m_part, h_part in ((M.lo, H.lo), (M.hi, H.hi)):
-            g = np.zeros((*batch, size, size))
-            block = np.concatenate(
-                [
-                    np.broadcast_to(m_part, (*batch, N, N)),
-                    np.broadcast_to(h_part, (*batch, self.m, N)),
-                ],
-                axis=-2,
-            )
-            full = np.zeros((*batch, size, size))
-            full[..., :N] = block
-            g[..., where[:, None], where[None, :]] = full
-            out.append(g)
-        return IntervalMatrix._trusted(out[0], out[1])
+        rows = np.concatenate(
+            [np.broadcast_to(M, (*batch, N, N)), np.broadcast_to(H, (*batch, self.m, N))], axis=-2
+        )
+        where = self.order(N)
+        g = np.zeros((*batch, N + self.m, N + self.m))
+        g[..., where[:, None], where[None, :N]] = rows  # the outputs' columns stay zero
+        return g
 
     def h(self, M: IntervalMatrix) -> IntervalMatrix:
         """H = C̃ M + K̃ M², batched over M's leading axes."""
@@ -213,9 +207,8 @@ def _output_family(o: OutputMap, base: ParametricMatrix) -> ParametricMatrix:
         def float_points(values: FloatArray) -> FloatArray:
             # For ranking candidate points only: plain floating point.
             M = base_floats(values)
-            H = C @ M + K @ (M @ M)
-            G = o.embed(IntervalMatrix._trusted(M, M), IntervalMatrix._trusted(H, H))
-            return G.lo
+            H = C @ M + K @ (M @ M) if o.has_derivatives else C @ M
+            return o._embed(M, H)
 
     return ParametricMatrix(
         whole,
@@ -306,8 +299,6 @@ def resolve(
 
 
 def _matrix_rows(C_in: Any, D_in: Any, n: int) -> list[Row]:
-    from ivexpm._validate import as_float_array
-
     C = as_float_array(C_in, "C")
     if C.ndim == 1:
         C = C[None, :]
