@@ -102,6 +102,7 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=200, help="design points checked")
     ap.add_argument("--random", type=int, default=64, help="random samples per design")
     ap.add_argument("--dask", action="store_true", help="also pave on a 2-worker LocalCluster")
+    ap.add_argument("--out", help="write the last paving there (PNG, CSV, JSON)")
     args = ap.parse_args()
     last = None
     for inv in args.eps:
@@ -119,6 +120,8 @@ def main() -> None:
             print(f"  boxes evaluated, ratio to 1/{inv // 2}: {paving.evaluated / last:.2f}")
         last = paving.evaluated
     assert paving is not None
+    if args.out:
+        ex.write(paving, args.out)
     counts = check(paving, args.points, args.random)
     print(f"check of the last paving at {args.points} designs: {counts} (target: 0 contradictions)")
     if args.dask:

@@ -528,3 +528,13 @@ def test_threaded_taylor_pieces_give_the_same_envelope(monkeypatch: pytest.Monke
         monkeypatch.setenv("RAYON_NUM_THREADS", threads)
         envs.append(simulate(model, times, x0=SNAP))
     assert np.array_equal(envs[0].lo, envs[1].lo) and np.array_equal(envs[0].hi, envs[1].hi)
+
+
+def test_an_unaligned_initial_state_is_read() -> None:
+    # Dask hands arrays over in buffers at any offset; the core needs aligned slices.
+    raw = b"\0" + np.array([0.1, 0.0, 0.0, 0.0]).tobytes()
+    x0 = np.frombuffer(raw, dtype=np.float64, offset=1)
+    assert not x0.flags["ALIGNED"]
+    t = [0.0, 1.0]
+    env = simulate(MacPherson.paper_uncertain(), t, x0=x0)
+    assert env == simulate(MacPherson.paper_uncertain(), t, x0=[0.1, 0.0, 0.0, 0.0])

@@ -22,7 +22,10 @@ def as_float_array(x: Any, name: str) -> NDArray[np.float64]:
         if arr.dtype.kind == "c":
             raise TypeError(f"{name} must be real, got complex values")
         raise TypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
-    return np.asarray(arr, dtype=np.float64, order="C")
+    # Contiguous and aligned: the core reads the buffer as a slice, and an
+    # unaligned one (a buffer a message was unpickled into, as Dask does) is
+    # neither, however its strides look.
+    return np.require(arr, dtype=np.float64, requirements=["C", "A"])
 
 
 def entry(index: tuple[int, ...]) -> str:

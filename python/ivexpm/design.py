@@ -31,7 +31,7 @@ import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -49,10 +49,16 @@ FloatArray = NDArray[np.float64]
 MET, VIOLATED = 1, -1
 # The scenario's default times: 0 to 5 s in steps of 20 ms.
 DEFAULT_TIMES = np.linspace(0.0, 5.0, 251)
-# simulate's settings for each box: no inner bounds (pave does not use them),
-# and the Taylor models on at most 8 pieces of the box, which decides most
-# boxes of the suspension example at about a third of the default's cost.
-SIMULATE_OPTIONS: dict[str, Any] = {"inner": False, "taylor_levels": 1, "taylor_pieces": 8}
+# simulate's settings for a box, tried in turn while a requirement is left
+# undetermined: no inner bounds (pave does not use them); first without the
+# Taylor models, then with them on at most 8 pieces of the box. On the
+# suspension example the first takes about 55 ms and settles the snap's
+# requirements; the second, 0.3-0.5 s, is what bounds the body's
+# acceleration within its limit (2.5 m/s² against 56 without the models).
+SIMULATE_TIERS: tuple[dict[str, Any], ...] = (
+    {"inner": False, "taylor_levels": 0, "taylor_pieces": 1},
+    {"inner": False, "taylor_levels": 1, "taylor_pieces": 8},
+)
 # The most box evaluations a paving may take: about 2^20 for eps = 2^-10 in 2-D.
 MAX_BOXES = 1_000_000
 
@@ -240,7 +246,7 @@ class _Problem:
     tolerance: dict[str, float]
     scenarios: tuple[Scenario, ...]
     requirements: tuple[tuple[Requirement, ...], ...]  # per scenario
-    options: dict[str, Any] = field(default_factory=dict)
+    tiers: tuple[dict[str, Any], ...] = SIMULATE_TIERS
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -267,75 +273,96 @@ class _Problem:
             out[k] = (float(a - tol * abs(a)), float(b + tol * abs(b)))
         return out
 
-    def envelope(self, params: Mapping[str, Any], s: int) -> Any:
+    def envelope(
+        self, params: Mapping[str, Any], reqs: Sequence[Requirement], s: int, **how: Any
+    ) -> Any:
+        """Scenario s simulated over ``params``, with the outputs ``reqs`` read."""
         from ivexpm.simulation import simulate
 
         sc = self.scenarios[s]
-        outputs = sorted({r.output for r in self.requirements[s]})
         return simulate(
             self.model(**params),
             sc.times,
             x0=sc.x0,
             road=sc.road,
-            outputs=outputs,
-            **self.options,
+            outputs=sorted({r.output for r in reqs}),
+            **how,
         )
 
-    def worst_point(self, designs: Mapping[str, float], s: int) -> dict[str, float]:
-        """The fixed uncertain value at which the design ``designs`` comes
-        closest to failing scenario s, by floating-point simulation (it only
-        chooses where the rigorous test looks)."""
-        from ivexpm.simulation import simulate
-
-        sc = self.scenarios[s]
-        outputs = sorted({r.output for r in self.requirements[s]})
+    def worst_point(
+        self, designs: Mapping[str, float], reqs: Sequence[Requirement], s: int
+    ) -> tuple[dict[str, float], float]:
+        """(u, margin): the fixed uncertain value at which the design ``designs``
+        comes closest to failing ``reqs`` in scenario s, and by how much (> 0:
+        it fails), by floating-point simulation. It only chooses which
+        rigorous test runs, and where."""
         best, worst = -math.inf, self.fixed_points()[0]
         for u in self.fixed_points():
-            env = simulate(
-                self.model(**{**designs, **u}),
-                sc.times,
-                x0=sc.x0,
-                road=sc.road,
-                outputs=outputs,
-                method="scaling_squaring",
-                inner=False,
-            )
-            score = max(
-                r.margin(env.times, env.nominal[:, env.column(r.output)])
-                for r in self.requirements[s]
-            )
+            env = self.envelope({**designs, **u}, reqs, s, method="scaling_squaring", inner=False)
+            score = max(r.margin(env.times, env.nominal[:, env.column(r.output)]) for r in reqs)
             if score > best:
                 best, worst = score, u
-        return worst
+        return worst, best
 
-    def verdicts(self, params: Mapping[str, Any], s: int) -> list[int]:
-        env = self.envelope(params, s)
-        t = env.times
-        return [r.verdict(t, *env.state(r.output)) for r in self.requirements[s]]
+    def verdicts(self, params: Mapping[str, Any], reqs: Sequence[Requirement], s: int) -> list[int]:
+        """Each requirement's verdict over ``params``: every tier of settings is
+        rigorous, so a later one only serves those an earlier one left open."""
+        out = [UNDETERMINED] * len(reqs)
+        for how in self.tiers:
+            idx = [i for i, v in enumerate(out) if v == UNDETERMINED]
+            env = self.envelope(params, [reqs[i] for i in idx], s, **how)
+            for i in idx:
+                out[i] = reqs[i].verdict(env.times, *env.state(reqs[i].output))
+            if VIOLATED in out or UNDETERMINED not in out:
+                break
+        return out
 
 
-def evaluate(problem: _Problem, box: FloatArray) -> int:
-    """FEASIBLE, INFEASIBLE or UNDETERMINED for one design box (module-level, so
-    that a Dask worker can run it)."""
-    everything = {**problem.uncertain, **problem.realised(box)}
-    open_scenarios = []
-    for s in range(len(problem.scenarios)):
-        v = problem.verdicts(everything, s)
-        if VIOLATED in v:
-            return INFEASIBLE
-        if any(x != MET for x in v):
-            open_scenarios.append(s)
-    if not open_scenarios:
-        return FEASIBLE
-    # Every design of the box at one uncertain value: the one where its centre
-    # design fails worst, found in floating point.
+# Requirements already met on a box, as (scenario, index) pairs: they hold on
+# every box inside it, whose parameter set is a subset.
+Met = frozenset[tuple[int, int]]
+
+
+def evaluate(problem: _Problem, box: FloatArray, met: Met = frozenset()) -> tuple[int, Met]:
+    """(FEASIBLE, INFEASIBLE or UNDETERMINED, the requirements met on the whole
+    box) for one design box, given those met on a box containing it
+    (module-level, so that a Dask worker can run it).
+
+    The box's centre design is first simulated in floating point at the fixed
+    uncertain values. Where it fails, the box cannot be feasible, and only the
+    infeasibility test runs: every design of the box at the value where the
+    centre fails worst. Where it passes everywhere, that test cannot succeed,
+    and only the feasibility test runs. Either way the verdict comes from the
+    rigorous envelopes alone.
+    """
     designs = {k: (float(a), float(b)) for k, (a, b) in zip(problem.names, box)}
     centre = {k: 0.5 * (a + b) for k, (a, b) in designs.items()}
-    for s in open_scenarios:
-        u = problem.worst_point(centre, s)
-        if VIOLATED in problem.verdicts({**u, **designs}, s):
-            return INFEASIBLE
-    return UNDETERMINED
+    done = set(met)
+    todo: list[tuple[int, list[int]]] = []
+    failing: list[tuple[float, int, dict[str, float]]] = []
+    for s, reqs in enumerate(problem.requirements):
+        idx = [i for i in range(len(reqs)) if (s, i) not in done]
+        if idx:
+            todo.append((s, idx))
+            u, margin = problem.worst_point(centre, [reqs[i] for i in idx], s)
+            if margin > 0:
+                failing.append((margin, s, u))
+    if failing:
+        # A met requirement cannot fail at u, so only the open ones are tried.
+        for _, s, u in sorted(failing, key=lambda f: -f[0]):
+            open_reqs = [problem.requirements[s][i] for i in dict(todo)[s]]
+            if VIOLATED in problem.verdicts({**u, **designs}, open_reqs, s):
+                return INFEASIBLE, frozenset(done)
+        return UNDETERMINED, frozenset(done)
+    everything = {**problem.uncertain, **problem.realised(box)}
+    decided = True
+    for s, idx in todo:
+        v = problem.verdicts(everything, [problem.requirements[s][i] for i in idx], s)
+        if VIOLATED in v:
+            return INFEASIBLE, frozenset(done)
+        done.update((s, i) for i, x in zip(idx, v) if x == MET)
+        decided = decided and all(x == MET for x in v)
+    return (FEASIBLE if decided else UNDETERMINED), frozenset(done)
 
 
 # -- the paving -----------------------------------------------------------------
@@ -412,8 +439,8 @@ def _problem(
             raise ValueError(
                 f"requirements[{i}] names scenario {r.scenario!r}; the scenarios are {names}"
             )
-    opts = {**SIMULATE_OPTIONS, **dict(options or {})}
-    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), opts)
+    tiers = tuple({**how, **dict(options or {})} for how in SIMULATE_TIERS)
+    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), tiers)
 
 
 def pave(
@@ -454,13 +481,15 @@ def pave(
         Evaluates the boxes of each level as Dask futures. Without one they
         run on ``workers`` local threads (default 2).
     options : dict, optional
-        Keywords for :func:`ivexpm.simulate`, over :data:`SIMULATE_OPTIONS`.
+        Keywords for :func:`ivexpm.simulate`, over each of :data:`SIMULATE_TIERS`.
     progress : bool
         A progress bar over the box evaluations (with ``tqdm``).
 
-    Strategy: breadth first, one level of bisection at a time, every box of a
-    level evaluated at once (in parallel); nothing is cached between boxes,
-    since no two share a parameter box. The box is bisected, never the
+    Strategy (docs/algorithms.md): breadth first, one level of bisection at a time, every box of a
+    level evaluated at once (in parallel). What a box passes on to its halves
+    is the set of requirements it met (they hold on any subset), so the halves
+    simulate only the rest, and skip a scenario once all of its requirements
+    are met. The box is bisected, never the
     uncertainty: a design box's envelope over the whole uncertainty is
     judged, and, failing that, its designs at fixed uncertain values.
     """
@@ -473,7 +502,7 @@ def pave(
     span = whole[:, 1] - whole[:, 0]
     run = _runner(client, workers)
     found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}
-    level = [whole]
+    level: list[tuple[FloatArray, Met]] = [(whole, frozenset())]
     evaluated = 0
     bar = counter(1, "pave", progress)
     try:
@@ -488,7 +517,7 @@ def pave(
             verdicts = run(problem, level, bar)
             evaluated += len(level)
             nxt = []
-            for box, v in zip(level, verdicts):
+            for (box, _), (v, met) in zip(level, verdicts):
                 widths = (box[:, 1] - box[:, 0]) / span
                 if v != UNDETERMINED or widths.max() <= e * (1 + 1e-12):
                     found[v].append(box)
@@ -497,7 +526,7 @@ def pave(
                 mid = 0.5 * (box[j, 0] + box[j, 1])
                 left, right = box.copy(), box.copy()
                 left[j, 1] = right[j, 0] = mid
-                nxt += [left, right]
+                nxt += [(left, met), (right, met)]
             level = nxt
     finally:
         bar.close()
@@ -520,7 +549,8 @@ def pave(
     )
 
 
-Runner = Callable[[_Problem, list[FloatArray], Any], list[int]]
+Level = list[tuple[FloatArray, Met]]
+Runner = Callable[[_Problem, Level, Any], list[tuple[int, Met]]]
 
 
 def _runner(client: Any, workers: int | None) -> Runner:
@@ -531,14 +561,15 @@ def _runner(client: Any, workers: int | None) -> Runner:
                 f"client must be a dask.distributed.Client, got {type(client).__name__}"
             )
 
-        def on_dask(problem: _Problem, boxes: list[FloatArray], bar: Any) -> list[int]:
+        def on_dask(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Met]]:
             from distributed import as_completed
 
-            futures = client.map(evaluate, [problem] * len(boxes), boxes, pure=False)
+            boxes, mets = [b for b, _ in level], [m for _, m in level]
+            futures = client.map(evaluate, [problem] * len(boxes), boxes, mets, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
-            out = [UNDETERMINED] * len(boxes)
+            out: list[tuple[int, Met]] = [(UNDETERMINED, frozenset())] * len(boxes)
             for fut, v in as_completed(futures, with_results=True):  # type: ignore[no-untyped-call]
-                out[index[fut.key]] = int(v)
+                out[index[fut.key]] = (int(v[0]), frozenset(v[1]))
                 bar.update(1)
             return out
 
@@ -547,15 +578,15 @@ def _runner(client: Any, workers: int | None) -> Runner:
     if n < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
 
-    def local(problem: _Problem, boxes: list[FloatArray], bar: Any) -> list[int]:
-        def one(box: FloatArray) -> int:
-            v = evaluate(problem, box)
+    def local(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Met]]:
+        def one(item: tuple[FloatArray, Met]) -> tuple[int, Met]:
+            v = evaluate(problem, *item)
             bar.update(1)
             return v
 
-        if n == 1 or len(boxes) == 1:
-            return [one(b) for b in boxes]
+        if n == 1 or len(level) == 1:
+            return [one(item) for item in level]
         with ThreadPoolExecutor(n) as pool:
-            return list(pool.map(one, boxes))
+            return list(pool.map(one, level))
 
     return local
