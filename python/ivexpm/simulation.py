@@ -394,27 +394,6 @@ def simulate(
     )
 
 
-def _sum_error(x: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[Any, Any]:
-    """(fl(x + a), exact sum - fl(x + a)) by Knuth's TwoSum, elementwise."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        s = x + a
-        v = s - x
-        e = (x - (s - v)) + (a - v)
-    return s, np.where(np.isfinite(s), e, 0.0)
-
-
-def _sum_down(x: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A lower bound of x + a: the rounded sum, one float lower where it rounded up."""
-    s, e = _sum_error(x, a)
-    return np.asarray(np.where(e < 0, np.nextafter(s, -np.inf), s), dtype=np.float64)
-
-
-def _sum_up(x: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """An upper bound of x + a."""
-    s, e = _sum_error(x, a)
-    return np.asarray(np.where(e > 0, np.nextafter(s, np.inf), s), dtype=np.float64)
-
-
 def _add_start(
     y0: IntervalMatrix,
     plant: int,
@@ -434,9 +413,10 @@ def _add_start(
     def outward(x: NDArray[np.float64] | None, y: NDArray[np.float64] | None) -> tuple[Any, Any]:
         if x is None or y is None:
             return x, y
+        # The core's interval sum: outward rounded, exact where the sum is.
+        total = IntervalMatrix(x[:, plant:], y[:, plant:]) + IntervalMatrix(a, b)
         x, y = x.copy(), y.copy()
-        x[:, plant:] = _sum_down(x[:, plant:], a)
-        y[:, plant:] = _sum_up(y[:, plant:], b)
+        x[:, plant:], y[:, plant:] = total.lo, total.hi
         return x, y
 
     lo, hi = outward(lo, hi)
@@ -444,8 +424,10 @@ def _add_start(
     if inner_lo is not None and inner_hi is not None:
         inner_lo, inner_hi = inner_lo.copy(), inner_hi.copy()
         point = a == b
-        ilo = _sum_up(inner_lo[:, plant:], a)
-        ihi = _sum_down(inner_hi[:, plant:], a)
+        with np.errstate(invalid="ignore", over="ignore"):
+            # Inward by a float: a rounded sum is within half of one of the exact.
+            ilo = np.nextafter(inner_lo[:, plant:] + a, np.inf)
+            ihi = np.nextafter(inner_hi[:, plant:] + a, -np.inf)
         inner_lo[:, plant:] = np.where(point, ilo, hi[:, plant:])
         inner_hi[:, plant:] = np.where(point, ihi, lo[:, plant:])
         # Clamped into the envelope, as simulate does for the states.
