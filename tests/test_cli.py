@@ -74,3 +74,22 @@ def test_reproduce_rejects_bad_options(capsys: object) -> None:
         with pytest.raises(SystemExit) as exc:
             main(["reproduce", *args])
         assert exc.value.code == 2
+
+
+def test_design_writes_the_map(tmp_path: object, capsys: object) -> None:
+    import pytest
+
+    pytest.importorskip("matplotlib")
+    assert main(["design", "--out", str(tmp_path), "--eps", "1/2", "--no-progress"]) == 0
+    out = capsys.readouterr().out  # type: ignore[attr-defined]
+    assert "design_ks_cp: " in out and "undetermined" in out
+    for ext in ("png", "csv", "json"):
+        assert (tmp_path / f"design_ks_cp.{ext}").stat().st_size > 0  # type: ignore[operator]
+
+
+def test_design_rejects_a_bad_eps(capsys: object) -> None:
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["design", "--eps", "2", "--no-progress"])
+    assert "--eps must be a fraction in (0, 1]" in capsys.readouterr().err  # type: ignore[attr-defined]
