@@ -156,3 +156,29 @@ def test_csv_has_the_output_columns(tmp_path: object) -> None:
 def test_bad_outputs_are_named(outputs: object, error: type, match: str) -> None:
     with pytest.raises(error, match=match):
         simulate(MacPherson.paper(), TIMES, x0=SNAP, outputs=outputs)
+
+
+# -- nominal responses in floating point (for choosing, not bounding) -----------
+@pytest.mark.parametrize("road, x0", [(None, SNAP), (HARMONIC, None)])
+def test_nominal_responses_follow_the_oracle(road: object, x0: object) -> None:
+    from ivexpm.simulation import nominal_responses
+
+    values = [{"ms": 480.0, "cp": 900.0}, {"ms": 580.0, "cp": 3000.0}]
+    models = [MacPherson(**v) for v in values]
+    names, Y = nominal_responses(models, TIMES, x0=x0, road=road, outputs=NAMES)
+    assert names[:4] == ("z_s", "z_s_dot", "theta", "theta_dot") and Y.shape == (2, 4, 7)
+    for model, v, y in zip(models, values, Y):
+        full = {k: float(x) for k, x in MacPherson.paper().parameters.items()}  # type: ignore[arg-type]
+        exact = np.array(_exact_outputs(model, {**full, **v}, road, x0), dtype=float)
+        cols = [names.index(name) for name in NAMES]
+        scale = np.abs(exact).max(axis=0)
+        assert np.abs(y[:, cols] - exact).max(axis=0).max() <= 1e-9 * scale.max()
+
+
+def test_nominal_responses_name_their_errors() -> None:
+    from ivexpm.simulation import nominal_responses
+
+    with pytest.raises(ValueError, match="systems must hold"):
+        nominal_responses([], TIMES)
+    with pytest.raises(ValueError, match="x0 must have shape"):
+        nominal_responses([MacPherson.paper()], TIMES, x0=(0.1, 0.0))

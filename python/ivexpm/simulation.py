@@ -21,7 +21,7 @@ from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.envelope import Envelope
 from ivexpm.exponential import METHODS, Method, expm
-from ivexpm.inner import improve, inner_bounds
+from ivexpm.inner import float_trajectories, improve, inner_bounds
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
@@ -392,6 +392,70 @@ def simulate(
     return Envelope(
         t, lo, hi, nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi, names
     )
+
+
+def nominal_responses(
+    systems: Iterable[System],
+    times: ArrayLike | None = None,
+    *,
+    x0: ArrayLike | None = None,
+    road: Input | None = None,
+    outputs: Any = None,
+) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+    """(names, Y): the nominal responses of several systems at ``times`` in
+    floating point, states then outputs, Y of shape (J, k, n + m).
+
+    Each system's nominal (point) matrices are solved by their eigen-
+    decompositions, all at once, so it is far faster than ``simulate`` and
+    proves nothing: it is for choosing what to enclose (as
+    :func:`ivexpm.design.pave` does), never for bounding. The systems share
+    their states and outputs; the arguments are ``simulate``'s.
+
+    >>> from ivexpm.models import MacPherson
+    >>> names, Y = nominal_responses([MacPherson.paper()] * 2, [0.0, 1.0],
+    ...                              x0=(0.1, 0.0, 0.0, 0.0), outputs=["body_acc"])
+    >>> names[-1], Y.shape
+    ('body_acc', (2, 2, 5))
+    """
+    t = check_times(times)
+    road = check_road(road)
+    mats: list[NDArray[np.float64]] = []
+    rows: list[tuple[NDArray[np.float64], NDArray[np.float64]] | None] = []
+    names: tuple[str, ...] = ()
+    x_aug = np.zeros(0)
+    for system in systems:
+        _, _, A, B, states = system_matrices(system)
+        n = A.shape[0]
+        x = np.zeros(n) if x0 is None else as_float_array(x0, "x0")
+        if x.shape != (n,):
+            raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
+        lo, hi, x_aug = augment(A.lo, A.hi, B.lo, B.hi, x, road)
+        named = system.output_rows() if isinstance(system, MacPherson) else {}
+        out_names, omap = (
+            ((), None)
+            if outputs is None
+            else resolve_outputs(outputs, states, named, x_aug.size, road is not None)
+        )
+        names = (*states, *(() if omap is None else omap.names))
+        mats.append(0.5 * lo + 0.5 * hi)
+        rows.append(None if omap is None else (omap.C.mid, omap.K.mid))
+    if not mats:
+        raise ValueError("systems must hold at least one system")
+    A_all = np.stack(mats)
+    X = float_trajectories(A_all, t, x_aug)  # (J, k, N)
+    n = len(names) - (0 if rows[0] is None else rows[0][0].shape[0])
+    parts = [X[:, :, :n]]
+    if rows[0] is not None:
+        # y = C x̃ + K x̃', with x̃' = Ã x̃.
+        parts.append(
+            np.stack(
+                [
+                    X[j] @ C.T + (X[j] @ A_all[j].T) @ K.T
+                    for j, (C, K) in enumerate(r for r in rows if r is not None)
+                ]
+            )
+        )
+    return names, np.concatenate(parts, axis=-1)
 
 
 def _add_start(
