@@ -17,6 +17,8 @@ from ivexpm.design import (
     Peak,
     Scenario,
     Settles,
+    _problem,
+    evaluate,
     pave,
 )
 from ivexpm.inputs import SNAP, augment
@@ -148,3 +150,102 @@ def test_dask_gives_the_same_paving(paving: object) -> None:
     for name in ("feasible", "infeasible", "undetermined"):
         assert np.array_equal(getattr(on_dask, name), getattr(paving, name)), name
     assert on_dask.evaluated == paving.evaluated  # type: ignore[attr-defined]
+
+
+# -- splitting the uncertainty box ----------------------------------------------
+# Without the Taylor models (both tiers the cheap one), one envelope over a
+# load of 400-700 kg is hundreds of times wider than the response after 2 s,
+# and over each half of it within 1.6 times.
+CHEAP = {"taylor_levels": 0, "taylor_pieces": 1}
+WIDE_LOAD = {"ms": (400.0, 700.0)}
+CP_BOX = np.array([[3000.0, 3020.0]])
+
+
+def _wide_problem(reqs: list[object], splits: int) -> object:
+    return _problem(
+        MacPherson, {"cp": (3000.0, 3020.0)}, WIDE_LOAD, None, [SNAP_3S], reqs, CHEAP, splits
+    )
+
+
+def _sampled_settling(cp: float, ms: float) -> float:
+    """max |z_s(t)| over t >= 2 s of SNAP_3S for one point design, by scipy."""
+    model = MacPherson.paper()
+    A, B = model.point_matrices({"cp": np.array([cp]), "ms": np.array([ms])})
+    Aa, _, x = augment(A[0], A[0], B[0], B[0], np.array(SNAP), None)
+    t = np.asarray(SNAP_3S.times)
+    return max(abs((expm(Aa * tk) @ x)[0]) for tk in t[t >= 2.0])
+
+
+def test_halving_the_uncertainty_settles_what_one_envelope_leaves_open() -> None:
+    settle = Settles("z_s", within=0.007, by=2.0)
+    assert evaluate(_wide_problem([settle], 0), CP_BOX)[0] == UNDETERMINED
+    status, memo = evaluate(_wide_problem([settle], 1), CP_BOX)
+    assert status == FEASIBLE and memo.met == frozenset({(0, 0)})
+    # The verdict is true: every sampled realisation settles within 7 mm.
+    worst = max(
+        _sampled_settling(cp, ms)
+        for cp in (3000.0, 3010.0, 3020.0)
+        for ms in np.linspace(*WIDE_LOAD["ms"], 13)
+    )
+    assert worst <= settle.within
+
+
+def test_a_half_of_the_uncertainty_can_show_every_design_fails() -> None:
+    # At 0.75 s every design of the box, with a load above 550 kg, is below
+    # -1 cm (scipy: at most -1.15 cm), while light cars reach above -5 mm.
+    t = np.asarray(SNAP_3S.times)
+    band = Band("z_s", lo=np.where(np.isclose(t, 0.75), -0.005, np.nan))
+    problem = _wide_problem([band], 1)
+    everything = {**WIDE_LOAD, "cp": (3000.0, 3020.0)}
+    whole, _ = problem.verdicts(everything, [band], 0)  # type: ignore[attr-defined]
+    assert whole == [UNDETERMINED]
+    split, steps = problem.verdicts(everything, [band], 0, {}, 1)  # type: ignore[attr-defined]
+    assert split == [VIOLATED] and steps == [2]
+    k = int(np.flatnonzero(np.isclose(t, 0.75))[0])
+    for cp, ms in itertools.product((3000.0, 3020.0), (551.0, 625.0, 700.0)):
+        model = MacPherson.paper()
+        A, B = model.point_matrices({"cp": np.array([cp]), "ms": np.array([ms])})
+        Aa, _, x = augment(A[0], A[0], B[0], B[0], np.array(SNAP), None)
+        assert (expm(Aa * t[k]) @ x)[0] < -0.005
+
+
+def test_halves_start_where_their_box_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
+    settle = Settles("z_s", within=0.0045, by=2.0)  # the hull's peak is 4.3 mm: open
+    problem = _wide_problem([settle], 1)
+    calls: list[object] = []
+    envelope = type(problem).envelope
+
+    def counted(self: object, *args: object, **kw: object) -> object:
+        calls.append(args[0])
+        return envelope(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(type(problem), "envelope", counted)
+    status, memo = evaluate(problem, CP_BOX)
+    assert status == UNDETERMINED and dict(memo.steps) == {(0, 0): 2}
+    half = np.array([[3000.0, 3010.0]])
+    calls.clear()
+    alone = evaluate(problem, half)[0]
+    fresh = len(calls)
+    calls.clear()
+    assert evaluate(problem, half, memo)[0] == alone
+    # The half goes straight to the halves of the load: 2 simulations, not 4.
+    assert (len(calls), fresh) == (2, 4)
+
+
+def test_the_split_axis_weighs_effect_by_the_share_left() -> None:
+    problem = _problem(
+        MacPherson,
+        {"cp": (3000.0, 3020.0)},
+        {"ms": (400.0, 700.0), "kt": (190_000.0, 210_000.0)},
+        None,
+        [SNAP_3S],
+        [Settles("z_s", within=0.01, by=2.0)],
+        None,
+    )
+    whole = {"ms": (400.0, 700.0), "kt": (190_000.0, 210_000.0)}
+    assert problem.split_axis(whole, {"ms": 1.0, "kt": 0.5}) == "ms"
+    quarter = {"ms": (400.0, 475.0), "kt": (190_000.0, 210_000.0)}
+    assert problem.split_axis(quarter, {"ms": 1.0, "kt": 0.5}) == "kt"
+    # No effect measured: the widest relative to its value.
+    assert problem.split_axis(whole, {}) == "ms"
+    assert problem.split_axis({"ms": 500.0, "kt": 2e5}, {}) is None

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ivexpm._progress import counter
-from ivexpm._validate import as_float_array, flag, real
+from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.inputs import Input, check_road
 from ivexpm.paving import FEASIBLE, INFEASIBLE, UNDETERMINED, Paving
 
@@ -59,6 +59,12 @@ SIMULATE_TIERS: tuple[dict[str, Any], ...] = (
     {"inner": False, "taylor_levels": 0, "taylor_pieces": 1},
     {"inner": False, "taylor_levels": 1, "taylor_pieces": 8},
 )
+# How many times the feasibility test may halve the uncertainty box for a
+# requirement that its envelope over the whole box leaves open (each level
+# can double that requirement's simulations).
+UNCERTAIN_SPLITS = 1
+# The largest ``uncertain_splits`` accepted: 2^6 pieces of the uncertainty box.
+UNCERTAIN_SPLITS_LIMIT = 6
 # The most box evaluations a paving may take: about 2^20 for eps = 2^-10 in 2-D.
 MAX_BOXES = 1_000_000
 
@@ -247,6 +253,7 @@ class _Problem:
     scenarios: tuple[Scenario, ...]
     requirements: tuple[tuple[Requirement, ...], ...]  # per scenario
     tiers: tuple[dict[str, Any], ...] = SIMULATE_TIERS
+    uncertain_splits: int = UNCERTAIN_SPLITS
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -291,42 +298,140 @@ class _Problem:
 
     def worst_point(
         self, designs: Mapping[str, float], reqs: Sequence[Requirement], s: int
-    ) -> tuple[dict[str, float], float]:
-        """(u, margin): the fixed uncertain value at which the design ``designs``
-        comes closest to failing ``reqs`` in scenario s, and by how much (> 0:
-        it fails), by floating-point simulation. It only chooses which
-        rigorous test runs, and where."""
-        best, worst = -math.inf, self.fixed_points()[0]
-        for u in self.fixed_points():
-            env = self.envelope({**designs, **u}, reqs, s, method="scaling_squaring", inner=False)
-            score = max(r.margin(env.times, env.nominal[:, env.column(r.output)]) for r in reqs)
-            if score > best:
-                best, worst = score, u
-        return worst, best
+    ) -> tuple[dict[str, float], float, dict[str, float]]:
+        """(u, margin, effects): the fixed uncertain value at which the design
+        ``designs`` comes closest to failing ``reqs`` in scenario s, by how
+        much (> 0: it fails), and how much each uncertain parameter moves that
+        margin across its range (the mean change between vertices that differ
+        in it only), by floating-point simulation. It only chooses which
+        rigorous test runs, where, and how the uncertainty box is split."""
+        from ivexpm.simulation import nominal_responses
 
-    def verdicts(self, params: Mapping[str, Any], reqs: Sequence[Requirement], s: int) -> list[int]:
-        """Each requirement's verdict over ``params``: every tier of settings is
-        rigorous, so a later one only serves those an earlier one left open."""
+        sc = self.scenarios[s]
+        points = self.fixed_points()
+        names, Y = nominal_responses(
+            [self.model(**designs, **u) for u in points],
+            sc.times,
+            x0=sc.x0,
+            road=sc.road,
+            outputs=sorted({r.output for r in reqs}),
+        )
+        t = np.asarray(sc.times)
+        # A trajectory that overflowed counts as failing: it can only choose a test.
+        scores = [
+            float(
+                np.nan_to_num(
+                    max(r.margin(t, y[:, names.index(r.output)]) for r in reqs), nan=np.inf
+                )
+            )
+            for y in Y
+        ]
+        k = int(np.argmax(scores))
+        effects = {}
+        if self.uncertain:
+            with np.errstate(invalid="ignore"):
+                corners = np.array(scores[1:]).reshape((2,) * len(self.uncertain))
+                for j, name in enumerate(self.uncertain):
+                    step = np.abs(np.diff(corners, axis=j))
+                    effects[name] = float(np.nan_to_num(step, posinf=0.0).mean())
+        return points[k], scores[k], effects
+
+    def split_axis(self, params: Mapping[str, Any], effects: Mapping[str, float]) -> str | None:
+        """The uncertain parameter along which ``params`` is halved next: the
+        one whose share of its range, times its effect on the margin, is the
+        largest (its relative width where no effect was measured)."""
+        best, name = 0.0, None
+        for k, (a, b) in self.uncertain.items():
+            v = params.get(k)
+            if not isinstance(v, tuple) or not v[0] < v[1]:
+                continue
+            share = (v[1] - v[0]) / (b - a)
+            weight = effects.get(k) or (b - a) / max(abs(a), abs(b))
+            if share * weight > best:
+                best, name = share * weight, k
+        return name
+
+    def verdicts(
+        self,
+        params: Mapping[str, Any],
+        reqs: Sequence[Requirement],
+        s: int,
+        effects: Mapping[str, float] | None = None,
+        splits: int = 0,
+        start: Sequence[int] | None = None,
+    ) -> tuple[list[int], list[int]]:
+        """(verdicts, steps): each requirement's verdict over ``params``, and
+        the step that gave it (or left it open).
+
+        Steps 0 to T - 1 are the tiers of settings, each rigorous, so a later
+        one only serves the requirements an earlier one left open. Step T + j
+        judges the two halves of the uncertainty box, whose own steps reach
+        T - 1 + j (``splits`` levels of halving at most): met if met on both;
+        violated if violated on one, which holds every design of ``params``
+        and so shows that each of them fails somewhere. A requirement starts
+        at ``start`` (a box's halves start where the box ended, since the
+        earlier steps did not settle it on the larger set).
+        """
+        tiers = len(self.tiers)
+        first = [0] * len(reqs) if start is None else list(start)
+        axis = self.split_axis(params, effects or {}) if splits > 0 else None
+        if axis is None:
+            first = [min(f, tiers - 1) for f in first]
         out = [UNDETERMINED] * len(reqs)
-        for how in self.tiers:
-            idx = [i for i, v in enumerate(out) if v == UNDETERMINED]
+        step = list(first)
+        for k, how in enumerate(self.tiers):
+            idx = [i for i, v in enumerate(out) if v == UNDETERMINED and first[i] <= k]
+            if not idx:
+                continue
             env = self.envelope(params, [reqs[i] for i in idx], s, **how)
             for i in idx:
-                out[i] = reqs[i].verdict(env.times, *env.state(reqs[i].output))
-            if VIOLATED in out or UNDETERMINED not in out:
+                out[i], step[i] = reqs[i].verdict(env.times, *env.state(reqs[i].output)), k
+            if VIOLATED in out:
+                return out, step
+        idx = [i for i, v in enumerate(out) if v == UNDETERMINED]
+        if axis is None or not idx:
+            return out, step
+        a, b = params[axis]
+        mid = 0.5 * (a + b)
+        # The halves start one step below where the whole set stopped.
+        sub_start = [max(first[i], tiers) - 1 for i in idx]
+        halves: list[tuple[list[int], list[int]]] = []
+        for part in ((a, mid), (mid, b)):
+            halves.append(
+                self.verdicts(
+                    {**params, axis: part},
+                    [reqs[i] for i in idx],
+                    s,
+                    effects,
+                    splits - 1,
+                    sub_start,
+                )
+            )
+            if VIOLATED in halves[-1][0]:
                 break
-        return out
+        for n, i in enumerate(idx):
+            v = [h[0][n] for h in halves]
+            out[i] = VIOLATED if VIOLATED in v else MET if v == [MET, MET] else UNDETERMINED
+            step[i] = 1 + max(h[1][n] for h in halves)
+        return out, step
 
 
-# Requirements already met on a box, as (scenario, index) pairs: they hold on
-# every box inside it, whose parameter set is a subset.
-Met = frozenset[tuple[int, int]]
+@dataclass(frozen=True)
+class Memo:
+    """What a box passes on to its halves: the requirements it met, as
+    (scenario, index) pairs, which hold on every box inside it (a subset of
+    its parameter set), and for the others the step of
+    :meth:`_Problem.verdicts` at which the box left them open, where the
+    halves start."""
+
+    met: frozenset[tuple[int, int]] = frozenset()
+    steps: tuple[tuple[tuple[int, int], int], ...] = ()
 
 
-def evaluate(problem: _Problem, box: FloatArray, met: Met = frozenset()) -> tuple[int, Met]:
-    """(FEASIBLE, INFEASIBLE or UNDETERMINED, the requirements met on the whole
-    box) for one design box, given those met on a box containing it
-    (module-level, so that a Dask worker can run it).
+def evaluate(problem: _Problem, box: FloatArray, memo: Memo = Memo()) -> tuple[int, Memo]:
+    """(FEASIBLE, INFEASIBLE or UNDETERMINED, what the box passes to its halves)
+    for one design box, given the memo of a box containing it (module-level,
+    so that a Dask worker can run it).
 
     The box's centre design is first simulated in floating point at the fixed
     uncertain values. Where it fails, the box cannot be feasible, and only the
@@ -337,32 +442,46 @@ def evaluate(problem: _Problem, box: FloatArray, met: Met = frozenset()) -> tupl
     """
     designs = {k: (float(a), float(b)) for k, (a, b) in zip(problem.names, box)}
     centre = {k: 0.5 * (a + b) for k, (a, b) in designs.items()}
-    done = set(met)
+    done = set(memo.met)
+    steps = dict(memo.steps)
     todo: list[tuple[int, list[int]]] = []
     failing: list[tuple[float, int, dict[str, float]]] = []
+    effects: dict[int, dict[str, float]] = {}
     for s, reqs in enumerate(problem.requirements):
         idx = [i for i in range(len(reqs)) if (s, i) not in done]
         if idx:
             todo.append((s, idx))
-            u, margin = problem.worst_point(centre, [reqs[i] for i in idx], s)
+            u, margin, effects[s] = problem.worst_point(centre, [reqs[i] for i in idx], s)
             if margin > 0:
                 failing.append((margin, s, u))
+
+    def memo_of() -> Memo:
+        return Memo(frozenset(done), tuple(sorted(steps.items())))
+
+    def judge(params: Mapping[str, Any], s: int, idx: list[int], splits: int) -> list[int]:
+        reqs = [problem.requirements[s][i] for i in idx]
+        start = [steps.get((s, i), 0) for i in idx]
+        v, reached = problem.verdicts(params, reqs, s, effects[s], splits, start)
+        for i, x, r in zip(idx, v, reached):
+            if x == MET:
+                done.add((s, i))
+            steps[(s, i)] = max(steps.get((s, i), 0), r)
+        return v
+
     if failing:
         # A met requirement cannot fail at u, so only the open ones are tried.
         for _, s, u in sorted(failing, key=lambda f: -f[0]):
-            open_reqs = [problem.requirements[s][i] for i in dict(todo)[s]]
-            if VIOLATED in problem.verdicts({**u, **designs}, open_reqs, s):
-                return INFEASIBLE, frozenset(done)
-        return UNDETERMINED, frozenset(done)
+            if VIOLATED in judge({**u, **designs}, s, dict(todo)[s], 0):
+                return INFEASIBLE, memo_of()
+        return UNDETERMINED, memo_of()
     everything = {**problem.uncertain, **problem.realised(box)}
     decided = True
     for s, idx in todo:
-        v = problem.verdicts(everything, [problem.requirements[s][i] for i in idx], s)
+        v = judge(everything, s, idx, problem.uncertain_splits)
         if VIOLATED in v:
-            return INFEASIBLE, frozenset(done)
-        done.update((s, i) for i, x in zip(idx, v) if x == MET)
+            return INFEASIBLE, memo_of()
         decided = decided and all(x == MET for x in v)
-    return (FEASIBLE if decided else UNDETERMINED), frozenset(done)
+    return (FEASIBLE if decided else UNDETERMINED), memo_of()
 
 
 # -- the paving -----------------------------------------------------------------
@@ -395,6 +514,7 @@ def _problem(
     scenarios: Sequence[Scenario],
     requirements: Sequence[Requirement],
     options: Mapping[str, Any] | None,
+    uncertain_splits: int = UNCERTAIN_SPLITS,
 ) -> _Problem:
     if not callable(model):
         raise TypeError(f"model must be callable (such as MacPherson), got {type(model).__name__}")
@@ -440,7 +560,8 @@ def _problem(
                 f"requirements[{i}] names scenario {r.scenario!r}; the scenarios are {names}"
             )
     tiers = tuple({**how, **dict(options or {})} for how in SIMULATE_TIERS)
-    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), tiers)
+    splits = count(uncertain_splits, "uncertain_splits", UNCERTAIN_SPLITS_LIMIT, minimum=0)
+    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), tiers, splits)
 
 
 def pave(
@@ -455,6 +576,7 @@ def pave(
     client: Any = None,
     workers: int | None = None,
     options: Mapping[str, Any] | None = None,
+    uncertain_splits: int = UNCERTAIN_SPLITS,
     progress: bool = False,
 ) -> Paving:
     """Paves the design box into feasible, infeasible and undetermined boxes.
@@ -482,6 +604,10 @@ def pave(
         run on ``workers`` local threads (default 2).
     options : dict, optional
         Keywords for :func:`ivexpm.simulate`, over each of :data:`SIMULATE_TIERS`.
+    uncertain_splits : int
+        Levels of bisection of the uncertainty box for a requirement that the
+        envelope over all of it leaves open (default :data:`UNCERTAIN_SPLITS`,
+        at most :data:`UNCERTAIN_SPLITS_LIMIT`; 0 turns it off).
     progress : bool
         A progress bar over the box evaluations (with ``tqdm``).
 
@@ -489,11 +615,15 @@ def pave(
     level evaluated at once (in parallel). What a box passes on to its halves
     is the set of requirements it met (they hold on any subset), so the halves
     simulate only the rest, and skip a scenario once all of its requirements
-    are met. The box is bisected, never the
-    uncertainty: a design box's envelope over the whole uncertainty is
-    judged, and, failing that, its designs at fixed uncertain values.
+    are met. A design box's envelope over the whole uncertainty is judged
+    first; a requirement it leaves open is judged again on halves of the
+    uncertainty box, along the uncertain parameter that moves the centre
+    design's margin most (``uncertain_splits``). Where the centre design
+    fails, its designs are judged at the fixed uncertain value where it fails worst.
     """
-    problem = _problem(model, design, uncertain, tolerance, scenarios, requirements, options)
+    problem = _problem(
+        model, design, uncertain, tolerance, scenarios, requirements, options, uncertain_splits
+    )
     e = real(eps, "eps")
     if not 0 < e <= 1:
         raise ValueError(f"eps must lie in (0, 1], got {e}")
@@ -502,7 +632,7 @@ def pave(
     span = whole[:, 1] - whole[:, 0]
     run = _runner(client, workers)
     found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}
-    level: list[tuple[FloatArray, Met]] = [(whole, frozenset())]
+    level: list[tuple[FloatArray, Memo]] = [(whole, Memo())]
     evaluated = 0
     bar = counter(1, "pave", progress)
     try:
@@ -517,7 +647,7 @@ def pave(
             verdicts = run(problem, level, bar)
             evaluated += len(level)
             nxt = []
-            for (box, _), (v, met) in zip(level, verdicts):
+            for (box, _), (v, memo) in zip(level, verdicts):
                 widths = (box[:, 1] - box[:, 0]) / span
                 if v != UNDETERMINED or widths.max() <= e * (1 + 1e-12):
                     found[v].append(box)
@@ -526,7 +656,7 @@ def pave(
                 mid = 0.5 * (box[j, 0] + box[j, 1])
                 left, right = box.copy(), box.copy()
                 left[j, 1] = right[j, 0] = mid
-                nxt += [(left, met), (right, met)]
+                nxt += [(left, memo), (right, memo)]
             level = nxt
     finally:
         bar.close()
@@ -549,8 +679,8 @@ def pave(
     )
 
 
-Level = list[tuple[FloatArray, Met]]
-Runner = Callable[[_Problem, Level, Any], list[tuple[int, Met]]]
+Level = list[tuple[FloatArray, Memo]]
+Runner = Callable[[_Problem, Level, Any], list[tuple[int, Memo]]]
 
 
 def _runner(client: Any, workers: int | None) -> Runner:
@@ -561,15 +691,15 @@ def _runner(client: Any, workers: int | None) -> Runner:
                 f"client must be a dask.distributed.Client, got {type(client).__name__}"
             )
 
-        def on_dask(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Met]]:
+        def on_dask(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Memo]]:
             from distributed import as_completed
 
             boxes, mets = [b for b, _ in level], [m for _, m in level]
             futures = client.map(evaluate, [problem] * len(boxes), boxes, mets, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
-            out: list[tuple[int, Met]] = [(UNDETERMINED, frozenset())] * len(boxes)
+            out: list[tuple[int, Memo]] = [(UNDETERMINED, Memo())] * len(boxes)
             for fut, v in as_completed(futures, with_results=True):  # type: ignore[no-untyped-call]
-                out[index[fut.key]] = (int(v[0]), frozenset(v[1]))
+                out[index[fut.key]] = (int(v[0]), v[1])
                 bar.update(1)
             return out
 
@@ -578,8 +708,8 @@ def _runner(client: Any, workers: int | None) -> Runner:
     if n < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
 
-    def local(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Met]]:
-        def one(item: tuple[FloatArray, Met]) -> tuple[int, Met]:
+    def local(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Memo]]:
+        def one(item: tuple[FloatArray, Memo]) -> tuple[int, Memo]:
             v = evaluate(problem, *item)
             bar.update(1)
             return v
