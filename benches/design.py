@@ -28,41 +28,47 @@ from ivexpm.models import MacPherson
 from ivexpm.paving import FEASIBLE, INFEASIBLE, Paving
 
 
-def _trajectories(values: dict[str, float]) -> dict[str, dict[str, np.ndarray]]:
-    """Every output of every scenario at one parameter point, in floats."""
+def _trajectories(points: list[dict[str, float]]) -> dict[str, dict[str, np.ndarray]]:
+    """Every output of every scenario at S parameter points, (S, k) each, in
+    floats: scipy's expm of each point's step matrix, stepped along the grid."""
     model = MacPherson.paper()
-    A, B = model.point_matrices({k: np.array([v]) for k, v in values.items()})
+    names = list(points[0])
+    A, B = model.point_matrices({k: np.array([p[k] for p in points]) for k in names})
     rows = model.output_rows()
     out = {}
     for sc in ex.SCENARIOS:
         x0 = np.zeros(4) if sc.x0 is None else np.asarray(sc.x0)
-        Aa, _, x = augment(A[0], A[0], B[0], B[0], x0, sc.road)
+        aug = [augment(a, a, b, b, x0, sc.road) for a, b in zip(A, B)]
+        Aa = np.stack([m for m, _, _ in aug])
+        x = aug[0][2]
         t = np.asarray(sc.times)
-        step = expm(Aa * (t[1] - t[0]))
-        X = np.empty((t.size, x.size))
-        X[0] = x
+        step = expm(Aa * (t[1] - t[0]))  # the grid is uniform
+        X = np.empty((len(points), t.size, x.size))
+        X[:, 0] = x
         for k in range(1, t.size):
-            X[k] = step @ X[k - 1]
-        dX = X @ Aa.T
-        zr = X[:, 4] if sc.road is not None else 0.0
+            X[:, k] = np.einsum("sij,sj->si", step, X[:, k - 1])
+        dX = np.einsum("sij,skj->ski", Aa, X)
+        zr = X[:, :, 4] if sc.road is not None else 0.0
         out[sc.name] = {
-            "z_s": X[:, 0],
-            "theta": X[:, 2],
-            "body_acc": dX[:, 1],
-            "susp_travel": rows["susp_travel"][0][2] * X[:, 2],
-            "tyre_deflection": X[:, 0] + rows["tyre_deflection"][0][2] * X[:, 2] - zr,
+            "z_s": X[:, :, 0],
+            "theta": X[:, :, 2],
+            "body_acc": dX[:, :, 1],
+            "susp_travel": rows["susp_travel"][0][2] * X[:, :, 2],
+            "tyre_deflection": X[:, :, 0] + rows["tyre_deflection"][0][2] * X[:, :, 2] - zr,
         }
     return out
 
 
-def _meets(values: dict[str, float]) -> bool:
-    traj = _trajectories(values)
+def _meets(points: list[dict[str, float]]) -> np.ndarray:
+    """Whether each point meets every requirement in every scenario."""
+    traj = _trajectories(points)
+    ok = np.ones(len(points), dtype=bool)
     for r in ex.REQUIREMENTS:
         for sc in ex.SCENARIOS:
             if r.scenario in (None, sc.name):
-                if not r.holds(np.asarray(sc.times), traj[sc.name][r.output]):
-                    return False
-    return True
+                t = np.asarray(sc.times)
+                ok &= [r.holds(t, y) for y in traj[sc.name][r.output]]
+    return ok
 
 
 def check(paving: Paving, n_points: int, n_random: int, seed: int = 0) -> dict[str, int]:
@@ -88,7 +94,7 @@ def check(paving: Paving, n_points: int, n_random: int, seed: int = 0) -> dict[s
         samples += [
             {k: float(rng.uniform(a, b)) for k, (a, b) in ranges.items()} for _ in range(n_random)
         ]
-        ok = all(_meets(s) for s in samples)
+        ok = bool(_meets(samples).all())
         key = "feasible" if st == FEASIBLE else "infeasible"
         counts[key] += 1
         if ok != (st == FEASIBLE):
