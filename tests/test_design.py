@@ -14,6 +14,7 @@ from ivexpm.design import (
     UNDETERMINED,
     VIOLATED,
     Band,
+    Guide,
     Peak,
     Scenario,
     Settles,
@@ -199,8 +200,13 @@ def test_a_half_of_the_uncertainty_can_show_every_design_fails() -> None:
     everything = {**WIDE_LOAD, "cp": (3000.0, 3020.0)}
     whole, _ = problem.verdicts(everything, [band], 0)  # type: ignore[attr-defined]
     assert whole == [UNDETERMINED]
-    split, steps = problem.verdicts(everything, [band], 0, {}, 1)  # type: ignore[attr-defined]
+    # The half holding the worst value goes first; the light half, first, leaves
+    # the band open, and then the heavy half cannot make it met, so it is skipped.
+    heavy = Guide(worst={"ms": 700.0}, margin=0.0, effects={})
+    split, steps = problem.verdicts(everything, [band], 0, heavy, 1)  # type: ignore[attr-defined]
     assert split == [VIOLATED] and steps == [2]
+    light = Guide(worst={"ms": 400.0}, margin=0.0, effects={})
+    assert problem.verdicts(everything, [band], 0, light, 1)[0] == [UNDETERMINED]  # type: ignore[attr-defined]
     k = int(np.flatnonzero(np.isclose(t, 0.75))[0])
     for cp, ms in itertools.product((3000.0, 3020.0), (551.0, 625.0, 700.0)):
         model = MacPherson.paper()
@@ -228,8 +234,9 @@ def test_halves_start_where_their_box_stopped(monkeypatch: pytest.MonkeyPatch) -
     fresh = len(calls)
     calls.clear()
     assert evaluate(problem, half, memo)[0] == alone
-    # The half goes straight to the halves of the load: 2 simulations, not 4.
-    assert (len(calls), fresh) == (2, 4)
+    # Alone: both tiers over the whole load, then its worst half (left open, so
+    # the other half is skipped). With the memo: straight to that half.
+    assert (len(calls), fresh) == (1, 3)
 
 
 def test_the_split_axis_weighs_effect_by_the_share_left() -> None:

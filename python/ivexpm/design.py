@@ -296,15 +296,9 @@ class _Problem:
             **how,
         )
 
-    def worst_point(
-        self, designs: Mapping[str, float], reqs: Sequence[Requirement], s: int
-    ) -> tuple[dict[str, float], float, dict[str, float]]:
-        """(u, margin, effects): the fixed uncertain value at which the design
-        ``designs`` comes closest to failing ``reqs`` in scenario s, by how
-        much (> 0: it fails), and how much each uncertain parameter moves that
-        margin across its range (the mean change between vertices that differ
-        in it only), by floating-point simulation. It only chooses which
-        rigorous test runs, where, and how the uncertainty box is split."""
+    def guide(self, designs: Mapping[str, float], reqs: Sequence[Requirement], s: int) -> Guide:
+        """What floating-point simulations of the design ``designs`` at the
+        fixed uncertain values say about ``reqs`` in scenario s."""
         from ivexpm.simulation import nominal_responses
 
         sc = self.scenarios[s]
@@ -334,7 +328,7 @@ class _Problem:
                 for j, name in enumerate(self.uncertain):
                     step = np.abs(np.diff(corners, axis=j))
                     effects[name] = float(np.nan_to_num(step, posinf=0.0).mean())
-        return points[k], scores[k], effects
+        return Guide(points[k], scores[k], effects)
 
     def split_axis(self, params: Mapping[str, Any], effects: Mapping[str, float]) -> str | None:
         """The uncertain parameter along which ``params`` is halved next: the
@@ -356,7 +350,7 @@ class _Problem:
         params: Mapping[str, Any],
         reqs: Sequence[Requirement],
         s: int,
-        effects: Mapping[str, float] | None = None,
+        guide: Guide | None = None,
         splits: int = 0,
         start: Sequence[int] | None = None,
     ) -> tuple[list[int], list[int]]:
@@ -368,13 +362,15 @@ class _Problem:
         judges the two halves of the uncertainty box, whose own steps reach
         T - 1 + j (``splits`` levels of halving at most): met if met on both;
         violated if violated on one, which holds every design of ``params``
-        and so shows that each of them fails somewhere. A requirement starts
-        at ``start`` (a box's halves start where the box ended, since the
-        earlier steps did not settle it on the larger set).
+        and so shows that each of them fails somewhere. The half that holds
+        the guide's worst value goes first, and the other serves only the
+        requirements the first met (one left open there cannot be met).
+        A requirement starts at ``start`` (a box's halves start where the box
+        ended, since the earlier steps did not settle it on the larger set).
         """
         tiers = len(self.tiers)
         first = [0] * len(reqs) if start is None else list(start)
-        axis = self.split_axis(params, effects or {}) if splits > 0 else None
+        axis = self.split_axis(params, guide.effects if guide else {}) if splits > 0 else None
         if axis is None:
             first = [min(f, tiers - 1) for f in first]
         out = [UNDETERMINED] * len(reqs)
@@ -393,27 +389,43 @@ class _Problem:
             return out, step
         a, b = params[axis]
         mid = 0.5 * (a + b)
+        parts = [(a, mid), (mid, b)]
+        if guide is not None and guide.worst.get(axis, a) > mid:
+            parts.reverse()
         # The halves start one step below where the whole set stopped.
-        sub_start = [max(first[i], tiers) - 1 for i in idx]
-        halves: list[tuple[list[int], list[int]]] = []
-        for part in ((a, mid), (mid, b)):
-            halves.append(
-                self.verdicts(
-                    {**params, axis: part},
-                    [reqs[i] for i in idx],
-                    s,
-                    effects,
-                    splits - 1,
-                    sub_start,
-                )
+        half_start = {i: max(first[i], tiers) - 1 for i in idx}
+        for part in parts:
+            got, reached = self.verdicts(
+                {**params, axis: part},
+                [reqs[i] for i in idx],
+                s,
+                guide,
+                splits - 1,
+                [half_start[i] for i in idx],
             )
-            if VIOLATED in halves[-1][0]:
+            for i, v, r in zip(idx, got, reached):
+                out[i], step[i] = v, max(step[i], r + 1) if part is parts[1] else r + 1
+            if VIOLATED in got:
+                return out, step
+            idx = [i for i, v in zip(idx, got) if v == MET]
+            if not idx:
                 break
-        for n, i in enumerate(idx):
-            v = [h[0][n] for h in halves]
-            out[i] = VIOLATED if VIOLATED in v else MET if v == [MET, MET] else UNDETERMINED
-            step[i] = 1 + max(h[1][n] for h in halves)
         return out, step
+
+
+@dataclass(frozen=True)
+class Guide:
+    """What the centre design's floating-point simulations at the fixed
+    uncertain values say about a scenario's requirements: the value where it
+    comes closest to failing them (``worst``), by how much (``margin``, > 0:
+    it fails), and how much each uncertain parameter moves that margin across
+    its range (``effects``, the mean change between vertices that differ in it
+    only). It only chooses which rigorous test runs, where, and how the
+    uncertainty box is split."""
+
+    worst: dict[str, float]
+    margin: float
+    effects: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -446,14 +458,14 @@ def evaluate(problem: _Problem, box: FloatArray, memo: Memo = Memo()) -> tuple[i
     steps = dict(memo.steps)
     todo: list[tuple[int, list[int]]] = []
     failing: list[tuple[float, int, dict[str, float]]] = []
-    effects: dict[int, dict[str, float]] = {}
+    guides: dict[int, Guide] = {}
     for s, reqs in enumerate(problem.requirements):
         idx = [i for i in range(len(reqs)) if (s, i) not in done]
         if idx:
             todo.append((s, idx))
-            u, margin, effects[s] = problem.worst_point(centre, [reqs[i] for i in idx], s)
-            if margin > 0:
-                failing.append((margin, s, u))
+            guides[s] = g = problem.guide(centre, [reqs[i] for i in idx], s)
+            if g.margin > 0:
+                failing.append((g.margin, s, g.worst))
 
     def memo_of() -> Memo:
         return Memo(frozenset(done), tuple(sorted(steps.items())))
@@ -461,7 +473,7 @@ def evaluate(problem: _Problem, box: FloatArray, memo: Memo = Memo()) -> tuple[i
     def judge(params: Mapping[str, Any], s: int, idx: list[int], splits: int) -> list[int]:
         reqs = [problem.requirements[s][i] for i in idx]
         start = [steps.get((s, i), 0) for i in idx]
-        v, reached = problem.verdicts(params, reqs, s, effects[s], splits, start)
+        v, reached = problem.verdicts(params, reqs, s, guides[s], splits, start)
         for i, x, r in zip(idx, v, reached):
             if x == MET:
                 done.add((s, i))
