@@ -4,6 +4,8 @@ speed, scaling in eps, and Dask against the local run.
     python benches/design.py                 # eps = 1/8 and 1/16, 200 design points
     python benches/design.py --eps 16 32 64 --points 2000 --dask
 
+The local runs use 2 worker processes, as ``ivexpm design`` does.
+
 Correctness is checked independently of the paving: random designs over the
 design box, each simulated in floating point (scipy's expm, stepped) at the
 vertices of its uncertainty box (uncertain values x manufacturing tolerance),
@@ -113,7 +115,7 @@ def main() -> None:
     last = None
     for inv in args.eps:
         t0 = time.perf_counter()
-        paving = ex.run(1.0 / inv, progress=False)
+        paving = ex.run(1.0 / inv, progress=False, processes=True)
         wall = time.perf_counter() - t0
         fr = paving.fractions()
         print(

@@ -256,3 +256,39 @@ def test_the_split_axis_weighs_effect_by_the_share_left() -> None:
     # No effect measured: the widest relative to its value.
     assert problem.split_axis(whole, {}) == "ms"
     assert problem.split_axis({"ms": 500.0, "kt": 2e5}, {}) is None
+
+
+def test_processes_give_the_same_paving(paving: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    import ivexpm.design as design
+
+    monkeypatch.setattr(design, "PROCESS_MIN_BOXES", 2)  # every level but the first
+    pools: list[object] = []
+    real_pool = design.ProcessPoolExecutor
+
+    def counted(*args: object, **kw: object) -> object:
+        pools.append(args)
+        return real_pool(*args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(design, "ProcessPoolExecutor", counted)
+    on_processes = pave(
+        MacPherson, DESIGN, UNCERTAIN, TOLERANCE, [SNAP_3S], REQS, eps=1 / 16, processes=True
+    )
+    for name in ("feasible", "infeasible", "undetermined"):
+        assert np.array_equal(getattr(on_processes, name), getattr(paving, name)), name
+    assert len(pools) == 1  # started once for the whole paving
+    # A lambda does not pickle: the same problem then runs on threads.
+    band = Band("susp_travel", lo=lambda s: np.full(s.shape, -0.12), hi=0.12)
+    on_threads = pave(
+        MacPherson,
+        DESIGN,
+        UNCERTAIN,
+        TOLERANCE,
+        [SNAP_3S],
+        [REQS[0], band],
+        eps=1 / 16,
+        processes=True,
+    )
+    assert np.array_equal(on_threads.feasible, paving.feasible)  # type: ignore[attr-defined]
+    assert len(pools) == 1
+    with pytest.raises(TypeError, match="processes"):
+        pave(MacPherson, DESIGN, None, None, [SNAP_3S], REQS, processes="yes")  # type: ignore[arg-type]

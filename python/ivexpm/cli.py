@@ -131,7 +131,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         eps = _fraction(args.eps)
         if eps is None:
             parser.error(f"--eps must be a fraction in (0, 1] such as 1/64, got {args.eps!r}")
-        paving = suspension_design.run(eps, args.skyhook, progress=not args.no_progress)
+        # The console script has its main guard, so the boxes can go to processes.
+        paving = suspension_design.run(
+            eps, args.skyhook, progress=not args.no_progress, processes=True
+        )
         suspension_design.write(paving, args.out, stream=sys.stdout)
     return 0
 

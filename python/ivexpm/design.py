@@ -2,15 +2,18 @@
 
 The paper's design loop (its Fig. 2): the designer states requirements and the
 ranges of the design parameters, and the ranges that cannot meet them are
-pruned. :func:`pave` does it SIVIA-style. Each box of designs is simulated once
+pruned. :func:`pave` does it SIVIA-style. Each box of designs is simulated
 over all it allows (its designs, their manufacturing tolerance and every
-uncertain value) and each requirement is judged on that envelope:
+uncertain value) and each requirement is judged on that envelope, or, where
+it is too loose, on the envelopes over the two halves of the uncertainty:
 
-- *feasible*: every requirement is met by the whole envelope, so by every
-  design in the box, whatever its tolerance and the uncertain values;
-- *infeasible*: some requirement is violated by the whole envelope, or by the
-  envelope of the box's designs at one fixed uncertain value (the centre or a
-  vertex of the uncertainty box). Then every design in the box fails it there;
+- *feasible*: every requirement is met by the whole envelope (or by both
+  halves'), so by every design in the box, whatever its tolerance and the
+  uncertain values;
+- *infeasible*: some requirement is violated by the whole envelope (or by one
+  half's), or by the envelope of the box's designs at one fixed uncertain
+  value (the centre or a vertex of the uncertainty box). Then every design in
+  the box fails it there;
 - *undetermined* otherwise: the box is bisected along its widest side (in
   units of each design range) until it is smaller than ``eps``.
 
@@ -29,8 +32,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import multiprocessing
+import pickle
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -589,6 +594,7 @@ def pave(
     workers: int | None = None,
     options: Mapping[str, Any] | None = None,
     uncertain_splits: int = UNCERTAIN_SPLITS,
+    processes: bool = False,
     progress: bool = False,
 ) -> Paving:
     """Paves the design box into feasible, infeasible and undetermined boxes.
@@ -614,6 +620,13 @@ def pave(
     client : dask.distributed.Client, optional
         Evaluates the boxes of each level as Dask futures. Without one they
         run on ``workers`` local threads (default 2).
+    processes : bool
+        Run the local workers as spawned processes instead, which escape the
+        GIL (on the suspension example about 0.7x the time of threads). Like
+        any multiprocessing, the calling script needs an
+        ``if __name__ == "__main__":`` guard. Threads are used all the same for
+        levels under :data:`PROCESS_MIN_BOXES` boxes and for problems that do
+        not pickle (a ``Band`` with a lambda, a model defined in ``__main__``).
     options : dict, optional
         Keywords for :func:`ivexpm.simulate`, over each of :data:`SIMULATE_TIERS`.
     uncertain_splits : int
@@ -642,7 +655,7 @@ def pave(
     progress = flag(progress, "progress")
     whole = np.array(list(problem.design.values()), dtype=np.float64)
     span = whole[:, 1] - whole[:, 0]
-    run = _runner(client, workers)
+    run = _runner(client, workers, flag(processes, "processes"))
     found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}
     level: list[tuple[FloatArray, Memo]] = [(whole, Memo())]
     evaluated = 0
@@ -672,6 +685,9 @@ def pave(
             level = nxt
     finally:
         bar.close()
+        close = getattr(run, "close", None)
+        if close is not None:
+            close()
 
     def stacked(boxes: list[FloatArray]) -> FloatArray:
         if not boxes:
@@ -695,8 +711,8 @@ Level = list[tuple[FloatArray, Memo]]
 Runner = Callable[[_Problem, Level, Any], list[tuple[int, Memo]]]
 
 
-def _runner(client: Any, workers: int | None) -> Runner:
-    """Evaluates a level's boxes: as Dask futures on ``client``, else on threads."""
+def _runner(client: Any, workers: int | None, processes: bool = False) -> Runner:
+    """Evaluates a level's boxes: as Dask futures on ``client``, else locally."""
     if client is not None:
         if not (hasattr(client, "map") and hasattr(client, "gather")):
             raise TypeError(
@@ -719,16 +735,61 @@ def _runner(client: Any, workers: int | None) -> Runner:
     n = 2 if workers is None else int(workers)
     if n < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    return _Local(n, processes)
 
-    def local(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Memo]]:
-        def one(item: tuple[FloatArray, Memo]) -> tuple[int, Memo]:
-            v = evaluate(problem, *item)
+
+# The fewest boxes in a level for which the local runner starts its worker
+# processes: their start-up (about a second) is paid once per pave, so small
+# pavings stay on threads.
+PROCESS_MIN_BOXES = 16
+
+
+class _Local:
+    """Evaluates a level's boxes on ``n`` local workers: threads, or, with
+    ``processes`` and a problem that pickles without naming ``__main__`` (a
+    spawned process could not import it), processes, started once, when a
+    level first has PROCESS_MIN_BOXES boxes. Processes escape the GIL that
+    threads share in the Python parts of a simulation (docs/performance.md)."""
+
+    def __init__(self, n: int, processes: bool = False) -> None:
+        self.n = n
+        self.pool: ProcessPoolExecutor | None = None
+        self.portable: bool | None = None if processes else False
+
+    def __call__(self, problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Memo]]:
+        if self.n == 1 or len(level) == 1:
+            out = []
+            for item in level:
+                out.append(evaluate(problem, *item))
+                bar.update(1)
+            return out
+        pool = self._processes(problem) if len(level) >= PROCESS_MIN_BOXES else None
+        if pool is None:
+
+            def one(item: tuple[FloatArray, Memo]) -> tuple[int, Memo]:
+                v = evaluate(problem, *item)
+                bar.update(1)
+                return v
+
+            with ThreadPoolExecutor(self.n) as threads:
+                return list(threads.map(one, level))
+        futures = [pool.submit(evaluate, problem, box, memo) for box, memo in level]
+        for _ in as_completed(futures):
             bar.update(1)
-            return v
+        return [f.result() for f in futures]
 
-        if n == 1 or len(level) == 1:
-            return [one(item) for item in level]
-        with ThreadPoolExecutor(n) as pool:
-            return list(pool.map(one, level))
+    def _processes(self, problem: _Problem) -> ProcessPoolExecutor | None:
+        if self.portable is None:
+            try:
+                self.portable = b"__main__" not in pickle.dumps(problem)
+            except Exception:  # lambdas, local functions: threads only
+                self.portable = False
+        if self.portable and self.pool is None:
+            spawn = multiprocessing.get_context("spawn")  # fork would copy the core's threads
+            self.pool = ProcessPoolExecutor(self.n, mp_context=spawn)
+        return self.pool if self.portable else None
 
-    return local
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+            self.pool = None

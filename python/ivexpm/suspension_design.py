@@ -59,8 +59,10 @@ def run(
     skyhook: bool = False,
     client: Any = None,
     progress: bool = True,
+    processes: bool = False,
 ) -> Paving:
-    """The paving of the example: 2-D (ks, cp), or 3-D with c_sky."""
+    """The paving of the example: 2-D (ks, cp), or 3-D with c_sky; ``processes``
+    as in :func:`ivexpm.design.pave` (the calling script needs a main guard)."""
     design = {**DESIGN, **SKYHOOK} if skyhook else dict(DESIGN)
     tolerance = {k: v for k, v in TOLERANCE.items() if k in design}
     return pave(
@@ -73,6 +75,7 @@ def run(
         eps=eps,
         client=client,
         progress=progress,
+        processes=processes,
     )
 
 
