@@ -205,6 +205,10 @@ def test_a_half_of_the_uncertainty_can_show_every_design_fails() -> None:
     heavy = Guide(worst={"ms": 700.0}, margin=0.0, effects={})
     split, steps = problem.verdicts(everything, [band], 0, heavy, 1)  # type: ignore[attr-defined]
     assert split == [VIOLATED] and steps == [2]
+    # A requirement met on that half alone is not met on the whole.
+    settle = Settles("z_s", within=0.007, by=2.0)
+    both, _ = problem.verdicts(everything, [band, settle], 0, heavy, 1)  # type: ignore[attr-defined]
+    assert both == [VIOLATED, UNDETERMINED]
     light = Guide(worst={"ms": 400.0}, margin=0.0, effects={})
     assert problem.verdicts(everything, [band], 0, light, 1)[0] == [UNDETERMINED]  # type: ignore[attr-defined]
     k = int(np.flatnonzero(np.isclose(t, 0.75))[0])

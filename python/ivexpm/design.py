@@ -399,7 +399,7 @@ class _Problem:
             parts.reverse()
         # The halves start one step below where the whole set stopped.
         half_start = {i: max(first[i], tiers) - 1 for i in idx}
-        for part in parts:
+        for n, part in enumerate(parts):
             got, reached = self.verdicts(
                 {**params, axis: part},
                 [reqs[i] for i in idx],
@@ -409,7 +409,9 @@ class _Problem:
                 [half_start[i] for i in idx],
             )
             for i, v, r in zip(idx, got, reached):
-                out[i], step[i] = v, max(step[i], r + 1) if part is parts[1] else r + 1
+                step[i] = max(step[i], r + 1) if n else r + 1
+                # Met on the first half only is not met on the whole yet.
+                out[i] = v if v == VIOLATED or n else UNDETERMINED
             if VIOLATED in got:
                 return out, step
             idx = [i for i, v in zip(idx, got) if v == MET]
