@@ -296,3 +296,24 @@ def test_processes_give_the_same_paving(paving: object, monkeypatch: pytest.Monk
     assert len(pools) == 1
     with pytest.raises(TypeError, match="processes"):
         pave(MacPherson, DESIGN, None, None, [SNAP_3S], REQS, processes="yes")  # type: ignore[arg-type]
+
+
+def test_what_holds_at_one_fixed_value_is_not_passed_to_the_halves(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The centre design fails in floating point, so only the fixed-value test
+    # runs; a requirement met there is met at u* alone, not over the load range.
+    problem = _wide_problem(REQS, 1)
+    kind = type(problem)
+    fails = Guide(worst={"ms": 700.0}, margin=0.5, effects={})
+    monkeypatch.setattr(kind, "guide", lambda self, designs, reqs, s: fails)
+    seen: list[object] = []
+
+    def verdicts(self: object, params: dict[str, object], reqs: object, *rest: object) -> object:
+        seen.append(params["ms"])
+        return [UNDETERMINED, MET], [1, 1]
+
+    monkeypatch.setattr(kind, "verdicts", verdicts)
+    status, memo = evaluate(problem, CP_BOX)
+    assert seen == [700.0]  # the fixed-value test ran, at u*
+    assert status == UNDETERMINED and memo.met == frozenset() and memo.steps == ()

@@ -320,8 +320,10 @@ class _Problem:
         scores = [
             float(
                 np.nan_to_num(
-                    max(r.margin(t, y[:, names.index(r.output)]) for r in reqs), nan=np.inf
-                )
+                    np.array([r.margin(t, y[:, names.index(r.output)]) for r in reqs]),
+                    nan=np.inf,
+                    posinf=np.inf,
+                ).max()
             )
             for y in Y
         ]
@@ -477,26 +479,31 @@ def evaluate(problem: _Problem, box: FloatArray, memo: Memo = Memo()) -> tuple[i
     def memo_of() -> Memo:
         return Memo(frozenset(done), tuple(sorted(steps.items())))
 
-    def judge(params: Mapping[str, Any], s: int, idx: list[int], splits: int) -> list[int]:
+    def judge(
+        params: Mapping[str, Any], s: int, idx: list[int], splits: int, whole: bool
+    ) -> list[int]:
+        """The verdicts over ``params``; only over the ``whole`` parameter set
+        of the box do they go into the memo (met at one fixed value is not met)."""
         reqs = [problem.requirements[s][i] for i in idx]
         start = [steps.get((s, i), 0) for i in idx]
         v, reached = problem.verdicts(params, reqs, s, guides[s], splits, start)
-        for i, x, r in zip(idx, v, reached):
-            if x == MET:
-                done.add((s, i))
-            steps[(s, i)] = max(steps.get((s, i), 0), r)
+        if whole:
+            for i, x, r in zip(idx, v, reached):
+                if x == MET:
+                    done.add((s, i))
+                steps[(s, i)] = max(steps.get((s, i), 0), r)
         return v
 
     if failing:
         # A met requirement cannot fail at u, so only the open ones are tried.
         for _, s, u in sorted(failing, key=lambda f: -f[0]):
-            if VIOLATED in judge({**u, **designs}, s, dict(todo)[s], 0):
+            if VIOLATED in judge({**u, **designs}, s, dict(todo)[s], 0, whole=False):
                 return INFEASIBLE, memo_of()
         return UNDETERMINED, memo_of()
     everything = {**problem.uncertain, **problem.realised(box)}
     decided = True
     for s, idx in todo:
-        v = judge(everything, s, idx, problem.uncertain_splits)
+        v = judge(everything, s, idx, problem.uncertain_splits, whole=True)
         if VIOLATED in v:
             return INFEASIBLE, memo_of()
         decided = decided and all(x == MET for x in v)
@@ -686,10 +693,12 @@ def pave(
                 nxt += [(left, memo), (right, memo)]
             level = nxt
     finally:
-        bar.close()
-        close = getattr(run, "close", None)
-        if close is not None:
-            close()
+        try:
+            bar.close()
+        finally:
+            close = getattr(run, "close", None)
+            if close is not None:
+                close()
 
     def stacked(boxes: list[FloatArray]) -> FloatArray:
         if not boxes:
@@ -793,5 +802,6 @@ class _Local:
 
     def close(self) -> None:
         if self.pool is not None:
-            self.pool.shutdown()
+            # After an error or an interrupt the queued boxes are dropped, not run.
+            self.pool.shutdown(wait=True, cancel_futures=True)
             self.pool = None
