@@ -733,8 +733,8 @@ def _runner(client: Any, workers: int | None, processes: bool = False) -> Runner
         def on_dask(problem: _Problem, level: Level, bar: Any) -> list[tuple[int, Memo]]:
             from distributed import as_completed
 
-            boxes, mets = [b for b, _ in level], [m for _, m in level]
-            futures = client.map(evaluate, [problem] * len(boxes), boxes, mets, pure=False)
+            boxes, memos = [b for b, _ in level], [m for _, m in level]
+            futures = client.map(evaluate, [problem] * len(boxes), boxes, memos, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
             out: list[tuple[int, Memo]] = [(UNDETERMINED, Memo())] * len(boxes)
             for fut, v in as_completed(futures, with_results=True):  # type: ignore[no-untyped-call]

@@ -420,7 +420,7 @@ def nominal_responses(
     t = check_times(times)
     road = check_road(road)
     mats: list[NDArray[np.float64]] = []
-    rows: list[tuple[NDArray[np.float64], NDArray[np.float64]] | None] = []
+    rows: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
     names: tuple[str, ...] = ()
     x_aug = np.zeros(0)
     for system in systems:
@@ -431,31 +431,25 @@ def nominal_responses(
             raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
         lo, hi, x_aug = augment(A.lo, A.hi, B.lo, B.hi, x, road)
         named = system.output_rows() if isinstance(system, MacPherson) else {}
-        out_names, omap = (
-            ((), None)
-            if outputs is None
-            else resolve_outputs(outputs, states, named, x_aug.size, road is not None)
-        )
+        omap = None
+        if outputs is not None:
+            _, omap = resolve_outputs(outputs, states, named, x_aug.size, road is not None)
         names = (*states, *(() if omap is None else omap.names))
         mats.append(0.5 * lo + 0.5 * hi)
-        rows.append(None if omap is None else (omap.C.mid, omap.K.mid))
+        if omap is not None:
+            rows.append((omap.C.mid, omap.K.mid))
     if not mats:
         raise ValueError("systems must hold at least one system")
     A_all = np.stack(mats)
     X = float_trajectories(A_all, t, x_aug)  # (J, k, N)
-    n = len(names) - (0 if rows[0] is None else rows[0][0].shape[0])
-    parts = [X[:, :, :n]]
-    if rows[0] is not None:
-        # y = C x̃ + K x̃', with x̃' = Ã x̃.
-        parts.append(
-            np.stack(
-                [
-                    X[j] @ C.T + (X[j] @ A_all[j].T) @ K.T
-                    for j, (C, K) in enumerate(r for r in rows if r is not None)
-                ]
-            )
-        )
-    return names, np.concatenate(parts, axis=-1)
+    n = len(names) - (rows[0][0].shape[0] if rows else 0)
+    if not rows:
+        return names, X[:, :, :n]
+    # y = C x̃ + K x̃', with x̃' = Ã x̃, for every system and time at once.
+    C, K = (np.stack(m) for m in zip(*rows))
+    dX = np.einsum("jkm,jim->jki", X, A_all)
+    Y = np.einsum("jkm,jim->jki", X, C) + np.einsum("jkm,jim->jki", dX, K)
+    return names, np.concatenate([X[:, :, :n], Y], axis=-1)
 
 
 def _add_start(
