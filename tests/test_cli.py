@@ -93,3 +93,22 @@ def test_design_rejects_a_bad_eps(capsys: object) -> None:
     with pytest.raises(SystemExit):
         main(["design", "--eps", "2", "--no-progress"])
     assert "--eps must be a fraction in (0, 1]" in capsys.readouterr().err  # type: ignore[attr-defined]
+
+
+def test_design_rejects_a_negative_over_negative_eps(capsys: object) -> None:
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["design", "--eps=-1/-4", "--no-progress"])
+    assert "--eps must be a fraction in (0, 1]" in capsys.readouterr().err  # type: ignore[attr-defined]
+
+
+def test_an_out_that_is_a_file_is_refused_before_the_run(tmp_path: object, capsys: object) -> None:
+    import pytest
+
+    target = tmp_path / "taken"  # type: ignore[operator]
+    target.write_text("keep me")
+    with pytest.raises(SystemExit):
+        main(["design", "--out", str(target), "--eps", "1/2", "--no-progress"])
+    assert "is a file" in capsys.readouterr().err  # type: ignore[attr-defined]
+    assert target.read_text() == "keep me"

@@ -83,14 +83,20 @@ def paving() -> object:
 
 
 def _meets(cp: float, ms: float) -> bool:
-    """Every requirement, for one point design, by scipy's expm."""
+    """Every requirement, for one point design, by scipy's expm, on a grid ten
+    times finer than the scenario's (the verdicts hold between grid times)."""
     model = MacPherson.paper()
     A, B = model.point_matrices({"cp": np.array([cp]), "ms": np.array([ms])})
     Aa, _, x = augment(A[0], A[0], B[0], B[0], np.array(SNAP), None)
-    X = np.array([expm(Aa * t) @ x for t in SNAP_3S.times])  # type: ignore[union-attr]
+    grid = np.asarray(SNAP_3S.times)
+    t = np.linspace(grid[0], grid[-1], 10 * (grid.size - 1) + 1)
+    step = expm(Aa * (t[1] - t[0]))
+    X = np.empty((t.size, x.size))
+    X[0] = x
+    for k in range(1, t.size):
+        X[k] = step @ X[k - 1]
     travel = model.output_rows()["susp_travel"][0][2] * X[:, 2]
-    t = np.asarray(SNAP_3S.times)
-    return REQS[0].holds(t, X[:, 0]) and REQS[1].holds(t, travel)
+    return REQS[0].holds(t, X[:, 0], grid) and REQS[1].holds(t, travel, grid)
 
 
 def test_paving_verdicts_hold_for_sampled_designs(paving: object) -> None:
@@ -226,7 +232,8 @@ def test_halves_start_where_their_box_stopped(monkeypatch: pytest.MonkeyPatch) -
     envelope = type(problem).envelope
 
     def counted(self: object, *args: object, **kw: object) -> object:
-        calls.append(args[0])
+        if len(args) == 3:  # at the scenario's times, not a refinement's sub-steps
+            calls.append(args[0])
         return envelope(self, *args, **kw)  # type: ignore[arg-type]
 
     monkeypatch.setattr(type(problem), "envelope", counted)
@@ -317,3 +324,126 @@ def test_what_holds_at_one_fixed_value_is_not_passed_to_the_halves(
     status, memo = evaluate(problem, CP_BOX)
     assert seen == [700.0]  # the fixed-value test ran, at u*
     assert status == UNDETERMINED and memo.met == frozenset() and memo.steps == ()
+
+
+# -- continuous time, and the corners of issue 21 --------------------------------
+def _travel_fine(ks: float, cp: float, ms: float, times: np.ndarray) -> np.ndarray:
+    model = MacPherson.paper()
+    point = {"ks": np.array([ks]), "cp": np.array([cp]), "ms": np.array([ms])}
+    A, B = model.point_matrices(point)
+    Aa, _, x = augment(A[0], A[0], B[0], B[0], np.array(SNAP), None)
+    rows = MacPherson(ks=ks, cp=cp, ms=ms).output_rows()["susp_travel"]
+    return np.array([rows[0][2] * (expm(Aa * t) @ x)[2] for t in times])
+
+
+def test_a_peak_between_grid_times_keeps_a_box_from_being_feasible() -> None:
+    # On the README's grid (61 times over 3 s) the travel of this design is
+    # 0.0872 at the grid times and about 0.0976 at 37 ms, between 0 and 50 ms.
+    peak = Peak("susp_travel", 0.088)
+    design = {"ks": (18_300.0, 18_700.0), "cp": (2_440.0, 2_540.0)}
+    fine = np.linspace(0.0, 3.0, 601)
+    y = _travel_fine(18_500.0, 2_490.0, 530.0, fine)
+    grid = np.asarray(SNAP_3S.times)
+    assert peak.holds(grid, y[::10]) and not peak.holds(fine, y, grid)
+    p = pave(MacPherson, design, {"ms": (470.0, 530.0)}, None, [SNAP_3S], [peak], eps=1 / 2)
+    assert p.fractions()["feasible"] == 0.0
+    # Grid-only semantics, asked for by name, is what the old verdicts were.
+    g = pave(
+        MacPherson, design, {"ms": (470.0, 530.0)}, None, [SNAP_3S], [peak], eps=1, grid_only=True
+    )
+    assert g.fractions()["feasible"] == 1.0
+
+
+def test_segments_judged_between_grid_times() -> None:
+    r = Peak("y", 1.0)
+    lo, hi = np.full(4, -0.5), np.full(4, 0.9)
+    assert r.verdict(T, lo, hi) == MET  # the grid alone
+    assert r.verdict(T, lo, hi, np.full(3, -0.5), np.array([0.9, 1.2, 0.9])) == UNDETERMINED
+    assert r.verdict(T, lo, hi, np.full(3, -0.5), np.full(3, 0.95)) == MET
+    # A window inside one step holds no grid time, and is judged by its segment.
+    inside = Peak("y", 1.0, during=(1.2, 1.4))
+    assert inside.verdict(T, lo, hi, np.full(3, -0.5), np.array([5.0, 0.95, 5.0])) == MET
+    assert inside.verdict(T, lo, hi, np.full(3, -0.5), np.array([5.0, 1.5, 5.0])) == UNDETERMINED
+    # A band between grid times runs linearly: the stricter end is what a bound must meet.
+    band = Band("y", hi=np.array([1.0, 2.0, 2.0, 2.0]))
+    segs_lo = np.zeros(3)
+    assert band.verdict(T, lo, hi, segs_lo, np.array([1.5, 1.9, 1.9])) == UNDETERMINED
+    assert band.verdict(T, lo, hi, segs_lo, np.array([0.99, 1.9, 1.9])) == MET
+    assert band.holds(np.array([0.5]), np.array([1.5]), T)
+    assert not band.holds(np.array([0.5]), np.array([1.6]), T)
+
+
+@pytest.mark.parametrize(
+    "req",
+    [Peak("z_s", 1e-6, during=(5.0, 6.0)), Settles("z_s", within=0.01, by=50.0)],
+    ids=["peak", "settles"],
+)
+def test_a_window_outside_the_scenario_is_an_error(req: object) -> None:
+    short = Scenario(x0=SNAP, times=np.linspace(0.0, 1.0, 11))
+    with pytest.raises(ValueError, match=r"requirements\[0\].*outside scenario"):
+        pave(MacPherson, DESIGN, None, None, [short], [req], eps=1)  # type: ignore[list-item]
+
+
+def test_a_window_without_grid_times_is_judged_as_it_is() -> None:
+    # The 10 cm snap: z_s leaves 1 mm at once, so a window between two grid
+    # times cannot be met; grid-only, with no time in it, it would be refused.
+    coarse = Scenario(x0=SNAP, times=np.linspace(0.0, 1.0, 3))
+    req = Peak("z_s", 1e-3, during=(0.1, 0.2))
+    p = pave(MacPherson, DESIGN, None, None, [coarse], [req], eps=1 / 2)
+    assert p.fractions()["feasible"] == 0.0
+    with pytest.raises(ValueError, match="no time of scenario"):
+        pave(MacPherson, DESIGN, None, None, [coarse], [req], eps=1, grid_only=True)
+
+
+def test_realised_tolerance_is_rounded_outward() -> None:
+    from fractions import Fraction
+
+    problem = _problem(
+        MacPherson, {"cp": (3100.0, 3200.0)}, None, {"cp": 0.007}, [SNAP_3S], REQS, None
+    )
+    ((lo, hi),) = problem.realised(np.array([[3100.0, 3200.0]])).values()
+    tol = Fraction(0.007)
+    assert Fraction(lo) <= Fraction(3100) * (1 - tol)
+    assert Fraction(hi) >= Fraction(3200) * (1 + tol)
+    assert Fraction(lo) > Fraction(3100) * (1 - tol) - Fraction(1, 2**40)
+
+
+def test_a_box_one_float_wide_is_not_split_forever(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ivexpm.design as design
+    from ivexpm.design import Memo
+
+    # Every box undetermined: only the float resolution can stop the bisection.
+    monkeypatch.setattr(design, "evaluate", lambda problem, box, memo=None: (UNDETERMINED, Memo()))
+    monkeypatch.setattr(design, "MAX_BOXES", 1_000)
+    a = 3000.0
+    box = {"cp": (a, float(np.nextafter(np.nextafter(a, np.inf), np.inf)))}  # two floats wide
+    p = pave(MacPherson, box, None, None, [SNAP_3S], REQS, eps=1e-300, workers=1)
+    assert p.evaluated == 3 and p.fractions()["undetermined"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"requirements": Peak("z_s", 1.0)}, TypeError, "requirements must be a list"),
+        ({"scenarios": SNAP_3S}, TypeError, "scenarios must be a list"),
+        ({"options": {"outputs": ["z_s"]}}, ValueError, r"options\['outputs'\]"),
+        ({"options": {"nonsense": 1}}, ValueError, r"options\['nonsense'\]"),
+        ({"scenarios": [SNAP_3S, SNAP_3S]}, ValueError, "scenarios\\[1\\] has the name"),
+        ({"workers": 2.5}, TypeError, "workers must be an integer"),
+        ({"workers": "4"}, TypeError, "workers must be an integer"),
+        ({"workers": 0}, ValueError, "workers must be at least 1"),
+        ({"requirements": [Band("z_s", hi=np.ones(5))]}, ValueError, r"Band.hi must .* \(61\)"),
+    ],
+)
+def test_more_bad_pave_arguments_are_named(kwargs: dict, error: type, match: str) -> None:
+    args = {"scenarios": [SNAP_3S], "requirements": REQS, **kwargs}
+    with pytest.raises(error, match=match):
+        pave(MacPherson, DESIGN, None, None, eps=1, **args)
+
+
+@pytest.mark.parametrize(
+    "during, error", [((1.0,), ValueError), (5.0, TypeError), ((1.0, 2.0, 3.0), ValueError)]
+)
+def test_a_bad_window_is_named(during: object, error: type) -> None:
+    with pytest.raises(error, match="during must be a"):
+        Peak("z_s", 1.0, during=during)  # type: ignore[arg-type]

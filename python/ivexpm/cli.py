@@ -6,6 +6,8 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from fractions import Fraction
+from pathlib import Path
 from typing import TextIO
 
 import numpy as np
@@ -112,6 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     des.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
+    out = getattr(args, "out", None)
+    if out is not None and Path(out).exists() and not Path(out).is_dir():
+        # Checked before the run, which may take minutes, not after it.
+        parser.error(f"--out {out!r} is a file; it must be a directory (or not exist yet)")
     if args.command == "paper-example":
         paper_example()
     elif args.command == "reproduce":
@@ -140,16 +146,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _fraction(text: str) -> float | None:
-    """'1/64' or '0.02' as a float in (0, 1]; None when it is not one."""
+    """'1/64' or '0.02' as a float in (0, 1]; None when it is not one (a sign in
+    the numerator or denominator, such as '-1/-4', is not one)."""
     try:
-        if "/" in text:
-            num, den = text.split("/", 1)
-            value = float(num) / float(den)
-        else:
-            value = float(text)
+        value = Fraction(text.strip())
     except (ValueError, ZeroDivisionError):
         return None
-    return value if 0 < value <= 1 else None
+    return float(value) if 0 < value <= 1 else None
 
 
 if __name__ == "__main__":

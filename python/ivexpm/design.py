@@ -34,9 +34,10 @@ import itertools
 import math
 import multiprocessing
 import pickle
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any, Protocol
 
 import numpy as np
@@ -46,6 +47,7 @@ from ivexpm._progress import counter
 from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.inputs import Input, check_road
 from ivexpm.paving import FEASIBLE, INFEASIBLE, UNDETERMINED, Paving
+from ivexpm.verdict import REFINEMENTS, Evidence, Limits, judge, refine_times
 
 FloatArray = NDArray[np.float64]
 
@@ -70,14 +72,20 @@ SIMULATE_TIERS: tuple[dict[str, Any], ...] = (
 UNCERTAIN_SPLITS = 1
 # The largest ``uncertain_splits`` accepted: 2^6 pieces of the uncertainty box.
 UNCERTAIN_SPLITS_LIMIT = 6
+# How many parts the guide's floating-point simulations cut each step of a
+# scenario into, so that what they choose sees the peaks between grid times.
+GUIDE_SUBSTEPS = 8
 # The most box evaluations a paving may take: about 2^20 for eps = 2^-10 in 2-D.
 MAX_BOXES = 1_000_000
 
 
 # -- requirements ---------------------------------------------------------------
 class Requirement(Protocol):
-    """A requirement on one output: ``verdict`` judges an envelope's bounds,
-    ``holds`` one trajectory (for checks by sampling)."""
+    """A requirement on one output over a window of time: ``band`` gives the
+    band lo(t) <= y(t) <= hi(t) it asks for over the scenario's times
+    (:class:`ivexpm.verdict.Limits`), from which :func:`pave` judges it over
+    continuous time; ``holds`` and ``margin`` judge one trajectory (for checks
+    by sampling)."""
 
     @property
     def output(self) -> str: ...
@@ -85,15 +93,20 @@ class Requirement(Protocol):
     @property
     def scenario(self) -> str | None: ...
 
-    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int: ...
+    def band(self, grid: FloatArray) -> Limits: ...
 
-    def holds(self, times: FloatArray, y: FloatArray) -> bool: ...
+    def verdict(
+        self,
+        times: FloatArray,
+        lo: FloatArray,
+        hi: FloatArray,
+        seg_lo: FloatArray | None = None,
+        seg_hi: FloatArray | None = None,
+    ) -> int: ...
 
-    def margin(self, times: FloatArray, y: FloatArray) -> float: ...
+    def holds(self, times: FloatArray, y: FloatArray, grid: FloatArray | None = None) -> bool: ...
 
-
-def _judge(ok_everywhere: bool, fails_somewhere: bool) -> int:
-    return MET if ok_everywhere else VIOLATED if fails_somewhere else UNDETERMINED
+    def margin(self, times: FloatArray, y: FloatArray, grid: FloatArray | None = None) -> float: ...
 
 
 def _positive(name: str, value: object) -> float:
@@ -109,9 +122,83 @@ def _name(value: object, what: str) -> str:
     return value
 
 
+def _window(value: object) -> tuple[float, float]:
+    """``during`` as a (t0, t1) pair of times with t0 <= t1."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
+        raise TypeError(f"during must be a (t0, t1) pair of times, got {value!r}")
+    if len(value) != 2:
+        raise ValueError(f"during must be a (t0, t1) pair of times, got {value!r}")
+    t0, t1 = (real(v, "during") for v in value)
+    if not t0 <= t1:
+        raise ValueError(f"during must be (t0, t1) with t0 <= t1, got {value!r}")
+    return t0, t1
+
+
+class _Banded:
+    """What every requirement here shares: a band (``limits``) over a window of
+    time (``window``), judged by :mod:`ivexpm.verdict`."""
+
+    @property
+    def window(self) -> tuple[float, float]:
+        return (-math.inf, math.inf)
+
+    def limits(self, grid: FloatArray) -> tuple[FloatArray, FloatArray]:
+        raise NotImplementedError
+
+    def scale(self, lo: FloatArray, hi: FloatArray) -> float:
+        """What a margin is relative to: the band's largest finite bound."""
+        finite = np.abs(np.r_[lo, hi])
+        return float(finite[np.isfinite(finite)].max(initial=0.0)) or 1.0
+
+    def band(self, grid: FloatArray) -> Limits:
+        """The band over ``grid`` (the scenario's times), within its window."""
+        grid = np.asarray(grid, dtype=np.float64)
+        lo, hi = self.limits(grid)
+        t0, t1 = self.window
+        return Limits(grid, lo, hi, max(t0, float(grid[0])), min(t1, float(grid[-1])))
+
+    def verdict(
+        self,
+        times: FloatArray,
+        lo: FloatArray,
+        hi: FloatArray,
+        seg_lo: FloatArray | None = None,
+        seg_hi: FloatArray | None = None,
+    ) -> int:
+        """MET, VIOLATED or UNDETERMINED for bounds ``lo``, ``hi`` at ``times``
+        (the scenario's) and, if given, over the segments between them: over
+        continuous time with segments, at the times alone without."""
+        times = np.asarray(times, dtype=np.float64)
+        ev = Evidence.at(times, np.asarray(lo), np.asarray(hi))
+        if seg_lo is not None and seg_hi is not None:
+            ev = ev.with_segments(np.asarray(seg_lo), np.asarray(seg_hi))
+        return judge(self.band(times), ev)[0]
+
+    def _exact(self, times: FloatArray, grid: FloatArray | None) -> tuple[Any, ...]:
+        times = np.asarray(times, dtype=np.float64)
+        band = self.band(times if grid is None else np.asarray(grid, dtype=np.float64))
+        return (band.window_mask(times), *band.exact_at(times), band)
+
+    def holds(self, times: FloatArray, y: FloatArray, grid: FloatArray | None = None) -> bool:
+        """Whether one trajectory ``y`` at ``times`` keeps to the band; ``grid``
+        is the scenario's times where they differ (a finer check)."""
+        w, b_lo, b_hi, _ = self._exact(times, grid)
+        y = np.asarray(y)
+        return bool((~w | ((y >= b_lo) & (y <= b_hi))).all())
+
+    def margin(self, times: FloatArray, y: FloatArray, grid: FloatArray | None = None) -> float:
+        """How far one trajectory leaves the band, relative to the band's scale
+        (> 0: violated); -inf when no time lies in the window."""
+        w, b_lo, b_hi, band = self._exact(times, grid)
+        with np.errstate(invalid="ignore"):
+            out = np.maximum(b_lo - np.asarray(y), np.asarray(y) - b_hi)[w]
+        return float(out.max() / self.scale(band.lo, band.hi)) if out.size else -math.inf
+
+
 @dataclass(frozen=True)
-class Peak:
-    """|y(t)| <= limit for t in ``during`` (default: every time of the scenario).
+class Peak(_Banded):
+    """|y(t)| <= limit for every t in ``during`` (default: the scenario's whole
+    time span), between grid times too (see :func:`pave`).
 
     >>> Peak("susp_travel", 0.05).verdict(np.array([0.0, 1.0]), np.array([-0.01, -0.02]),
     ...                                    np.array([0.01, 0.03]))
@@ -127,34 +214,23 @@ class Peak:
         object.__setattr__(self, "output", _name(self.output, "output"))
         object.__setattr__(self, "limit", _positive("limit", self.limit))
         if self.during is not None:
-            t0, t1 = (real(v, "during") for v in self.during)
-            if not t0 <= t1:
-                raise ValueError(f"during must be (t0, t1) with t0 <= t1, got {self.during}")
-            object.__setattr__(self, "during", (t0, t1))
+            object.__setattr__(self, "during", _window(self.during))
 
-    def _window(self, times: FloatArray) -> NDArray[np.bool_]:
-        if self.during is None:
-            return np.ones(times.shape, dtype=bool)
-        return (times >= self.during[0]) & (times <= self.during[1])
+    @property
+    def window(self) -> tuple[float, float]:
+        return (-math.inf, math.inf) if self.during is None else self.during
 
-    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
-        w = self._window(times)
-        lo, hi = lo[w], hi[w]
-        ok = bool(((lo >= -self.limit) & (hi <= self.limit)).all())
-        return _judge(ok, bool(((lo > self.limit) | (hi < -self.limit)).any()))
+    def limits(self, grid: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return np.full(grid.shape, -self.limit), np.full(grid.shape, self.limit)
 
-    def holds(self, times: FloatArray, y: FloatArray) -> bool:
-        return bool((np.abs(y[self._window(times)]) <= self.limit).all())
-
-    def margin(self, times: FloatArray, y: FloatArray) -> float:
-        """How far one trajectory exceeds the limit, relative to it (> 0: violated)."""
-        w = y[self._window(times)]
-        return float(np.abs(w).max() / self.limit - 1.0) if w.size else -math.inf
+    def scale(self, lo: FloatArray, hi: FloatArray) -> float:
+        return self.limit
 
 
 @dataclass(frozen=True)
-class Settles:
-    """|y(t)| <= within for every time t >= by of the scenario."""
+class Settles(_Banded):
+    """|y(t)| <= within for every time t >= by of the scenario, between grid
+    times too."""
 
     output: str
     within: float
@@ -169,20 +245,23 @@ class Settles:
             raise ValueError(f"by must be a finite time >= 0, got {by}")
         object.__setattr__(self, "by", by)
 
-    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
-        return Peak(self.output, self.within, (self.by, math.inf)).verdict(times, lo, hi)
+    @property
+    def window(self) -> tuple[float, float]:
+        return (self.by, math.inf)
 
-    def holds(self, times: FloatArray, y: FloatArray) -> bool:
-        return Peak(self.output, self.within, (self.by, math.inf)).holds(times, y)
+    def limits(self, grid: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return np.full(grid.shape, -self.within), np.full(grid.shape, self.within)
 
-    def margin(self, times: FloatArray, y: FloatArray) -> float:
-        return Peak(self.output, self.within, (self.by, math.inf)).margin(times, y)
+    def scale(self, lo: FloatArray, hi: FloatArray) -> float:
+        return self.within
 
 
 @dataclass(frozen=True)
-class Band:
-    """lo(t) <= y(t) <= hi(t): arrays over the scenario's times or callables of
-    them; NaN or an infinite bound leaves a time unconstrained on that side."""
+class Band(_Banded):
+    """lo(t) <= y(t) <= hi(t): arrays over the scenario's times (or scalars), or
+    callables of them; NaN or an infinite bound leaves a time unconstrained on
+    that side. Between two grid times the band runs linearly, and a side left
+    unconstrained at either end of the step is unconstrained inside it."""
 
     output: str
     lo: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
@@ -194,34 +273,21 @@ class Band:
         if self.lo is None and self.hi is None:
             raise ValueError("a Band needs lo, hi or both")
 
-    def _bounds(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def limits(self, grid: FloatArray) -> tuple[FloatArray, FloatArray]:
         out = []
         for side, value, fill in (("lo", self.lo, -np.inf), ("hi", self.hi, np.inf)):
             if value is None:
-                out.append(np.full(times.shape, fill))
+                out.append(np.full(grid.shape, fill))
                 continue
-            v = value(times) if callable(value) else value
-            arr = np.broadcast_to(as_float_array(v, side), times.shape).astype(np.float64)
+            v = as_float_array(value(grid) if callable(value) else value, f"Band.{side}")
+            if v.shape not in ((), grid.shape):
+                raise ValueError(
+                    f"Band.{side} must be a number or hold one value per time of the"
+                    f" scenario ({grid.size}), got shape {v.shape}"
+                )
+            arr = np.broadcast_to(v, grid.shape).astype(np.float64)
             out.append(np.where(np.isnan(arr), fill, arr))
         return out[0], out[1]
-
-    def verdict(self, times: FloatArray, lo: FloatArray, hi: FloatArray) -> int:
-        b_lo, b_hi = self._bounds(times)
-        ok = bool(((lo >= b_lo) & (hi <= b_hi)).all())
-        return _judge(ok, bool(((hi < b_lo) | (lo > b_hi)).any()))
-
-    def holds(self, times: FloatArray, y: FloatArray) -> bool:
-        b_lo, b_hi = self._bounds(times)
-        return bool(((y >= b_lo) & (y <= b_hi)).all())
-
-    def margin(self, times: FloatArray, y: FloatArray) -> float:
-        """The largest distance outside the band, relative to the band's scale."""
-        b_lo, b_hi = self._bounds(times)
-        with np.errstate(invalid="ignore"):
-            out = np.maximum(b_lo - y, y - b_hi)
-            finite = np.abs(np.r_[b_lo, b_hi])
-        scale = finite[np.isfinite(finite)].max(initial=0.0) or 1.0
-        return float(out.max() / scale) if out.size else -math.inf
 
 
 @dataclass(frozen=True)
@@ -247,6 +313,27 @@ class Scenario:
 
 
 # -- the problem ----------------------------------------------------------------
+def _float_down(x: Fraction) -> float:
+    """The largest float <= x."""
+    f = float(x)
+    return f if Fraction(f) <= x else math.nextafter(f, -math.inf)
+
+
+def _float_up(x: Fraction) -> float:
+    """The smallest float >= x."""
+    f = float(x)
+    return f if Fraction(f) >= x else math.nextafter(f, math.inf)
+
+
+def _finer(grid: FloatArray, substeps: int) -> FloatArray:
+    """``grid`` with every step cut into ``substeps`` equal parts."""
+    if grid.size < 2:
+        return grid
+    frac = np.arange(substeps) / substeps
+    inner = grid[:-1, None] + np.diff(grid)[:, None] * frac[None, :]
+    return np.unique(np.r_[inner.ravel(), grid[-1]])
+
+
 @dataclass(frozen=True)
 class _Problem:
     """Everything a box evaluation needs; picklable, so that Dask can ship it."""
@@ -259,6 +346,7 @@ class _Problem:
     requirements: tuple[tuple[Requirement, ...], ...]  # per scenario
     tiers: tuple[dict[str, Any], ...] = SIMULATE_TIERS
     uncertain_splits: int = UNCERTAIN_SPLITS
+    grid_only: bool = False
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -278,28 +366,73 @@ class _Problem:
 
     def realised(self, box: FloatArray) -> dict[str, tuple[float, float]]:
         """The parameter ranges a design box realises: each design value d moves
-        to d ± tolerance |d|, so [lo - tol |lo|, hi + tol |hi|]."""
+        to d ± tolerance |d|, so [lo - tol |lo|, hi + tol |hi|], rounded outward
+        (computed exactly, then to the next float outside)."""
         out = {}
         for k, (a, b) in zip(self.names, box):
-            tol = self.tolerance.get(k, 0.0)
-            out[k] = (float(a - tol * abs(a)), float(b + tol * abs(b)))
+            tol = Fraction(self.tolerance.get(k, 0.0))
+            lo, hi = Fraction(float(a)), Fraction(float(b))
+            out[k] = (_float_down(lo - tol * abs(lo)), _float_up(hi + tol * abs(hi)))
         return out
 
     def envelope(
-        self, params: Mapping[str, Any], reqs: Sequence[Requirement], s: int, **how: Any
+        self,
+        params: Mapping[str, Any],
+        reqs: Sequence[Requirement],
+        s: int,
+        times: FloatArray | None = None,
+        **how: Any,
     ) -> Any:
-        """Scenario s simulated over ``params``, with the outputs ``reqs`` read."""
+        """Scenario s simulated over ``params`` at its times (or ``times``), with
+        the outputs ``reqs`` read, and its tube unless the verdicts are grid-only."""
         from ivexpm.simulation import simulate
 
         sc = self.scenarios[s]
         return simulate(
             self.model(**params),
-            sc.times,
+            sc.times if times is None else times,
             x0=sc.x0,
             road=sc.road,
             outputs=sorted({r.output for r in reqs}),
+            tube=not self.grid_only,
             **how,
         )
+
+    def evidence(self, env: Any, r: Requirement) -> Evidence:
+        """What ``env`` knows of the output ``r`` reads: its bounds at the times
+        and, over continuous time, over the segments between them."""
+        lo, hi = env.state(r.output)
+        ev = Evidence.at(env.times, lo, hi)
+        if self.grid_only:
+            return ev
+        j = env.column(r.output)
+        return ev.with_segments(env.segment_lo[:, j], env.segment_hi[:, j])
+
+    def judged(
+        self, params: Mapping[str, Any], reqs: Sequence[Requirement], s: int, how: Mapping[str, Any]
+    ) -> list[int]:
+        """Each requirement's verdict over ``params`` with the settings ``how``.
+
+        Over continuous time, segments whose tube leaves the band while the
+        rest is met are cut into sub-steps (:func:`ivexpm.verdict.refine_times`)
+        and simulated again, REFINEMENTS times at most, for all such
+        requirements at once."""
+        grid = np.asarray(self.scenarios[s].times)
+        env = self.envelope(params, reqs, s, **how)
+        bands = [r.band(grid) for r in reqs]
+        evs = [self.evidence(env, r) for r in reqs]
+        got = [judge(b, e) for b, e in zip(bands, evs)]
+        for _ in range(0 if self.grid_only else REFINEMENTS):
+            todo = [i for i, (v, open_) in enumerate(got) if v == UNDETERMINED and open_.any()]
+            parts = [refine_times(bands[i], evs[i], got[i][1]) for i in todo]
+            if not todo or any(p.size == 0 for p in parts):
+                break
+            times = np.unique(np.concatenate(parts))
+            finer = self.envelope(params, [reqs[i] for i in todo], s, times, **how)
+            for i in todo:
+                evs[i] = evs[i].refined(got[i][1], self.evidence(finer, reqs[i]))
+                got[i] = judge(bands[i], evs[i])
+        return [v for v, _ in got]
 
     def guide(self, designs: Mapping[str, float], reqs: Sequence[Requirement], s: int) -> Guide:
         """What floating-point simulations of the design ``designs`` at the
@@ -308,19 +441,21 @@ class _Problem:
 
         sc = self.scenarios[s]
         points = self.fixed_points()
+        grid = np.asarray(sc.times)
+        # Between grid times too, where the verdicts look.
+        t = grid if self.grid_only else _finer(grid, GUIDE_SUBSTEPS)
         names, Y = nominal_responses(
             [self.model(**designs, **u) for u in points],
-            sc.times,
+            t,
             x0=sc.x0,
             road=sc.road,
             outputs=sorted({r.output for r in reqs}),
         )
-        t = np.asarray(sc.times)
         # A trajectory that overflowed counts as failing: it can only choose a test.
         scores = [
             float(
                 np.nan_to_num(
-                    np.array([r.margin(t, y[:, names.index(r.output)]) for r in reqs]),
+                    np.array([r.margin(t, y[:, names.index(r.output)], grid) for r in reqs]),
                     nan=np.inf,
                     posinf=np.inf,
                 ).max()
@@ -386,9 +521,8 @@ class _Problem:
             idx = [i for i, v in enumerate(out) if v == UNDETERMINED and first[i] <= k]
             if not idx:
                 continue
-            env = self.envelope(params, [reqs[i] for i in idx], s, **how)
-            for i in idx:
-                out[i], step[i] = reqs[i].verdict(env.times, *env.state(reqs[i].output)), k
+            for i, v in zip(idx, self.judged(params, [reqs[i] for i in idx], s, how)):
+                out[i], step[i] = v, k
             if VIOLATED in out:
                 return out, step
         idx = [i for i, v in enumerate(out) if v == UNDETERMINED]
@@ -541,6 +675,7 @@ def _problem(
     requirements: Sequence[Requirement],
     options: Mapping[str, Any] | None,
     uncertain_splits: int = UNCERTAIN_SPLITS,
+    grid_only: bool = False,
 ) -> _Problem:
     if not callable(model):
         raise TypeError(f"model must be callable (such as MacPherson), got {type(model).__name__}")
@@ -562,32 +697,100 @@ def _problem(
         if not 0 <= t < 1:
             raise ValueError(f"tolerance[{k!r}] must be a fraction in [0, 1), got {t}")
         tol[k] = t
-    scs = tuple(scenarios)
+    scs = _sequence(scenarios, "scenarios", "Scenario")
     if not scs:
         raise ValueError("scenarios must hold at least one Scenario")
     for i, sc in enumerate(scs):
         if not isinstance(sc, Scenario):
             raise TypeError(f"scenarios[{i}] must be a Scenario, got {type(sc).__name__}")
     names = [sc.name for sc in scs]
-    reqs = tuple(requirements)
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise ValueError(
+                f"scenarios[{i}] has the name {name!r} of scenarios[{names.index(name)}];"
+                " give each scenario its own name"
+            )
+    reqs = _sequence(requirements, "requirements", "Peak, Settles or Band")
     if not reqs:
         raise ValueError("requirements must hold at least one requirement")
     per: list[list[Requirement]] = [[] for _ in scs]
     for i, r in enumerate(reqs):
-        if not (hasattr(r, "verdict") and hasattr(r, "output")):
+        if not (hasattr(r, "band") and hasattr(r, "output") and hasattr(r, "scenario")):
             raise TypeError(f"requirements[{i}] must be a Peak, Settles or Band, got {r!r}")
         if r.scenario is None:
-            for p in per:
-                p.append(r)
+            targets = list(range(len(scs)))
         elif r.scenario in names:
-            per[names.index(r.scenario)].append(r)
+            targets = [names.index(r.scenario)]
         else:
             raise ValueError(
                 f"requirements[{i}] names scenario {r.scenario!r}; the scenarios are {names}"
             )
+        for j in targets:
+            _check_window(r, f"requirements[{i}]", scs[j], grid_only)
+            per[j].append(r)
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(
+            f"options must be a dict of simulate keywords, got {type(options).__name__}"
+        )
+    for key in options or {}:
+        if key in PAVE_SETS:
+            raise ValueError(
+                f"options[{key!r}]: pave sets {key!r} itself (from the scenarios and requirements)"
+            )
+        if key not in _SIMULATE_KEYWORDS:
+            raise ValueError(f"options[{key!r}] is not a keyword of ivexpm.simulate")
     tiers = tuple({**how, **dict(options or {})} for how in SIMULATE_TIERS)
     splits = count(uncertain_splits, "uncertain_splits", UNCERTAIN_SPLITS_LIMIT, minimum=0)
-    return _Problem(model, box, unc, tol, scs, tuple(tuple(p) for p in per), tiers, splits)
+    return _Problem(
+        model, box, unc, tol, scs, tuple(tuple(p) for p in per), tiers, splits, grid_only
+    )
+
+
+# The simulate keywords pave sets itself, which ``options`` may not.
+PAVE_SETS = ("times", "x0", "road", "outputs", "tube", "progress")
+_SIMULATE_KEYWORDS = (
+    "method",
+    "second_order",
+    "splits",
+    "taylor_levels",
+    "taylor_pieces",
+    "inner",
+    "tol",
+    "budget",
+    "max_pieces",
+)
+
+
+def _sequence(value: object, name: str, what: str) -> tuple[Any, ...]:
+    """A list or tuple (or other iterable that is not one item) as a tuple."""
+    if isinstance(value, (str, bytes, Mapping, Scenario, _Banded)) or not isinstance(
+        value, Iterable
+    ):
+        raise TypeError(
+            f"{name} must be a list of {what}, got {type(value).__name__}"
+            f" (put a single one in a list: [{type(value).__name__}(...)])"
+        )
+    return tuple(value)
+
+
+def _check_window(r: Requirement, where: str, sc: Scenario, grid_only: bool) -> None:
+    """A requirement's window must lie within its scenario's time span (an
+    infinite end means "to the end"), and its band fit the scenario's times."""
+    grid = np.asarray(sc.times)
+    first, last = float(grid[0]), float(grid[-1])
+    t0, t1 = getattr(r, "window", (-math.inf, math.inf))
+    inside = (t0 == -math.inf or t0 >= first) and (t1 == math.inf or t1 <= last)
+    if not (inside and t0 <= last and t1 >= first):
+        raise ValueError(
+            f"{where} ({r!r}) asks for times [{t0:g}, {t1:g}], outside scenario"
+            f" {sc.name!r}'s time span [{first:g}, {last:g}]"
+        )
+    band = r.band(grid)  # raises for a band that does not fit the times
+    if grid_only and not band.window_mask(grid).any():
+        raise ValueError(
+            f"{where} ({r!r}): no time of scenario {sc.name!r} lies in [{t0:g}, {t1:g}],"
+            " so a grid-only verdict would check nothing"
+        )
 
 
 def pave(
@@ -605,8 +808,14 @@ def pave(
     uncertain_splits: int = UNCERTAIN_SPLITS,
     processes: bool = False,
     progress: bool = False,
+    grid_only: bool = False,
 ) -> Paving:
     """Paves the design box into feasible, infeasible and undetermined boxes.
+
+    Every requirement is judged over continuous time: at the scenario's times
+    and, through the envelope's tube (:mod:`ivexpm.tube`), at every time
+    between them (:mod:`ivexpm.verdict`). The grid sets how fine the verdicts
+    are, not what they mean.
 
     Parameters
     ----------
@@ -644,6 +853,20 @@ def pave(
         at most :data:`UNCERTAIN_SPLITS_LIMIT`; 0 turns it off).
     progress : bool
         A progress bar over the box evaluations (with ``tqdm``).
+    grid_only : bool
+        Judge the requirements at the scenarios' times only, as if nothing
+        happened between them (faster, and weaker: a peak between two grid
+        times goes unseen). Every window must then hold a grid time.
+
+    Raises
+    ------
+    ValueError
+        For a requirement whose window lies outside its scenario's time span,
+        a ``Band`` that does not fit the scenario's times, scenarios that share
+        a name, ``options`` that set what pave sets, or a bad ``eps``.
+    TypeError
+        For arguments of the wrong type (``requirements`` or ``scenarios`` not
+        in a list, a non-integer ``workers``).
 
     Strategy (docs/algorithms.md): breadth first, one level of bisection at a time, every box of a
     level evaluated at once (in parallel). What a box passes on to its halves
@@ -656,7 +879,15 @@ def pave(
     fails, its designs are judged at the fixed uncertain value where it fails worst.
     """
     problem = _problem(
-        model, design, uncertain, tolerance, scenarios, requirements, options, uncertain_splits
+        model,
+        design,
+        uncertain,
+        tolerance,
+        scenarios,
+        requirements,
+        options,
+        uncertain_splits,
+        flag(grid_only, "grid_only"),
     )
     e = real(eps, "eps")
     if not 0 < e <= 1:
@@ -682,15 +913,11 @@ def pave(
             evaluated += len(level)
             nxt = []
             for (box, _), (v, memo) in zip(level, verdicts):
-                widths = (box[:, 1] - box[:, 0]) / span
-                if v != UNDETERMINED or widths.max() <= e * (1 + 1e-12):
+                halves = None if v != UNDETERMINED else _halves(box, span, e)
+                if halves is None:
                     found[v].append(box)
                     continue
-                j = int(np.argmax(widths))
-                mid = 0.5 * (box[j, 0] + box[j, 1])
-                left, right = box.copy(), box.copy()
-                left[j, 1] = right[j, 0] = mid
-                nxt += [(left, memo), (right, memo)]
+                nxt += [(halves[0], memo), (halves[1], memo)]
             level = nxt
     finally:
         try:
@@ -718,6 +945,22 @@ def pave(
     )
 
 
+def _halves(box: FloatArray, span: FloatArray, eps: float) -> tuple[FloatArray, FloatArray] | None:
+    """The two halves of ``box`` along its widest side (relative to ``span``),
+    or None when it is no wider than ``eps`` or no side has a float strictly
+    between its ends (a box one float wide cannot be halved)."""
+    widths = (box[:, 1] - box[:, 0]) / span
+    if widths.max() <= eps * (1 + 1e-12):
+        return None
+    for j in np.argsort(-widths, kind="stable"):
+        mid = 0.5 * (box[j, 0] + box[j, 1])
+        if box[j, 0] < mid < box[j, 1]:
+            left, right = box.copy(), box.copy()
+            left[j, 1] = right[j, 0] = mid
+            return left, right
+    return None
+
+
 Level = list[tuple[FloatArray, Memo]]
 Runner = Callable[[_Problem, Level, Any], list[tuple[int, Memo]]]
 
@@ -743,12 +986,12 @@ def _runner(client: Any, workers: int | None, processes: bool = False) -> Runner
             return out
 
         return on_dask
-    n = 2 if workers is None else int(workers)
-    if n < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    n = 2 if workers is None else count(workers, "workers", WORKERS_LIMIT, minimum=1)
     return _Local(n, processes)
 
 
+# The most local workers pave accepts (threads or processes).
+WORKERS_LIMIT = 256
 # The fewest boxes in a level for which the local runner starts its worker
 # processes: their start-up (about a second) is paid once per pave, so small
 # pavings stay on threads.
