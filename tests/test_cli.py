@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
+from pathlib import Path
 
 from ivexpm.cli import main, paper_example
 
@@ -23,6 +24,29 @@ def test_console_script_runs() -> None:
         [sys.executable, "-m", "ivexpm.cli", "paper-example"], capture_output=True, text=True
     )
     assert r.returncode == 0 and "scaling_squaring" in r.stdout
+
+
+def test_paper_example_prints_the_tight_method_at_the_hull() -> None:
+    # The README quotes the tight method's ratio to the exact hull: 1.0000.
+    buf = io.StringIO()
+    paper_example(buf)
+    rows = [line.split() for line in buf.getvalue().splitlines() if line.startswith("tight ")]
+    assert [row[1] for row in rows] == ["(1,1)", "(2,1)", "(1,2)", "(2,2)"]
+    ratios = [float(row[-1]) for row in rows if row[-1] != "(point)"]
+    assert len(ratios) == 2 and all(1.0 <= x < 1.00005 for x in ratios), rows
+
+
+def test_version(capsys: object) -> None:
+    import pytest
+
+    import ivexpm
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out == f"ivexpm {ivexpm.__version__}\n"  # type: ignore[attr-defined]
+    pyproject = (Path(__file__).resolve().parent.parent / "pyproject.toml").read_text()
+    assert f'\nversion = "{ivexpm.__version__}"\n' in pyproject
 
 
 FIGURES = [

@@ -44,7 +44,7 @@ def _fmt(x: Interval) -> str:
 
 
 def paper_example(out: TextIO | None = None) -> None:
-    """Prints the §4 example with all three schemes next to the exact hull."""
+    """Prints the §4 example with all three schemes and ``"tight"`` next to the exact hull."""
     stream = sys.stdout if out is None else out
     A = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
     hull = paper_example_hull()
@@ -59,9 +59,13 @@ def paper_example(out: TextIO | None = None) -> None:
             f"{'exact hull':<26} ({i + 1},{j + 1})  [{lo: .6e}, {hi: .6e}] {hi - lo:11.4e}",
             file=stream,
         )
+    labelled = []
     for method in METHODS:
         E, info = expm(A, method=method, return_info=True)
-        label = f"{method} K={int(info.order)} s={int(info.squarings)}"
+        labelled.append((f"{method} K={int(info.order)} s={int(info.squarings)}", E))
+    # "tight" has no single order or squaring count; the README quotes its ratio.
+    labelled.append(("tight", expm(A, method="tight")))
+    for label, E in labelled:
         for i, j in ((0, 0), (1, 0), (0, 1), (1, 1)):
             x = E[i, j]
             lo, hi = hull[i][j]
@@ -78,8 +82,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="ivexpm", description="Guaranteed enclosures of interval matrix exponentials."
     )
+    from ivexpm import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("paper-example", help="the paper's §4 2x2 example with all three schemes")
+    sub.add_parser(
+        "paper-example", help="the paper's §4 2x2 example with all three schemes and tight"
+    )
     rep = sub.add_parser(
         "reproduce", help="the paper's suspension experiments (Figs. 6-12): figures, CSV, table"
     )
