@@ -334,3 +334,18 @@ def test_envelope_queries_name_their_argument() -> None:
         env.bounds_at("a")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="trajectories must be real"):
         env.contains([[1j], [2.0]])
+
+
+# -- issue 21, item 14: an overflowing box gives inf bounds, and no numpy warning ----
+def test_an_overflowing_box_gives_inf_without_warnings() -> None:
+    from ivexpm.inputs import Sine
+
+    A = IntervalMatrix([[-9e200, 0], [1, 2]], [[-7, 0], [1, 2e200]])
+    model = ivexpm.MacPherson(ks=(1.0, 1e200), cp=(1.0, 1e200))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning would raise here
+        E = expm(A, [0.5, 1.0], method="tight")
+        env = ivexpm.simulate(model, [0.0, 0.5, 1.0], road=Sine(0.02, 10.0), max_pieces=1)
+    for lo, hi in ((E.lo, E.hi), (env.lo, env.hi)):
+        assert not (np.isnan(lo).any() or np.isnan(hi).any())
+    assert np.isinf(E.hi).any() and np.isinf(env.hi[-1]).all()

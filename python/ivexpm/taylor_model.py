@@ -133,7 +133,8 @@ def response(
         # Half the width, plus the rounding of the float midpoint.
         return _up(0.5 * (b[1] - b[0]) + 2 * _U * np.abs(mid(b)))
 
-    a0 = mid(A_c)
+    with np.errstate(over="ignore"):  # an inf centre: no basis, None below
+        a0 = mid(A_c)
     basis = eigenbasis(a0)  # None for a non-finite a0 too
     if basis is None:
         return None
@@ -145,10 +146,15 @@ def response(
         lo, hi = second.get((j, k), zero)
         f = 0.5 if j == k else 1.0
         c2_bounds.append((f * lo, f * hi))
-    blocks = [a0, *(mid(s) for s in slopes), *(mid(b) for b in c2_bounds)]
-    rr = np.array([r[j] * r[k] for j, k in pairs]) * _INFLATE
-    R = rad(A_c) + _weigh(r, np.array([rad(s) for s in slopes]))
-    R = R + _weigh(rr, np.array([rad(b) for b in c2_bounds]))
+    # On a box too wide for floats the magnitudes overflow to inf (and inf - inf
+    # to NaN, read as inf): the core returns None for a remainder that is not
+    # finite, so the overflow is the intended answer, not a warning for the user.
+    with np.errstate(over="ignore", invalid="ignore"):
+        blocks = [a0, *(mid(s) for s in slopes), *(mid(b) for b in c2_bounds)]
+        rr = np.array([r[j] * r[k] for j, k in pairs]) * _INFLATE
+        R = rad(A_c) + _weigh(r, np.array([rad(s) for s in slopes]))
+        R = R + _weigh(rr, np.array([rad(b) for b in c2_bounds]))
+        R = np.where(np.isnan(R), np.inf, _up(R))
     times = np.ascontiguousarray(times, dtype=np.float64).reshape(-1)
     X0 = np.asarray(X0, dtype=np.float64)
     q = X0.shape[1]
@@ -158,7 +164,7 @@ def response(
 
     out = _core.taylor_response(
         flat(np.array(blocks)),
-        flat(_up(R)),
+        flat(R),
         flat(V.real),
         flat(V.imag),
         flat(W.real),
