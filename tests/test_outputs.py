@@ -182,3 +182,87 @@ def test_nominal_responses_name_their_errors() -> None:
         nominal_responses([], TIMES)
     with pytest.raises(ValueError, match="x0 must have shape"):
         nominal_responses([MacPherson.paper()], TIMES, x0=(0.1, 0.0))
+
+
+def test_inner_bounds_survive_a_start_that_is_no_float() -> None:
+    # y = 0.1 x with x(0) = 3: y(0) = 0.1 * 3 is no float, so its enclosure has
+    # a width; y(t) = 0.3 e^{-p t} still has the exact range 0.3 [e^{-p_hi t},
+    # e^{-p_lo t}], and the inner bound must lie inside it and not be empty.
+    fam = function_family(lambda p: [[-p[0]]], [0.5], [1.5])
+    t = np.linspace(0.0, 2.0, 9)
+    env = simulate(fam, t, x0=[3.0], outputs=([[0.1]], None))
+    assert env.inner_lo is not None and env.inner_hi is not None
+    i = env.column("y0")
+    ilo, ihi = env.inner_lo[1:, i], env.inner_hi[1:, i]
+    assert (ilo < ihi).all()
+    with mp.workdps(40):
+        for k, s in enumerate(t[1:]):
+            c = mpf(0.1) * 3
+            low, high = c * mp.exp(-mpf(1.5) * mpf(s)), c * mp.exp(-mpf(0.5) * mpf(s))
+            assert low <= mpf(ilo[k]) and mpf(ihi[k]) <= high, k
+            assert mpf(env.lo[k + 1, i]) <= low and high <= mpf(env.hi[k + 1, i]), k
+    assert np.isfinite(env.tightness()[1:, i]).all()
+
+
+def test_inner_bounds_of_outputs_with_a_start_that_depends_on_p() -> None:
+    # The issue's reproducer (susp_travel after a tilt: y(0) = l'(0) 0.1 is no
+    # float) and the body's acceleration after the snap (y(0) depends on p):
+    # inner bounds are kept, inside the envelope and the sampled hull's reach.
+    model = MacPherson(ks=(19_000, 21_000), ms=(490, 510), cp=(1400, 1600))
+    for x0, name in (((0.0, 0.0, 0.1, 0.0), "susp_travel"), (SNAP, "body_acc")):
+        env = simulate(model, TIMES, x0=x0, outputs=[name])
+        assert env.inner_lo is not None and env.inner_hi is not None
+        i = env.column(name)
+        ilo, ihi = env.inner_lo[1:, i], env.inner_hi[1:, i]
+        assert (ilo < ihi).all(), name
+        assert (env.lo[1:, i] <= ilo).all() and (ihi <= env.hi[1:, i]).all()
+        # y(0) + Δ loses their link where y(0) depends on p: looser, but finite.
+        assert env.tightness()[1:, i].max() < (1.05 if name == "susp_travel" else 3.0), name
+        column = NAMES.index(name)
+        values = [_exact_outputs(model, p, None, x0) for p in _points(model, 6)]
+        for k in range(1, TIMES.size):
+            sampled = [mpf(v[k][column]) for v in values]
+            # An inner end beyond every sample on the far side would be a miss.
+            assert mpf(ilo[k - 1]) <= max(sampled) and min(sampled) <= mpf(ihi[k - 1])
+
+
+@pytest.mark.parametrize("factor", [1e-10, 1e-30, 1e30])
+def test_small_and_large_outputs_are_as_tight_as_the_state(factor: float) -> None:
+    # y = factor θ: its width is factor times θ's, with no absolute floor of
+    # the enclosure's rounding (6e-15 before, 11 % of 1e-10 θ's width).
+    model = MacPherson(ks=(19_000, 21_000), ms=(490, 510))
+    C = np.zeros((1, 4))
+    C[0, 2] = factor
+    env = simulate(model, TIMES, x0=SNAP, outputs=(C, 0.0), inner=False)
+    th_lo, th_hi = env.state("theta")
+    lo, hi = env.state("y0")
+    assert np.allclose((hi - lo)[1:], factor * (th_hi - th_lo)[1:], rtol=1e-9, atol=0)
+    for p in _points(model, 2):
+        exact = _exact_outputs(model, p, None, SNAP)
+        g = geometry_mp(model)
+        for k in range(TIMES.size):
+            theta = exact[k][1] / g.P
+            assert mpf(lo[k]) <= mpf(factor) * theta <= mpf(hi[k]), (k, p)
+
+
+def test_constant_outputs_are_exact_and_need_no_pieces(monkeypatch: pytest.MonkeyPatch) -> None:
+    # C = 0, and D u under a step (u' = 0): Δ' = 0, so y = y(0) exactly, and
+    # the refinement has nothing to narrow (it ran all 64 pieces before).
+    from ivexpm import refine
+    from ivexpm.inputs import Step
+
+    pieces: list[int] = []
+    original = refine.refine
+
+    def counting(*args: object, **kwargs: object) -> object:
+        out = original(*args, **kwargs)  # type: ignore[arg-type]
+        pieces.append(out[-1].pieces)
+        return out
+
+    monkeypatch.setattr(refine, "refine", counting)
+    model = MacPherson(ks=(19_000, 21_000), ms=(490, 510))
+    env = simulate(model, TIMES, x0=SNAP, outputs=(np.zeros((1, 4)), 0.0))
+    assert (env.lo[:, 4] == 0).all() and (env.hi[:, 4] == 0).all()
+    assert pieces == [1]
+    step = simulate(model, TIMES, road=Step(0.05), outputs=(np.zeros((1, 4)), 1.0), inner=False)
+    assert (step.lo[:, 4] == 0.05).all() and (step.hi[:, 4] == 0.05).all()

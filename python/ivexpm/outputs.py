@@ -134,9 +134,78 @@ class OutputMap:
             y0 = y0 + self.K @ (A_box @ x)
         return y0
 
+    def still(self, A_box: IntervalMatrix) -> NDArray[np.bool_]:
+        """(m,): the outputs whose H row is exactly zero over the box ``A_box``
+        (C = 0 and K = 0, or a step input's D): Δ' = 0, so Δ = 0 exactly, and
+        the enclosure's rounding floor there is not the output's."""
+        H = self.h(A_box)
+        return np.asarray(((H.lo == 0) & (H.hi == 0)).all(axis=1))
+
+    def scaled(self, A_box: IntervalMatrix) -> tuple[OutputMap, FloatArray]:
+        """(this map with each row of C and K times a power of two, the factors (m,)).
+
+        The enclosure's error is about the rounding unit times the size of the
+        whole state, in every component: an output far smaller than the states
+        (y = 1e-10 θ) would drown in it. Scaled to a gain |C̃_i| + |K̃_i Ã| near
+        one, each output's Δ is as large as the states it reads, and dividing
+        it by the factor afterwards (:func:`unscale`) carries the floor down
+        with it. Powers of two scale exactly; a row whose scaling would round
+        (an entry overflowing or falling below the normal range) keeps factor 1.
+        """
+        C_mag = np.maximum(np.abs(self.C.lo), np.abs(self.C.hi)).max(axis=1)
+        with np.errstate(all="ignore"):
+            slope = np.abs(self.K.mid @ np.nan_to_num(A_box.mid, posinf=0.0, neginf=0.0))
+            gain = C_mag + slope.max(axis=1)
+            exponent = np.where(
+                np.isfinite(gain) & (gain > 0), -np.round(np.log2(np.where(gain > 0, gain, 1))), 0
+            )
+        exponent = np.clip(exponent, -_MAX_SCALE_EXPONENT, _MAX_SCALE_EXPONENT)
+        factor = np.ldexp(1.0, exponent.astype(int))
+        rows = (self.C.lo, self.C.hi, self.K.lo, self.K.hi)
+        with np.errstate(all="ignore"):
+            exact = np.ones(self.m, dtype=bool)
+            for M in rows:
+                S = M * factor[:, None]
+                exact &= ((S / factor[:, None] == M) & np.isfinite(S)).all(axis=1)
+                exact &= ((S == 0) == (M == 0)).all(axis=1)
+                exact &= ((S == 0) | (np.abs(S) >= np.finfo(np.float64).tiny)).all(axis=1)
+        factor = np.where(exact, factor, 1.0)
+        f = factor[:, None]
+        C = IntervalMatrix._trusted(self.C.lo * f, self.C.hi * f)
+        K = IntervalMatrix._trusted(self.K.lo * f, self.K.hi * f)
+        return OutputMap(self.names, C, K, self.n), factor
+
     def family(self, base: ParametricMatrix) -> ParametricMatrix:
         """The family G(p) of :mod:`ivexpm.outputs`' docstring, from Ã(p)'s."""
         return _output_family(self, base)
+
+
+# The largest power of two an output is scaled by (either way): far beyond any
+# physical ratio of sizes, and well inside the exponent range.
+_MAX_SCALE_EXPONENT = 600
+
+
+def unscale(
+    lo: FloatArray, hi: FloatArray, factor: FloatArray, *, inward: bool = False
+) -> tuple[FloatArray, FloatArray]:
+    """Bounds of Δ from bounds (lo, hi), (..., m), of the scaled factor·Δ.
+
+    Division by a power of two is exact unless the quotient leaves the normal
+    range; there the bound steps one float outward (an envelope) or inward
+    (``inward``: an inner bound, which must stay inside the true range). Since
+    multiplying back by the factor is exact, ``q * factor`` shows which way the
+    quotient q was rounded.
+    """
+    with np.errstate(all="ignore"):
+        a, b = lo / factor, hi / factor
+        back_a, back_b = a * factor, b * factor
+        if inward:
+            a = np.where(back_a < lo, np.nextafter(a, np.inf), a)
+            b = np.where(back_b > hi, np.nextafter(b, -np.inf), b)
+        else:
+            a = np.where(back_a > lo, np.nextafter(a, -np.inf), a)
+            b = np.where(back_b < hi, np.nextafter(b, np.inf), b)
+    return a, b
 
 
 def _output_family(o: OutputMap, base: ParametricMatrix) -> ParametricMatrix:

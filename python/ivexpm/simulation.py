@@ -26,6 +26,7 @@ from ivexpm.inputs import Input, augment, check_road
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.models import MacPherson
 from ivexpm.outputs import resolve as resolve_outputs
+from ivexpm.outputs import unscale
 from ivexpm.tube import segments
 
 System = Union[MacPherson, tight.ParametricMatrix, tuple[Any, Any]]
@@ -293,18 +294,22 @@ def simulate(
         )
     )
     plant = n  # the system's own states; the outputs follow them
+    gmap = omap  # the outputs as G carries them: each scaled by a power of two
+    scale = still = None
     if omap is not None:
         with np.errstate(all="ignore"):
             y0 = omap.start(A_aug, x_aug)
             y0_nominal = omap.start(A_nom_aug, x_aug).mid[:, 0]
-        A_aug, A_nom_aug = omap.matrix(A_aug), omap.matrix(A_nom_aug)
-        x_aug = omap.initial(x_aug)
+            still = omap.still(A_aug)
+        gmap, scale = omap.scaled(A_aug)
+        A_aug, A_nom_aug = gmap.matrix(A_aug), gmap.matrix(A_nom_aug)
+        x_aug = gmap.initial(x_aug)
         n = plant + omap.m
         states = (*states, *omap.names)
 
     def family_of(sys: System) -> tight.ParametricMatrix:
         base = parametric_family(sys, road)
-        return base if omap is None else omap.family(base)
+        return base if gmap is None else gmap.family(base)
 
     def response(M: IntervalMatrix, ts: NDArray[np.float64], how: str) -> IntervalMatrix:
         return expm(M, ts, method=cast(Method, how)) @ x_aug
@@ -333,6 +338,10 @@ def simulate(
         else:
             X = response(A_aug, t[sl], method)
             lo[sl], hi[sl] = X.lo, X.hi
+    if still is not None and still.any():
+        # Δ' = 0 for these outputs: Δ = 0 exactly, below any enclosure's floor.
+        cols = plant + np.flatnonzero(still)
+        lo[:, cols] = hi[:, cols] = 0.0
     nominal = response(A_nom_aug, t, "scaling_squaring").mid[:, :n]
     inner_lo = inner_hi = None
     if inner is None:
@@ -383,12 +392,16 @@ def simulate(
         seg_lo, seg_hi = (s[:, :n] for s in segments(A_aug, t, lo, hi))
     lo, hi = lo[:, :n], hi[:, :n]
     if omap is not None:
-        # The columns hold y(t) - y(0) so far.
+        assert scale is not None and still is not None
+        # The columns hold factor·(y(t) - y(0)) so far.
+        lo, hi, seg_lo, seg_hi, inner_lo, inner_hi = _unscale(
+            scale, still, plant, lo, hi, seg_lo, seg_hi, inner_lo, inner_hi
+        )
         lo, hi, seg_lo, seg_hi, inner_lo, inner_hi = _add_start(
             y0, plant, lo, hi, seg_lo, seg_hi, inner_lo, inner_hi
         )
         nominal = nominal.copy()
-        nominal[:, plant:] += y0_nominal
+        nominal[:, plant:] = nominal[:, plant:] / scale + y0_nominal
     return Envelope(
         t, lo, hi, nominal, states, method, tube, seg_lo, seg_hi, inner_lo, inner_hi, names
     )
@@ -452,6 +465,31 @@ def nominal_responses(
     return names, np.concatenate([X[:, :, :n], Y], axis=-1)
 
 
+def _unscale(
+    factor: NDArray[np.float64],
+    still: NDArray[np.bool_],
+    plant: int,
+    *bounds: NDArray[np.float64] | None,
+) -> tuple[Any, ...]:
+    """The output columns (after ``plant``) of (lo, hi, seg_lo, seg_hi,
+    inner_lo, inner_hi) divided by the outputs' scale factors, outward for the
+    envelope and the tube, inward for the inner bounds; Δ = 0 exactly where
+    the output is still (see :meth:`ivexpm.outputs.OutputMap.still`)."""
+    out: list[NDArray[np.float64] | None] = []
+    for k in range(0, len(bounds), 2):
+        a, b = bounds[k], bounds[k + 1]
+        if a is None or b is None:
+            out += [a, b]
+            continue
+        a, b = a.copy(), b.copy()
+        a[:, plant:], b[:, plant:] = unscale(a[:, plant:], b[:, plant:], factor, inward=k == 4)
+        # Its range is {0}: 0 is a value it takes, and bounds it.
+        a[:, plant:] = np.where(still, 0.0, a[:, plant:])
+        b[:, plant:] = np.where(still, 0.0, b[:, plant:])
+        out += [a, b]
+    return tuple(out)
+
+
 def _add_start(
     y0: IntervalMatrix,
     plant: int,
@@ -463,9 +501,13 @@ def _add_start(
     inner_hi: NDArray[np.float64] | None,
 ) -> tuple[Any, ...]:
     """The output columns (after ``plant``) shifted by y(0): outward for the
-    envelope and the tube, inward for inner bounds. An inner bound stays only
-    where y(0) is a point; where it depends on p, the range of y(t) is not the
-    range of y(t) - y(0) shifted, and the inner bound is left empty."""
+    envelope and the tube, inward for inner bounds.
+
+    With y(0) in [a, b] for every p of the box, [Δlo + b, Δhi + a] is an inner
+    bound of y(t) = y(0) + Δ(t), whether y(0) is one real number only
+    enclosed (0.1 l'(0) is no float) or depends on p: some p1 has Δ(p1) <= Δlo,
+    so y(p1) <= Δlo + b, some p2 has y(p2) >= Δhi + a, and y(t; .) takes
+    every value between on the connected box (docs/algorithms.md, Outputs)."""
     a, b = y0.lo[:, 0], y0.hi[:, 0]
 
     def outward(x: NDArray[np.float64] | None, y: NDArray[np.float64] | None) -> tuple[Any, Any]:
@@ -481,17 +523,31 @@ def _add_start(
     seg_lo, seg_hi = outward(seg_lo, seg_hi)
     if inner_lo is not None and inner_hi is not None:
         inner_lo, inner_hi = inner_lo.copy(), inner_hi.copy()
-        point = a == b
-        with np.errstate(invalid="ignore", over="ignore"):
-            # Inward by a float: a rounded sum is within half of one of the exact.
-            ilo = np.nextafter(inner_lo[:, plant:] + a, np.inf)
-            ihi = np.nextafter(inner_hi[:, plant:] + a, -np.inf)
-        inner_lo[:, plant:] = np.where(point, ilo, hi[:, plant:])
-        inner_hi[:, plant:] = np.where(point, ihi, lo[:, plant:])
+        # Shifted by the far ends of y(0): [Δlo + b, Δhi + a], rounded inward.
+        ilo = _sum_rounded(inner_lo[:, plant:], b, up=True)
+        ihi = _sum_rounded(inner_hi[:, plant:], a, up=False)
+        empty = np.isnan(ilo) | np.isnan(ihi)
+        inner_lo[:, plant:] = np.where(empty, hi[:, plant:], ilo)
+        inner_hi[:, plant:] = np.where(empty, lo[:, plant:], ihi)
         # Clamped into the envelope, as simulate does for the states.
         inner_lo = np.minimum(inner_lo, hi)
         inner_hi = np.maximum(inner_hi, lo)
     return lo, hi, seg_lo, seg_hi, inner_lo, inner_hi
+
+
+def _sum_rounded(
+    x: NDArray[np.float64], y: NDArray[np.float64], *, up: bool
+) -> NDArray[np.float64]:
+    """x + y rounded up (``up``) or down, exact where the float sum is: TwoSum's
+    error term (exact under round-to-nearest) says on which side it fell."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = x + y
+        yv = s - x
+        err = (x - (s - yv)) + (y - yv)
+        err = np.where(np.isfinite(s), err, 0.0)
+        if up:
+            return np.where(err > 0, np.nextafter(s, np.inf), s)
+        return np.where(err < 0, np.nextafter(s, -np.inf), s)
 
 
 # The times at which the inner bound is searched again, over the whole box,
