@@ -226,7 +226,11 @@ class Band:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One experiment every design must pass: an initial state, a road, times."""
+    """One experiment every design must pass: an initial state, a road, times.
+
+    ``times`` are checked as :func:`ivexpm.simulate`'s: at most
+    :data:`ivexpm.simulation.MAX_TIMES` of them, else ``ValueError``.
+    """
 
     x0: ArrayLike | None = None
     road: Input | None = None

@@ -293,6 +293,12 @@ def _output_family(o: OutputMap, base: ParametricMatrix) -> ParametricMatrix:
     )
 
 
+# The most outputs a simulation takes (simulate, nominal_responses, design's
+# requirements). Each one joins the system as a state of its own, so memory
+# grows as (n + m)^2 and work as (n + m)^3 per time: 10^4 outputs needed 24 GB.
+# More raise ValueError.
+MAX_OUTPUTS = 64
+
 # One output's row: (C lo, C hi) on the plant's n states, (D lo, D hi) on the
 # input u, and K on x' (plant states).
 Row = tuple[FloatArray, FloatArray, float, float, FloatArray]
@@ -353,6 +359,11 @@ def resolve(
             raise ValueError(f"output {dup!r} is asked for twice")
     if not names:
         raise ValueError("outputs must name at least one output")
+    if len(names) > MAX_OUTPUTS:
+        raise ValueError(
+            f"outputs has {len(names)} outputs, more than MAX_OUTPUTS = {MAX_OUTPUTS}"
+            " (ivexpm.outputs.MAX_OUTPUTS)"
+        )
     # A state asked for by name is already a column of the envelope.
     extra = [(x, r) for x, r in zip(names, rows) if x not in states]
     if not extra:

@@ -39,17 +39,34 @@ DEFAULT_TIMES = np.linspace(0.0, 10.0, 1001)
 # The largest ``max_pieces`` accepted: each piece costs up to one tight
 # enclosure of its own (about 0.1 s on the default grid).
 MAX_PIECES_LIMIT = 65_536
+# The most times a simulation (or a design.Scenario) takes. Memory grows by a
+# few kB per time (the envelope, the inner bounds and the refinement's pieces
+# hold (times, states) arrays), and time by about 10 ms per time on the paper's
+# model: 10^5 times take hours. Larger grids raise ValueError.
+MAX_TIMES = 100_000
+# Times per pass of the enclosure: the tight engine holds its sensitivities,
+# Taylor models and face bounds for every time of a pass (about 65 kB per time
+# on the paper's snap), so longer grids are enclosed in passes of this many
+# and its memory stays bounded. Above the default grid's 1001 points, so that
+# grid is one pass as before.
+_PASS_TIMES = 2048
 # Times per call to the core when a progress bar is shown.
 _CHUNK = 50
 
 
 def check_times(times: ArrayLike | None) -> NDArray[np.float64]:
-    """Validated times: 1-D, finite, non-negative and strictly increasing."""
+    """Validated times: 1-D, finite, non-negative, strictly increasing and at
+    most :data:`MAX_TIMES` of them."""
     if times is None:
         return DEFAULT_TIMES.copy()
     t = as_float_array(times, "times")
     if t.ndim != 1 or t.size == 0:
         raise ValueError(f"times must be a non-empty 1-D array, got shape {t.shape}")
+    if t.size > MAX_TIMES:
+        raise ValueError(
+            f"times has {t.size} points, more than MAX_TIMES = {MAX_TIMES}"
+            " (ivexpm.simulation.MAX_TIMES); split the run into shorter grids"
+        )
     if not np.isfinite(t).all():
         k = int(np.flatnonzero(~np.isfinite(t))[0])
         raise ValueError(f"times[{k}] is not finite: {t[k]}")
@@ -147,7 +164,8 @@ def simulate(
         (with a constant B when there is a road). For a MacPherson model the
         input is the road z_r (B2).
     times : 1-D array_like, optional
-        Non-negative, strictly increasing. Default: 0 to 10 s, 1001 points.
+        Non-negative, strictly increasing, at most :data:`MAX_TIMES` points.
+        Default: 0 to 10 s, 1001 points.
     x0 : array_like, shape (n,), optional
         The initial state; zero by default. ``ivexpm.inputs.SNAP`` is the
         paper's 10 cm transient.
@@ -218,6 +236,7 @@ def simulate(
         matrices C (m, n) and D (m,) of y = C x + D u, named ``y0``, ``y1``,
         ... Each output keeps its dependency on the parameters (see
         :mod:`ivexpm.outputs`), which bounding C times the state box would lose.
+        At most :data:`ivexpm.outputs.MAX_OUTPUTS` outputs.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -225,7 +244,10 @@ def simulate(
     ------
     ValueError
         For bad times or initial states, an unknown method, or a size above
-        its limit; the message names the argument and the limit.
+        its limit; the message names the argument and the limit (among them
+        :data:`MAX_TIMES` times and :data:`ivexpm.outputs.MAX_OUTPUTS` outputs).
+    MemoryError
+        When the core cannot allocate its arrays.
     TypeError
         For arguments of the wrong type: a float or bool as a size, anything
         but a bool (or None) as a flag, a road that is not an input.
@@ -786,11 +808,10 @@ def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatr
 
 
 def _chunks(size: int, show: bool, label: str) -> Iterable[slice]:
-    """One slice of all times, or slices of _CHUNK times under a progress bar."""
-    if not show:
-        return [slice(0, size)]
-    slices = [slice(i, min(i + _CHUNK, size)) for i in range(0, size, _CHUNK)]
-    return progress_bar(slices, label, True, leave=False)
+    """Slices of _PASS_TIMES times, or of _CHUNK times under a progress bar."""
+    step = _CHUNK if show else _PASS_TIMES
+    slices = [slice(i, min(i + step, size)) for i in range(0, size, step)]
+    return progress_bar(slices, label, True, leave=False) if show else slices
 
 
 def _as_matrix(x: Any, name: str) -> IntervalMatrix:
