@@ -18,6 +18,8 @@ pub enum Error {
     InvalidParameter { name: &'static str, message: String },
     /// The computation stopped early, on request ([`crate::interrupt`]).
     Interrupted,
+    /// An array sized by the input could not be allocated: `what` names it.
+    OutOfMemory { what: &'static str, bytes: usize },
 }
 
 impl fmt::Display for Error {
@@ -31,8 +33,37 @@ impl fmt::Display for Error {
             Error::Shape { what } => write!(f, "{what}"),
             Error::InvalidParameter { name, message } => write!(f, "{name}: {message}"),
             Error::Interrupted => write!(f, "interrupted"),
+            Error::OutOfMemory { what, bytes } => {
+                write!(f, "cannot allocate {bytes} bytes for {what}")
+            }
         }
     }
 }
 
 impl std::error::Error for Error {}
+
+/// A vector of `len` copies of `value`, or [`Error::OutOfMemory`] where `vec!`
+/// would abort the process: for arrays whose size the caller chose (times,
+/// batches), which a Python user can make larger than memory. Callers compute
+/// `len` with saturating arithmetic, so an overflowing size fails here too.
+pub fn filled<T: Clone>(len: usize, value: T, what: &'static str) -> Result<Vec<T>, Error> {
+    let bytes = len.saturating_mul(std::mem::size_of::<T>());
+    let mut v = Vec::new();
+    v.try_reserve_exact(len)
+        .map_err(|_| Error::OutOfMemory { what, bytes })?;
+    v.resize(len, value);
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_impossible_size_is_an_error_not_an_abort() {
+        let e = filled(usize::MAX / 2, 0.0f64, "x").unwrap_err();
+        assert!(matches!(e, Error::OutOfMemory { what: "x", .. }));
+        assert!(e.to_string().starts_with("cannot allocate"));
+        assert_eq!(filled(3, 1u8, "y").unwrap(), vec![1, 1, 1]);
+    }
+}

@@ -12,7 +12,7 @@
 //! which is rebuilt after a `fork` (the parent's worker threads do not exist in
 //! a child, and rayon's global pool would wait for them forever).
 
-use crate::error::Error;
+use crate::error::{filled, Error};
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
@@ -21,7 +21,7 @@ use crate::interval::Interval;
 use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
 use rayon::prelude::*;
@@ -32,7 +32,10 @@ use std::time::Duration;
 
 impl From<Error> for PyErr {
     fn from(e: Error) -> PyErr {
-        PyValueError::new_err(e.to_string())
+        match e {
+            Error::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
+            _ => PyValueError::new_err(e.to_string()),
+        }
     }
 }
 
@@ -651,7 +654,11 @@ fn matmul<'py>(
         ));
     }
     let out = in_core_quick(py, || {
-        let mut out = vec![Interval::ZERO; batch * n * p];
+        let mut out = filled(
+            batch.saturating_mul(n).saturating_mul(p),
+            Interval::ZERO,
+            "the product",
+        )?;
         for i in 0..batch {
             // A row-major n x k buffer is the column-major buffer of A^T, and
             // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T)
@@ -700,7 +707,12 @@ fn expm<'py>(
     let hi = read(&hi, "hi")?;
     let times = match &times {
         Times::One(t) => vec![t.value()],
-        Times::Many(a) => read(a, "times")?.to_vec(),
+        Times::Many(a) => {
+            let t = read(a, "times")?;
+            let mut v = filled(t.len(), 0.0, "the times")?;
+            v.copy_from_slice(t);
+            v
+        }
     };
     if lo.len() != batch * n * n || hi.len() != lo.len() {
         return Err(PyValueError::new_err(
@@ -722,9 +734,9 @@ fn expm<'py>(
     let work = total.saturating_mul(n.saturating_mul(nn));
     let run = || -> PyResult<_> {
         let entries = column_major(lo, hi, n, "A")?;
-        let mut out = vec![Interval::ZERO; total * nn];
+        let mut out = filled(total.saturating_mul(nn), Interval::ZERO, "the exponentials")?;
         let params = expm_batch_into(&entries, n, &times, method, opts, &mut out)?;
-        let (out_lo, out_hi) = row_major(&out, n);
+        let (out_lo, out_hi) = row_major(&out, n)?;
         Ok((out_lo, out_hi, params))
     };
     let (out_lo, out_hi, params) = if work < QUICK_WORK {
@@ -789,7 +801,7 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
             hi.len()
         )));
     }
-    let mut out = vec![Interval::ZERO; lo.len()];
+    let mut out = filled(lo.len(), Interval::ZERO, "the matrices")?;
     let convert = |(b, block): (usize, &mut [Interval])| -> PyResult<()> {
         for j in 0..n {
             for i in 0..n {
@@ -809,9 +821,12 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
 }
 
 /// Column-major n x n blocks back to row-major bounds.
-fn row_major(v: &[Interval], n: usize) -> (Vec<f64>, Vec<f64>) {
+fn row_major(v: &[Interval], n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let nn = n * n;
-    let (mut lo, mut hi) = (vec![0.0; v.len()], vec![0.0; v.len()]);
+    let (mut lo, mut hi) = (
+        filled(v.len(), 0.0, "the bounds")?,
+        filled(v.len(), 0.0, "the bounds")?,
+    );
     let convert = |((lo_b, hi_b), block): ((&mut [f64], &mut [f64]), &[Interval])| {
         for i in 0..n {
             for j in 0..n {
@@ -821,7 +836,7 @@ fn row_major(v: &[Interval], n: usize) -> (Vec<f64>, Vec<f64>) {
         }
     };
     if nn == 0 {
-        return (lo, hi);
+        return Ok((lo, hi));
     }
     if v.len() >= PARALLEL_ENTRIES {
         lo.par_chunks_mut(nn)
@@ -834,7 +849,7 @@ fn row_major(v: &[Interval], n: usize) -> (Vec<f64>, Vec<f64>) {
             .zip(v.chunks(nn))
             .for_each(convert);
     }
-    (lo, hi)
+    Ok((lo, hi))
 }
 
 type SensitivitiesOut<'py> = (
@@ -884,15 +899,16 @@ fn expm_sensitivities<'py>(
         };
         let dirs = blocks(dlo, dhi, "D")?;
         let seconds = blocks(slo, shi, "S")?;
-        let mut e = vec![Interval::ZERO; times.len() * n * n];
-        let mut f = vec![Interval::ZERO; times.len() * dirs.len()];
-        let mut h = vec![Interval::ZERO; times.len() * seconds.len()];
+        let per = |m: usize| times.len().saturating_mul(m);
+        let mut e = filled(per(n * n), Interval::ZERO, "the exponentials")?;
+        let mut f = filled(per(dirs.len()), Interval::ZERO, "the first derivatives")?;
+        let mut h = filled(per(seconds.len()), Interval::ZERO, "the second derivatives")?;
         expm_sensitivities_into(&a, &dirs, &seconds, n, times, &mut e, &mut f, &mut h)?;
         Ok((e, f, h))
     })?;
-    let (elo, ehi) = row_major(&e, n);
-    let (flo, fhi) = row_major(&f, n);
-    let (hlo, hhi) = row_major(&h, n);
+    let (elo, ehi) = row_major(&e, n)?;
+    let (flo, fhi) = row_major(&f, n)?;
+    let (hlo, hhi) = row_major(&h, n)?;
     Ok((
         elo.into_pyarray(py),
         ehi.into_pyarray(py),

@@ -538,3 +538,65 @@ def test_an_unaligned_initial_state_is_read() -> None:
     t = [0.0, 1.0]
     env = simulate(MacPherson.paper_uncertain(), t, x0=x0)
     assert env == simulate(MacPherson.paper_uncertain(), t, x0=[0.1, 0.0, 0.0, 0.0])
+
+
+def test_times_and_outputs_have_a_cap(monkeypatch: pytest.MonkeyPatch) -> None:
+    # 10^5 times took 7.4 GB and 10^4 outputs 24 GB before there was a cap.
+    import ivexpm.outputs
+    import ivexpm.simulation
+    from ivexpm.design import Scenario
+
+    monkeypatch.setattr(ivexpm.simulation, "MAX_TIMES", 5)
+    monkeypatch.setattr(ivexpm.outputs, "MAX_OUTPUTS", 3)
+    model = MacPherson.paper_uncertain()
+    with pytest.raises(ValueError, match="times has 6 points, more than MAX_TIMES = 5"):
+        simulate(model, np.linspace(0.0, 1.0, 6))
+    with pytest.raises(ValueError, match="MAX_TIMES"):
+        Scenario(times=np.linspace(0.0, 1.0, 6))
+    with pytest.raises(ValueError, match="outputs has 4 outputs, more than MAX_OUTPUTS = 3"):
+        simulate(model, [0.0, 1.0], outputs=(np.ones((4, 4)), np.zeros(4)))
+    env = simulate(model, np.linspace(0.0, 1.0, 5), outputs=(np.ones((3, 4)), 0.0), inner=False)
+    assert env.outputs == ("y0", "y1", "y2")
+    assert ivexpm.simulation.check_times(np.arange(5.0)).size == 5
+
+
+def test_long_grids_are_enclosed_in_passes(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The tight engine holds per-time arrays; passes bound its memory and each
+    # pass gives a guaranteed enclosure of its own times.
+    import ivexpm.simulation
+
+    model = MacPherson(ks=(19_800, 20_200))
+    t = np.linspace(0.0, 2.0, 9)
+    whole = simulate(model, t, x0=SNAP, inner=False)
+    monkeypatch.setattr(ivexpm.simulation, "_PASS_TIMES", 4)
+    passes = simulate(model, t, x0=SNAP, inner=False)
+    assert np.allclose(whole.lo, passes.lo, rtol=1e-9, atol=1e-15)
+    assert np.allclose(whole.hi, passes.hi, rtol=1e-9, atol=1e-15)
+
+
+def test_a_failed_allocation_in_the_core_raises_memory_error() -> None:
+    # Under an address-space limit the core's arrays cannot be allocated; it
+    # must raise MemoryError (exit 0 below), never abort the interpreter (134).
+    import subprocess
+    import sys
+
+    script = (
+        "import os, resource, numpy as np, ivexpm\n"
+        "M = ivexpm.IntervalMatrix(np.eye(4) * -1.0)\n"
+        "ivexpm.expm(M, np.linspace(0.0, 1.0, 100_000))  # threads and imports settled\n"
+        "t = np.linspace(0.0, 1.0, 20_000_000)  # 5 GB of interval results\n"
+        "size = int(open('/proc/self/statm').read().split()[0]) * os.sysconf('SC_PAGESIZE')\n"
+        "limit = size + 1_000_000_000  # 1 GB beyond what the process holds\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (limit, limit))\n"
+        "try:\n"
+        "    ivexpm.expm(M, t)\n"
+        "except MemoryError as e:\n"
+        "    print('MemoryError:', e)\n"
+        "else:\n"
+        "    raise SystemExit('no MemoryError')\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, (run.returncode, run.stdout, run.stderr[-2000:])
+    assert "MemoryError: cannot allocate" in run.stdout

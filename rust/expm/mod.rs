@@ -465,7 +465,11 @@ pub fn expm_batch_into(
     } else {
         jobs.into_iter().map(run).collect()
     };
-    let mut params = vec![ExpmParams::default(); times.len() * count];
+    let mut params = crate::error::filled(
+        times.len().saturating_mul(count),
+        ExpmParams::default(),
+        "the exponentials' parameters",
+    )?;
     for (j, chain, ps) in done? {
         for (k, p) in chain.into_iter().zip(ps) {
             params[k * count + j] = p;
