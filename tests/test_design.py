@@ -82,6 +82,15 @@ def paving() -> object:
     return pave(MacPherson, DESIGN, UNCERTAIN, TOLERANCE, [SNAP_3S], REQS, eps=1 / 16)
 
 
+@pytest.fixture(scope="module")
+def grid_paving() -> object:
+    """The same paving with grid-time verdicts: a quicker reference for the tests
+    that compare how pavings are run (Dask, processes), not what they mean."""
+    return pave(
+        MacPherson, DESIGN, UNCERTAIN, TOLERANCE, [SNAP_3S], REQS, eps=1 / 16, grid_only=True
+    )
+
+
 def _meets(cp: float, ms: float) -> bool:
     """Every requirement, for one point design, by scipy's expm, on a grid ten
     times finer than the scenario's (the verdicts hold between grid times)."""
@@ -143,7 +152,8 @@ def test_bad_pave_arguments_are_named() -> None:
         pave(MacPherson, DESIGN, None, None, [object()], REQS)  # type: ignore[list-item]
 
 
-def test_dask_gives_the_same_paving(paving: object) -> None:
+def test_dask_gives_the_same_paving(grid_paving: object) -> None:
+    paving = grid_paving
     distributed = pytest.importorskip("distributed")
     with (
         distributed.LocalCluster(
@@ -152,7 +162,15 @@ def test_dask_gives_the_same_paving(paving: object) -> None:
         distributed.Client(cluster) as client,
     ):
         on_dask = pave(
-            MacPherson, DESIGN, UNCERTAIN, TOLERANCE, [SNAP_3S], REQS, eps=1 / 16, client=client
+            MacPherson,
+            DESIGN,
+            UNCERTAIN,
+            TOLERANCE,
+            [SNAP_3S],
+            REQS,
+            eps=1 / 16,
+            client=client,
+            grid_only=True,
         )
     for name in ("feasible", "infeasible", "undetermined"):
         assert np.array_equal(getattr(on_dask, name), getattr(paving, name)), name
@@ -269,7 +287,10 @@ def test_the_split_axis_weighs_effect_by_the_share_left() -> None:
     assert problem.split_axis({"ms": 500.0, "kt": 2e5}, {}) is None
 
 
-def test_processes_give_the_same_paving(paving: object, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_processes_give_the_same_paving(
+    grid_paving: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    paving = grid_paving
     import ivexpm.design as design
 
     monkeypatch.setattr(design, "PROCESS_MIN_BOXES", 2)  # every level but the first
@@ -282,7 +303,15 @@ def test_processes_give_the_same_paving(paving: object, monkeypatch: pytest.Monk
 
     monkeypatch.setattr(design, "ProcessPoolExecutor", counted)
     on_processes = pave(
-        MacPherson, DESIGN, UNCERTAIN, TOLERANCE, [SNAP_3S], REQS, eps=1 / 16, processes=True
+        MacPherson,
+        DESIGN,
+        UNCERTAIN,
+        TOLERANCE,
+        [SNAP_3S],
+        REQS,
+        eps=1 / 16,
+        processes=True,
+        grid_only=True,
     )
     for name in ("feasible", "infeasible", "undetermined"):
         assert np.array_equal(getattr(on_processes, name), getattr(paving, name)), name
@@ -298,6 +327,7 @@ def test_processes_give_the_same_paving(paving: object, monkeypatch: pytest.Monk
         [REQS[0], band],
         eps=1 / 16,
         processes=True,
+        grid_only=True,
     )
     assert np.array_equal(on_threads.feasible, paving.feasible)  # type: ignore[attr-defined]
     assert len(pools) == 1
