@@ -42,6 +42,28 @@ ParameterValue = Union[float, int, tuple[float, float], Interval]
 PHYSICAL = ("ms", "mu", "ks", "kt", "cp", "c_sky")
 GEOMETRY = ("lA", "lB", "lC", "alpha", "theta0")
 STATES = ("z_s", "z_s_dot", "theta", "theta_dot")
+# The SI unit of every state, named output (output_rows) and parameter, for
+# labels; the one place that says what a number of this model measures.
+UNITS: dict[str, str] = {
+    "z_s": "m",
+    "z_s_dot": "m/s",
+    "theta": "rad",
+    "theta_dot": "rad/s",
+    "body_acc": "m/s²",
+    "susp_travel": "m",
+    "tyre_deflection": "m",
+    "ms": "kg",
+    "mu": "kg",
+    "ks": "N/m",
+    "kt": "N/m",
+    "cp": "N·s/m",
+    "c_sky": "N·s/m",
+    "lA": "m",
+    "lB": "m",
+    "lC": "m",
+    "alpha": "rad",
+    "theta0": "rad",
+}
 
 # Table 1 of the paper; the geometry is not in the paper (see docs/model.md).
 DEFAULTS: dict[str, float] = {
