@@ -246,12 +246,61 @@ def test_plot_returns_a_figure(d: int) -> None:
     assert len(axs) == (1 if d < 3 else 3)
     assert axs[0].get_xlabel() == "p0"
     assert sum(len(c.get_paths()) for c in axs[0].collections) == 2
-    labels = [t.get_text() for t in axs[0].get_legend().get_texts()]
+    labels = [t.get_text() for t in axs[-1].get_legend().get_texts()]
     assert labels == ["feasible 50.0 %", "infeasible 0.0 %", "undetermined 50.0 %"]
     if d >= 2:
         assert axs[0].get_ylabel() == "p1"
     if d >= 3:
         assert [a.get_title() for a in axs] == ["p2 = 0.1667", "p2 = 0.5", "p2 = 0.8333"]
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_plot_legend_hides_no_box(d: int) -> None:
+    pytest.importorskip("matplotlib")
+    # The undetermined half is on the right, where a legend inside the axes would sit.
+    fig = _paving(d).plot(slices=2)
+    fig.draw_without_rendering()
+    (legend,) = [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    box = legend.get_window_extent()
+    for ax in fig.axes:
+        assert not box.overlaps(ax.get_window_extent()), ax
+
+
+def test_plot_shows_the_title_and_the_axes_units() -> None:
+    pytest.importorskip("matplotlib")
+    fig = _paving(3).plot(slices=2, title="every design\nmeets it", units={"p0": "N/m", "p2": "kg"})
+    assert fig.get_suptitle() == "every design\nmeets it"
+    assert fig.axes[0].get_xlabel() == "p0 [N/m]" and fig.axes[0].get_ylabel() == "p1"
+    assert [a.get_title() for a in fig.axes] == ["p2 = 0.25 kg", "p2 = 0.75 kg"]
+
+
+def test_suspension_design_map_names_requirements_load_and_units(tmp_path: object) -> None:
+    pytest.importorskip("matplotlib")
+    from ivexpm import suspension_design
+
+    drawn: dict[str, object] = {}
+    plot = Paving.plot
+
+    def spy(self: Paving, *args: object, **kwargs: object) -> object:
+        drawn.update(kwargs)
+        return plot(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    p = Paving(("ks", "cp"), [[1e4, 4e4], [500, 4000]], [[[1e4, 4e4], [500, 4000]]], [], [], 1.0, 1)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Paving, "plot", spy)
+        suspension_design.write(p, f"{tmp_path}/out")
+    title = str(drawn["title"])
+    for words in (
+        "ms in [480, 580] kg",
+        "|susp_travel| ≤ 0.11 m",
+        "|body_acc| ≤ 2.5 m/s²",
+        "|z_s| ≤ 0.002 m after 2.5 s",
+        "snap",
+        "ks ±0.2 %",
+    ):
+        assert words in title, words
+    units = drawn["units"]
+    assert units["ks"] == "N/m" and units["cp"] == "N·s/m"  # type: ignore[index]
 
 
 def test_plot_slices_show_only_boxes_holding_the_slice_value() -> None:
@@ -281,3 +330,7 @@ def test_plot_into_given_axes_and_bad_arguments() -> None:
         _paving(2).plot(axes=(0, 2))
     with pytest.raises(ValueError, match="slices"):
         _paving(3).plot(slices=0)
+    with pytest.raises(TypeError, match="title must be a string"):
+        _paving(2).plot(title=3)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="units must be a mapping"):
+        _paving(2).plot(units="N/m")  # type: ignore[arg-type]

@@ -7,7 +7,7 @@ import csv
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -141,15 +141,36 @@ class Paving:
         status[sum(h.astype(np.int8) for h in hits) > 1] = UNDETERMINED
         return status.reshape(pts.shape[:-1])
 
-    def plot(self, ax: Any = None, axes: tuple[int, int] = (0, 1), slices: int = 4) -> Any:
+    def plot(
+        self,
+        ax: Any = None,
+        axes: tuple[int, int] = (0, 1),
+        slices: int = 4,
+        *,
+        title: str | None = None,
+        units: Mapping[str, str] | None = None,
+    ) -> Any:
         """The paving as coloured boxes; returns the matplotlib Figure.
 
         One axis: a strip. Two: a map of ``axes``. More: a row of ``slices``
         maps of ``axes``, each at a cell centre of the first other axis,
         showing the boxes whose closed range holds that value (further axes
         are projected, so their boxes overlap). ``ax`` is one Axes, or for
-        three or more axes a sequence of ``slices`` of them.
+        three or more axes a sequence of ``slices`` of them. ``title`` goes
+        over the figure (say what was required, and under which uncertainty);
+        ``units`` maps an axis name to its unit, shown as ``name [unit]``.
+        The legend sits outside the maps, to the right, so it hides no box.
+
+        >>> p = Paving(("ks", "cp"), [[0, 1], [0, 1]], [[[0, 1], [0, 1]]], [], [],
+        ...            eps=1.0, evaluated=1)
+        >>> fig = p.plot(title="all of it", units={"ks": "N/m"})
+        >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel(), fig.get_suptitle()
+        ('ks [N/m]', 'cp', 'all of it')
         """
+        if title is not None and not isinstance(title, str):
+            raise TypeError(f"title must be a string, got {type(title).__name__}")
+        if units is not None and not isinstance(units, Mapping):
+            raise TypeError(f"units must be a mapping of axis name to unit, got {units!r}")
         d = len(self.names)
         i, j = (0, None) if d == 1 else _pair(axes, d)
         cuts: list[tuple[int, float] | None] = [None]
@@ -161,15 +182,19 @@ class Paving:
         if ax is None:
             from matplotlib.figure import Figure
 
-            fig = Figure(figsize=(4.2 * len(cuts), 1.6 if d == 1 else 3.8), layout="constrained")
+            # The legend's column on the right, and the title's lines on top.
+            lines = 0 if not title else 1 + title.count("\n")
+            size = (4.2 * len(cuts) + 1.8, (1.6 if d == 1 else 3.8) + 0.25 * lines)
+            fig = Figure(figsize=size, layout="constrained")
             axs = list(np.atleast_1d(fig.subplots(1, len(cuts))).ravel())
         else:
             axs = list(np.atleast_1d(ax).ravel())
             if len(axs) != len(cuts):
                 raise ValueError(f"ax must hold {len(cuts)} Axes, got {len(axs)}")
             fig = axs[0].figure
+        unit = {n: (units or {}).get(n, "") for n in self.names}
         for a, cut in zip(axs, cuts):
-            self._draw(a, i, j, cut)
+            self._draw(a, i, j, cut, unit)
         from matplotlib.patches import Patch
 
         shares = self.fractions()
@@ -177,10 +202,20 @@ class Paving:
             Patch(facecolor=color, label=f"{c} {100 * shares[c]:.1f} %")
             for c, color in zip(_CLASSES, _COLORS)
         ]
-        axs[0].legend(handles=handles, fontsize="small", loc="upper right")
+        axs[-1].legend(
+            handles=handles, fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0)
+        )
+        if title:
+            fig.suptitle(title, fontsize="medium")
         return fig
 
-    def _draw(self, ax: Any, i: int, j: int | None, cut: tuple[int, float] | None) -> None:
+    def _draw(
+        self, ax: Any, i: int, j: int | None, cut: tuple[int, float] | None, unit: dict[str, str]
+    ) -> None:
+        def label(k: int) -> str:
+            name = self.names[k]
+            return f"{name} [{unit[name]}]" if unit[name] else name
+
         from matplotlib.collections import PatchCollection
         from matplotlib.patches import Rectangle
 
@@ -197,15 +232,16 @@ class Paving:
             patches = PatchCollection(rects, facecolor=color, edgecolor="0.3", linewidth=0.3)
             ax.add_collection(patches)
         ax.set_xlim(*self.box[i])
-        ax.set_xlabel(self.names[i])
+        ax.set_xlabel(label(i))
         if j is None:
             ax.set_ylim(0.0, 1.0)
             ax.set_yticks([])
         else:
             ax.set_ylim(*self.box[j])
-            ax.set_ylabel(self.names[j])
+            ax.set_ylabel(label(j))
         if cut is not None:
-            ax.set_title(f"{self.names[cut[0]]} = {cut[1]:.4g}")
+            name = self.names[cut[0]]
+            ax.set_title(f"{name} = {cut[1]:.4g} {unit[name]}".rstrip())
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Writes one row per box: ``status``, then ``<name>_lo, <name>_hi`` per axis."""

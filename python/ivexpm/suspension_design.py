@@ -24,9 +24,9 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ivexpm.design import Peak, Scenario, Settles, pave
+from ivexpm.design import Peak, Requirement, Scenario, Settles, pave
 from ivexpm.inputs import SNAP, Sine
-from ivexpm.models import PAPER_UNCERTAINTY, MacPherson
+from ivexpm.models import PAPER_UNCERTAINTY, UNITS, MacPherson
 from ivexpm.paving import Paving
 
 TIMES = np.linspace(0.0, 4.0, 201)
@@ -34,6 +34,8 @@ SCENARIOS = (
     Scenario(x0=SNAP, times=TIMES, name="snap"),
     Scenario(road=Sine(0.02, 10.0), times=TIMES, name="harmonic"),
 )
+# Each scenario in words, for the map's title.
+SCENARIO_WORDS = {"snap": "after the 10 cm snap", "harmonic": "on the road 0.02 sin(10 t) m"}
 REQUIREMENTS = (
     Settles("z_s", within=0.002, by=2.5, scenario="snap"),
     Peak("susp_travel", 0.11, scenario="snap"),
@@ -79,12 +81,46 @@ def run(
     )
 
 
+def describe(requirement: Requirement) -> str:
+    """A requirement in a few words, with its unit.
+
+    >>> describe(REQUIREMENTS[0]), describe(REQUIREMENTS[2])
+    ('|z_s| ≤ 0.002 m after 2.5 s', '|body_acc| ≤ 2.5 m/s²')
+    """
+    unit = UNITS.get(requirement.output, "")
+    if isinstance(requirement, Settles):
+        return f"|{requirement.output}| ≤ {requirement.within:g} {unit} after {requirement.by:g} s"
+    if isinstance(requirement, Peak):
+        window = requirement.during
+        during = "" if window is None else f" for t in [{window[0]:g}, {window[1]:g}] s"
+        return f"|{requirement.output}| ≤ {requirement.limit:g} {unit}{during}"
+    return repr(requirement)
+
+
+def title(names: tuple[str, ...]) -> str:
+    """The map's title: the requirements per scenario, the load range and the tolerances."""
+    per = {
+        SCENARIO_WORDS.get(sc.name, sc.name): ", ".join(
+            describe(r) for r in REQUIREMENTS if r.scenario in (None, sc.name)
+        )
+        for sc in SCENARIOS
+    }
+    ms, unit = UNCERTAIN["ms"], UNITS["ms"]
+    held = " and ".join(f"{n} ±{100 * PAPER_UNCERTAINTY[n]:g} %" for n in ("mu", "kt"))
+    made = " and ".join(f"{n} ±{100 * TOLERANCE[n]:g} %" for n in names)
+    return (
+        f"Designs that meet, for every ms in [{ms[0]:g}, {ms[1]:g}] {unit}, {held},\n"
+        f"made to {made}:\n" + "\n".join(f"{words}: {text}" for words, text in per.items())
+    )
+
+
 def write(paving: Paving, out: str | os.PathLike[str], stream: TextIO | None = None) -> None:
-    """The map as PNG, the boxes as CSV and JSON, and a summary line."""
+    """The map as PNG (titled with the requirements and the load range), the
+    boxes as CSV and JSON, and a summary line."""
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     stem = "design_" + "_".join(paving.names)
-    fig = paving.plot()
+    fig = paving.plot(title=title(paving.names), units=UNITS)
     fig.savefig(root / f"{stem}.png", dpi=120)
     paving.to_csv(root / f"{stem}.csv")
     paving.to_json(root / f"{stem}.json")
