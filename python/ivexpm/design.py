@@ -42,7 +42,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm._progress import counter
+from ivexpm._progress import DecidedShare
 from ivexpm._validate import as_float_array, count, flag, real
 from ivexpm.inputs import Input, check_road
 from ivexpm.paving import FEASIBLE, INFEASIBLE, UNDETERMINED, Paving
@@ -643,7 +643,8 @@ def pave(
         envelope over all of it leaves open (default :data:`UNCERTAIN_SPLITS`,
         at most :data:`UNCERTAIN_SPLITS_LIMIT`; 0 turns it off).
     progress : bool
-        A progress bar over the box evaluations (with ``tqdm``).
+        A progress bar (with ``tqdm``) of the share of the design box decided,
+        from 0 to 100 %, with the boxes evaluated so far.
 
     Strategy (docs/algorithms.md): breadth first, one level of bisection at a time, every box of a
     level evaluated at once (in parallel). What a box passes on to its halves
@@ -668,24 +669,27 @@ def pave(
     found: dict[int, list[FloatArray]] = {FEASIBLE: [], INFEASIBLE: [], UNDETERMINED: []}
     level: list[tuple[FloatArray, Memo]] = [(whole, Memo())]
     evaluated = 0
-    bar = counter(1, "pave", progress)
+
+    def is_final(box: FloatArray, v: int) -> bool:
+        widths = (box[:, 1] - box[:, 0]) / span
+        return v != UNDETERMINED or bool(widths.max() <= e * (1 + 1e-12))
+
+    # Over the share of the volume decided, whose total is known from the start.
+    bar = DecidedShare(whole, is_final, "pave", progress)
     try:
         while level:
             if evaluated + len(level) > MAX_BOXES:
                 raise ValueError(
                     f"the paving would evaluate more than {MAX_BOXES} boxes; raise eps"
                 )
-            if hasattr(bar, "total"):
-                bar.total = evaluated + len(level)
-                bar.refresh()
             verdicts = run(problem, level, bar)
             evaluated += len(level)
             nxt = []
             for (box, _), (v, memo) in zip(level, verdicts):
-                widths = (box[:, 1] - box[:, 0]) / span
-                if v != UNDETERMINED or widths.max() <= e * (1 + 1e-12):
+                if is_final(box, v):
                     found[v].append(box)
                     continue
+                widths = (box[:, 1] - box[:, 0]) / span
                 j = int(np.argmax(widths))
                 mid = 0.5 * (box[j, 0] + box[j, 1])
                 left, right = box.copy(), box.copy()
@@ -739,7 +743,7 @@ def _runner(client: Any, workers: int | None, processes: bool = False) -> Runner
             out: list[tuple[int, Memo]] = [(UNDETERMINED, Memo())] * len(boxes)
             for fut, v in as_completed(futures, with_results=True):  # type: ignore[no-untyped-call]
                 out[index[fut.key]] = (int(v[0]), v[1])
-                bar.update(1)
+                bar.done(boxes[index[fut.key]], int(v[0]))
             return out
 
         return on_dask
@@ -772,21 +776,22 @@ class _Local:
             out = []
             for item in level:
                 out.append(evaluate(problem, *item))
-                bar.update(1)
+                bar.done(item[0], out[-1][0])
             return out
         pool = self._processes(problem) if len(level) >= PROCESS_MIN_BOXES else None
         if pool is None:
 
             def one(item: tuple[FloatArray, Memo]) -> tuple[int, Memo]:
                 v = evaluate(problem, *item)
-                bar.update(1)
+                bar.done(item[0], v[0])
                 return v
 
             with ThreadPoolExecutor(self.n) as threads:
                 return list(threads.map(one, level))
         futures = [pool.submit(evaluate, problem, box, memo) for box, memo in level]
-        for _ in as_completed(futures):
-            bar.update(1)
+        box_of = {f: box for f, (box, _) in zip(futures, level)}
+        for f in as_completed(futures):
+            bar.done(box_of[f], f.result()[0])
         return [f.result() for f in futures]
 
     def _processes(self, problem: _Problem) -> ProcessPoolExecutor | None:
