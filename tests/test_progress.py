@@ -6,6 +6,7 @@ at every update, whatever code drives it.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,7 +28,7 @@ class Recorder:
     def __init__(self, iterable: Any = None, total: float | None = None, **kwargs: Any) -> None:
         self.iterable, self.n, self.closed = iterable, 0.0, False
         self.history: list[tuple[float | None, float]] = []
-        self.total = total
+        self.total = len(iterable) if total is None and iterable is not None else total
         Recorder.bars.append(self)
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -39,6 +40,7 @@ class Recorder:
         for item in self.iterable:
             yield item
             self.update(1)
+        self.close()  # as tqdm does at the end
 
     def update(self, n: float = 1) -> None:
         assert not self.closed
@@ -107,3 +109,32 @@ def test_decided_share_is_exact_for_halves_that_do_not_split_evenly() -> None:
     bar.done(np.array([[mid, 0.7], [1.0, 2.0]]), -1)
     bar.done(np.array([[mid, 0.7], [2.0, 3.0]]), 0)
     assert bar.percent == 100.0
+
+
+def test_reproduce_has_one_bar_over_the_run_and_the_files(
+    recorder: type[Recorder],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from ivexpm import reproduce
+    from ivexpm.cli import main
+
+    # The bar is what is tested: the tight scheme's refinement (most of the
+    # time) is swapped for scaling and squaring, which draws the same figures.
+    simulate = reproduce.simulate
+    monkeypatch.setattr(
+        reproduce,
+        "simulate",
+        lambda *args, method, **kwargs: simulate(*args, method="scaling_squaring", **kwargs),
+    )
+    seen: list[int] = []
+    recorder.hook = lambda: seen.append(len(list(tmp_path.glob("*.png"))))
+    assert main(["reproduce", "--out", str(tmp_path), "--points", "41", "--samples", "2"]) == 0
+    (bar,) = recorder.bars
+    _fixed_monotone_complete(bar)
+    # The figures are written under the bar, which moves once they are.
+    assert seen[-1] == len(list(tmp_path.glob("*.png"))) == 17
+    # One step per simulation, Monte Carlo run, CSV and figure.
+    assert len(bar.history) - 1 == 29 + 8 + 29 + 17
+    assert "Wrote 47 files" in capsys.readouterr().out

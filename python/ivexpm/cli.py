@@ -123,8 +123,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as exc:
             parser.error(str(exc))
         times = np.linspace(0.0, 10.0, points)
-        results = reproduce.run(times, n_random=samples, progress=not args.no_progress)
-        reproduce.write(results, args.out, stream=sys.stdout)
+        reproduce.reproduce(
+            args.out, times, n_random=samples, progress=not args.no_progress, stream=sys.stdout
+        )
     elif args.command == "design":
         from ivexpm import suspension_design
 
