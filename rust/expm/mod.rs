@@ -9,6 +9,7 @@
 //! `[-inf, +inf]` and [`Expm::bounded`] is false; the result is never NaN.
 
 mod balance;
+pub mod blocks;
 mod horner;
 mod modal;
 mod remainder;

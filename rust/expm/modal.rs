@@ -235,7 +235,7 @@ fn eigenvector(
 /// The rigorous part of a basis `T = T1 + T2` (two float matrices, summed
 /// exactly): `R ~ inv(T1)`, `Z` with `T^-1 in R + Z`, and `B` enclosing
 /// `T^-1 M T` for every `M` with `|M - Am| <= Ar` entrywise.
-struct Similarity {
+pub(super) struct Similarity {
     r: Vec<f64>,
     z: Vec<Interval>,
     /// `M T = H + L + W`: floats H, L and a small interval W.
@@ -246,7 +246,7 @@ struct Similarity {
 }
 
 /// The [`Similarity`] of a basis and an enclosure of `B`.
-fn similarity(
+pub(super) fn similarity(
     am: &[f64],
     ar: &[f64],
     t1: &[f64],
@@ -325,6 +325,11 @@ fn similarity(
 }
 
 impl Similarity {
+    /// `(R, Z)` with `T^-1 in R + Z`.
+    pub(super) fn inverse(self) -> (Vec<f64>, Vec<Interval>) {
+        (self.r, self.z)
+    }
+
     /// An enclosure of `B - shift` for a float matrix `shift`: `R (H + L)`
     /// less the shift by exact dot products, so the width of each entry is
     /// about an ulp of that entry (not of `B`'s), plus the small rest.
