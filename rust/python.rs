@@ -1023,6 +1023,50 @@ type TaylorOut<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
+type BlockBasisOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Vec<usize>,
+    Vec<usize>,
+    f64,
+);
+
+/// A verified block-diagonalising basis of the row-major float matrix `a`
+/// (n, n), see `expm/blocks.rs`: flat row-major T, the bounds of an
+/// enclosure of T^-1, the cluster sizes, the first index of each 2 x 2
+/// rotation block, and the condition estimate; None where no basis verifies.
+#[pyfunction]
+fn block_basis<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray1<'py, f64>,
+    n: usize,
+) -> PyResult<Option<BlockBasisOut<'py>>> {
+    let a = read(&a, "a")?;
+    if n == 0 || a.len() != n * n {
+        return Err(PyValueError::new_err(format!(
+            "block_basis: a has {} entries, not n * n with n = {n}",
+            a.len()
+        )));
+    }
+    let col: Vec<f64> = (0..n * n).map(|k| a[(k % n) * n + k / n]).collect();
+    let basis = in_core_quick(py, || {
+        Ok::<_, Error>(crate::expm::blocks::block_basis(&col, n))
+    })?;
+    Ok(basis.map(|b| {
+        let t: Vec<f64> = (0..n * n).map(|k| b.t[(k % n) * n + k / n]).collect();
+        let (lo, hi) = row_major(&b.ti, n);
+        (
+            t.into_pyarray(py),
+            lo.into_pyarray(py),
+            hi.into_pyarray(py),
+            b.clusters,
+            b.pairs,
+            b.condition,
+        )
+    }))
+}
+
 /// Sets round-to-nearest on the calling thread, for the Python layer's own
 /// numpy arithmetic; returns the caller's mode to give back to
 /// `restore_rounding`, or None when it was round-to-nearest already.
@@ -1052,6 +1096,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(block_basis, m)?)?;
     m.add_function(wrap_pyfunction!(enter_nearest_rounding, m)?)?;
     m.add_function(wrap_pyfunction!(restore_rounding, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;

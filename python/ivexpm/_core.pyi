@@ -10,6 +10,7 @@ __all__ = [
     "Interval",
     "MAX_ORDER",
     "MAX_SQUARINGS",
+    "block_basis",
     "elementwise",
     "enter_nearest_rounding",
     "expm",
@@ -194,6 +195,21 @@ def face_bounds(
     gap: float,
     max_boxes: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def block_basis(
+    a: NDArray[np.float64], n: int
+) -> (
+    tuple[
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        list[int],
+        list[int],
+        float,
+    ]
+    | None
+):
+    """(T, T^-1 lo, T^-1 hi, cluster sizes, pair starts, condition), flat row-major, or None."""
+
 def enter_nearest_rounding() -> int | None:
     """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""
 
