@@ -147,8 +147,14 @@ def test_verified_inverse_contains_the_exact_inverse() -> None:
     assert verified_inverse(np.array([[1.0, 1.0], [1.0, 1.0]])) is None
 
 
-def test_modal_basis_falls_back_to_identity_for_defective_matrices() -> None:
-    T, Ti = modal_basis(np.array([[0.0, 1.0], [0.0, 0.0]]))  # a Jordan block
+def test_modal_basis_keeps_defective_blocks_and_falls_back_on_bad_input() -> None:
+    # A Jordan block is one triangular block of the basis (tests/test_blocks.py);
+    # only a matrix with no verifiable basis falls back to the identity.
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    T, Ti = modal_basis(A)
+    B = Ti @ IntervalMatrix(A) @ T
+    assert B.lo[1, 0] <= 0.0 <= B.hi[1, 0] and B.hi[0, 1] > 0.0
+    T, Ti = modal_basis(np.array([[np.nan, 0.0], [0.0, 1.0]]))
     np.testing.assert_array_equal(T.lo, np.eye(2))
     np.testing.assert_array_equal(Ti.hi, np.eye(2))
 

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from ivexpm import _core
 from ivexpm._residual import complex_residual
+from ivexpm.blocks import block_basis
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -84,14 +85,15 @@ Basis = tuple[ComplexArray, ComplexArray, FloatArray]
 
 
 def eigenbasis(a: FloatArray) -> Basis | None:
-    """The complex eigenvector basis V of ``a`` with a verified inverse, or None."""
+    """The complex form of the core's block basis of ``a`` (eigenvectors, and one
+    triangular block per cluster of repeated, even defective, eigenvalues; see
+    :mod:`ivexpm.blocks`) with a verified inverse, or None."""
     if not np.isfinite(a).all():
         return None
-    try:
-        _, V = np.linalg.eig(a)
-    except np.linalg.LinAlgError:
+    basis = block_basis(a)
+    if basis is None:
         return None
-    V = V.astype(np.complex128)
+    V = basis.complex_columns()
     inv = verified_inverse_bound(V)
     if inv is None:
         return None

@@ -5,11 +5,13 @@ interval products of wide matrices wrap: in the suspension's own coordinates
 the envelope of plain scaling and squaring is 10^12 times the true hull after
 10 s. These measures keep the dependency and stop the wrapping:
 
-1. **Modal coordinates.** With T the real eigenvector basis of the centre
-   matrix A(c), exp(A t) = T exp(B t) T^-1 for B = T^-1 A T, which is nearly
-   block diagonal. Interval squarings of B do not wrap the way squarings of a
-   rotating, badly scaled A do. T^-1 is enclosed rigorously; T is any float
-   matrix. Its inverse comes from the exact residual, about an ulp wide.
+1. **Modal coordinates.** With T the real block basis of the centre matrix
+   A(c) (:mod:`ivexpm.blocks`: eigenvectors, and one triangular block per
+   cluster of repeated eigenvalues), exp(A t) = T exp(B t) T^-1 for
+   B = T^-1 A T, which is nearly block diagonal. Interval squarings of B do
+   not wrap the way squarings of a rotating, badly scaled A do. T^-1 is
+   enclosed rigorously; T is any float matrix. Its inverse comes from the
+   exact residual, about an ulp wide.
 2. **Sensitivities and monotonicity.** d/dp_j exp(A t) is the upper right
    block of exp([[A, A_j], [0, A]] t), with A_j = dA/dp_j, enclosed over the
    whole box (in modal coordinates too). Where the derivative of an output
@@ -60,6 +62,7 @@ from ivexpm._fpenv import nearest_rounding
 from ivexpm._monotone import Dual, Dual2
 from ivexpm._residual import real_residual
 from ivexpm._validate import as_float_array, count, entry, flag, real
+from ivexpm.blocks import block_basis
 from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.taylor_model import quadratic_min
@@ -127,33 +130,26 @@ class ParametricMatrix:
 
 
 def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
-    """(T, T^-1) as interval matrices: T the real eigenvector basis of ``a``, thin,
-    and a rigorous enclosure of its inverse. Falls back to the identity."""
+    """(T, T^-1) as interval matrices: T the core's block basis of ``a``
+    (:mod:`ivexpm.blocks`), thin, and a rigorous enclosure of its inverse.
+
+    T^-1 a T is block diagonal: a scaled rotation per complex pair (which
+    squares without wrapping), a 1 x 1 block per simple real eigenvalue, and
+    one triangular block per cluster of repeated eigenvalues, defective ones
+    included (a step's constant state feeding an output's integrator). Falls
+    back to the identity where no basis verifies, or one conditioned worse
+    than the identity is worth (_MAX_CONDITION).
+
+    >>> T, Ti = modal_basis(np.array([[0.0, 1.0], [0.0, 0.0]]))   # a Jordan block
+    >>> bool((Ti @ IntervalMatrix([[0.0, 1.0], [0.0, 0.0]]) @ T).lo[1, 0] <= 0.0)
+    True
+    """
     n = a.shape[0]
     eye = np.eye(n)
-    try:
-        w, v = np.linalg.eig(a)
-    except np.linalg.LinAlgError:
+    basis = block_basis(a)
+    if basis is None or not basis.condition <= _MAX_CONDITION:
         return IntervalMatrix(eye), IntervalMatrix(eye)
-    cols = []
-    # For lambda = s + i w with eigenvector u + i v, A [u v] = [u v] [[s, w], [-w, s]]:
-    # the pair is kept as it is (one scale for both), so the block stays a
-    # scaled rotation, which squares without wrapping.
-    for k in range(n):
-        vk = v[:, k] / np.linalg.norm(v[:, k])
-        if w[k].imag > 0:
-            cols += [vk.real, vk.imag]
-        elif w[k].imag == 0:
-            cols.append(vk.real)
-    if len(cols) != n or not np.isfinite(v).all():
-        return IntervalMatrix(eye), IntervalMatrix(eye)
-    t = np.array(cols).T
-    if not np.isfinite(t).all() or np.linalg.cond(t) > _MAX_CONDITION:
-        return IntervalMatrix(eye), IntervalMatrix(eye)
-    inv = verified_inverse(t)
-    if inv is None:
-        return IntervalMatrix(eye), IntervalMatrix(eye)
-    return IntervalMatrix(t), inv
+    return IntervalMatrix(basis.T), basis.Ti
 
 
 def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
