@@ -103,7 +103,7 @@ pub fn block_basis(a: &[f64], n: usize) -> Option<BlockBasis> {
     let ti: Vec<Interval> = r
         .iter()
         .zip(z)
-        .map(|(&r, &z)| Interval::from_bounds(r, r) + z)
+        .map(|(&r, z)| Interval::from_bounds(r, r) + z)
         .collect();
     ti.iter().all(|v| v.is_bounded()).then_some(BlockBasis {
         n,
