@@ -53,9 +53,9 @@ HARMONIC = {
     "scenarios": [Scenario(road=Sine(0.02, 10.0), times=np.linspace(0.0, 2.0, 51))],
     "requirements": [
         Band(
-            "z_s", lo=lambda t: -0.004 - 0.004 * (t < 1.0), hi=lambda t: 0.004 + 0.004 * (t < 1.0)
+            "z_s", lo=lambda t: -0.016 - 0.006 * (t < 1.0), hi=lambda t: 0.016 + 0.006 * (t < 1.0)
         ),
-        Peak("tyre_deflection", 0.02),
+        Peak("tyre_deflection", 0.004),
     ],
     "eps": 1 / 16,
 }

@@ -1069,18 +1069,17 @@ fn block_basis<'py>(
     let basis = in_core_quick(py, || {
         Ok::<_, Error>(crate::expm::blocks::block_basis(&col, n))
     })?;
-    Ok(basis.map(|b| {
-        let t: Vec<f64> = (0..n * n).map(|k| b.t[(k % n) * n + k / n]).collect();
-        let (lo, hi) = row_major(&b.ti, n);
-        (
-            t.into_pyarray(py),
-            lo.into_pyarray(py),
-            hi.into_pyarray(py),
-            b.clusters,
-            b.pairs,
-            b.condition,
-        )
-    }))
+    let Some(b) = basis else { return Ok(None) };
+    let t: Vec<f64> = (0..n * n).map(|k| b.t[(k % n) * n + k / n]).collect();
+    let (lo, hi) = row_major(&b.ti, n)?;
+    Ok(Some((
+        t.into_pyarray(py),
+        lo.into_pyarray(py),
+        hi.into_pyarray(py),
+        b.clusters,
+        b.pairs,
+        b.condition,
+    )))
 }
 
 /// Sets round-to-nearest on the calling thread, for the Python layer's own
