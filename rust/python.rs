@@ -6,11 +6,13 @@
 //! `ValueError`; a panic, which would be a bug, is caught and reported as
 //! `RuntimeError` instead of reaching Python as `PanicException`.
 //!
-//! Every call into the numerics goes through [`in_core`]: it sets
-//! round-to-nearest for the call whatever mode the caller's thread uses
-//! (`fpenv`), releases the GIL, and runs on this process's own thread pool,
-//! which is rebuilt after a `fork` (the parent's worker threads do not exist in
-//! a child, and rayon's global pool would wait for them forever).
+//! Every call into the numerics sets round-to-nearest for the call whatever
+//! mode the caller's thread uses (`fpenv`). Work long enough to interrupt goes
+//! through [`in_core`]: it releases the GIL and runs on this process's own
+//! thread pool, which is rebuilt after a `fork` (the parent's worker threads do
+//! not exist in a child, and rayon's global pool would wait for them forever).
+//! Shorter work runs on the calling thread ([`in_core_quick`]), and a single
+//! small exponential keeps the GIL too ([`in_core_held`]).
 
 use crate::error::Error;
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
@@ -18,9 +20,13 @@ use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
 use crate::interrupt::Interrupt;
 use crate::interval::Interval;
-use crate::matrix::mul_into;
-use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1, PyUntypedArrayMethods};
+use crate::matrix::{mul_into, IntervalMatrix};
+use nalgebra::DMatrix;
+use numpy::ndarray::{ArrayD, Dimension, IxDyn};
+use numpy::{
+    IntoPyArray, PyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray1,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt};
@@ -747,6 +753,83 @@ fn expm<'py>(
     ))
 }
 
+type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// Encloses exp(A t) for one n x n matrix at one finite time, the most common
+/// call, with its bounds as C-contiguous float64 arrays: the result's bounds,
+/// read-only, and nothing else. `expm` does the same for any batch, with more
+/// work around a small enclosure than the enclosure itself (flat views, a
+/// shape, the parameters, a borrow of each input array and a container per
+/// output array, the batch's bookkeeping). Returns `None` for any other input (a
+/// layout, a shape or a time this path does not take) without looking
+/// further: the caller then hands the call to `expm`, which takes it or names
+/// what is wrong.
+#[pyfunction]
+fn expm_one<'py>(
+    py: Python<'py>,
+    lo: &Bound<'py, PyAny>,
+    hi: &Bound<'py, PyAny>,
+    t: f64,
+    method: &str,
+) -> PyResult<Option<MatrixPair<'py>>> {
+    let method: Method = method.parse()?;
+    let (Ok(lo), Ok(hi)) = (lo.cast::<PyArray2<f64>>(), hi.cast::<PyArray2<f64>>()) else {
+        return Ok(None);
+    };
+    let n = lo.shape()[0];
+    // `as_slice` takes Fortran order too, which would read the transpose.
+    let row_major = lo.is_c_contiguous() && hi.is_c_contiguous();
+    if n == 0 || lo.shape() != [n, n] || hi.shape() != [n, n] || !row_major || !t.is_finite() {
+        return Ok(None);
+    }
+    // SAFETY: the GIL is held until the bounds are copied (no Python code can
+    // write them meanwhile), and the slices do not outlive the copy. This is
+    // what the borrow of `PyReadonlyArray` guards, without its bookkeeping.
+    let entries = match unsafe { (lo.as_slice(), hi.as_slice()) } {
+        (Ok(lo), Ok(hi)) => column_major(lo, hi, n, "A")?,
+        _ => return Ok(None),
+    };
+    // The core's single-matrix entry, which computes what `expm_batch_into`
+    // does for one matrix and one time (the same enclosure, bit for bit),
+    // without a batch's bookkeeping (chains, shared bases, jobs).
+    let a = IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, entries));
+    let run = || crate::expm::expm(&a, t, method, Options::default());
+    let out = if n.saturating_mul(n * n) < QUICK_WORK {
+        in_core_held(run)?
+    } else {
+        in_core(py, run)?
+    };
+    let out = out.matrix.as_slice();
+    // SAFETY: new arrays, C-contiguous n x n, that nothing else refers to yet;
+    // every entry is written below before they are handed out.
+    let (out_lo, out_hi) = unsafe {
+        (
+            PyArray2::<f64>::new(py, [n, n], false),
+            PyArray2::<f64>::new(py, [n, n], false),
+        )
+    };
+    let (plo, phi) = (out_lo.data(), out_hi.data());
+    for i in 0..n {
+        for j in 0..n {
+            let v = out[i + j * n];
+            // SAFETY: i * n + j < n * n, the length of both arrays.
+            unsafe {
+                plo.add(i * n + j).write(v.lo());
+                phi.add(i * n + j).write(v.hi());
+            }
+        }
+    }
+    Ok(Some((frozen(out_lo), frozen(out_hi))))
+}
+
+/// [`in_core_quick`] without releasing the GIL, for work of a few
+/// microseconds, too short for another Python thread to get much done
+/// meanwhile, and too short to interrupt, so Ctrl-C loses nothing either.
+fn in_core_held<T, E: Into<PyErr>>(f: impl FnOnce() -> Result<T, E>) -> PyResult<T> {
+    let _nearest = NearestRounding::new();
+    guarded(f)
+}
+
 /// Multiply-adds (results times n^3) below which an `expm` call runs on the
 /// calling thread without polling for Ctrl-C: the core's own threshold for
 /// going parallel, a few tens of microseconds of work.
@@ -762,7 +845,7 @@ enum Times<'py> {
 
 /// A new result array, made read-only as IntervalMatrix keeps its bounds,
 /// here rather than by a second call from Python.
-fn frozen<'py>(a: Bound<'py, PyArrayDyn<f64>>) -> Bound<'py, PyArrayDyn<f64>> {
+fn frozen<'py, D: Dimension>(a: Bound<'py, PyArray<f64, D>>) -> Bound<'py, PyArray<f64, D>> {
     // SAFETY: `a` was created by the caller a moment ago and nothing borrows
     // it, so clearing its WRITEABLE flag is what `ndarray.setflags(write=False)`
     // would do. (`readwrite().make_nonwriteable()` does the same through the
@@ -1049,6 +1132,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(midrad, m)?)?;
     m.add_function(wrap_pyfunction!(matmul, m)?)?;
     m.add_function(wrap_pyfunction!(expm, m)?)?;
+    m.add_function(wrap_pyfunction!(expm_one, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import itertools
+import os
+import sys
 
 import numpy as np
 import pytest
@@ -185,3 +189,73 @@ def test_nominal_macpherson_at_ten_seconds_to_full_precision() -> None:
     x0 = np.asarray(SNAP, dtype=float)
     response = np.abs(width) @ np.abs(x0) / np.abs(mid @ x0)
     assert response.max() <= 1e-12, response
+
+
+# -- the single-call path (one matrix at one float time, `_core.expm_one`) -----------
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a).view(np.uint64)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("n", [1, 2, 4, 9, 16, 20])
+def test_single_call_gives_the_general_paths_bits(method: str, n: int) -> None:
+    # n = 16 and 20 reach the work at which the call runs on the pool and can be
+    # interrupted; the others run on the calling thread, holding the GIL.
+    rng = np.random.default_rng(n)
+    mid = rng.normal(size=(n, n))
+    A = IntervalMatrix.from_midrad(mid, 1e-3 * np.abs(mid))
+    if n == 9:
+        A = IntervalMatrix(np.where(np.eye(n) > 0, -np.inf, A.lo), A.hi)  # unbounded entries
+    for t in (1.0, -0.3, 0.0, 7.5):
+        one = expm(A, t, method=method)  # type: ignore[arg-type]
+        general = expm(A, np.array([t]), method=method)[0]  # type: ignore[arg-type]
+        assert np.array_equal(_bits(one.lo), _bits(general.lo)), (n, t)
+        assert np.array_equal(_bits(one.hi), _bits(general.hi)), (n, t)
+        assert not one.lo.flags.writeable and not one.hi.flags.writeable
+
+
+def test_single_call_hands_other_inputs_to_the_general_path() -> None:
+    from ivexpm import _core
+
+    A = IntervalMatrix(np.eye(3))
+    # What the single-call path does not take, it declines, and expm reports.
+    assert _core.expm_one(A.lo, A.hi, float("nan"), "horner") is None
+    assert _core.expm_one(A.lo[:2], A.hi[:2], 1.0, "horner") is None  # not square
+    assert _core.expm_one(A.lo.T[::-1], A.hi.T[::-1], 1.0, "horner") is None  # strided
+    assert _core.expm_one([[1.0]], [[1.0]], 1.0, "horner") is None  # not an array
+    assert _core.expm_one(np.ones((1, 1), np.float32), A.hi, 1.0, "horner") is None
+    with pytest.raises(ValueError, match="not finite"):
+        expm(A, float("inf"))
+    with pytest.raises(ValueError, match="square"):
+        expm(IntervalMatrix(np.ones((2, 3))), 1.0)
+    with pytest.raises(ValueError, match="A\\[1\\]"):
+        _core.expm_one(np.array([[0.0, 2.0], [0.0, 0.0]]), np.ones((2, 2)), 1.0, "horner")
+    # A Fortran-ordered matrix takes the general path, with the same bits.
+    F = IntervalMatrix._trusted(np.asfortranarray(PAPER.lo), np.asfortranarray(PAPER.hi))
+    assert _core.expm_one(F.lo, F.hi, 1.0, "horner") is None
+    assert expm(F, 1.0) == expm(PAPER, 1.0)
+
+
+@pytest.mark.skipif(
+    ctypes.util.find_library("m") is None
+    or not sys.platform.startswith("linux")
+    or os.uname().machine != "x86_64",
+    reason="the mode constants here are x86-64 glibc's",
+)
+@pytest.mark.parametrize("mode", [0x400, 0x800, 0xC00])
+def test_single_call_rounds_to_nearest_under_any_mode(mode: int) -> None:
+    # The single-call path keeps the GIL and skips the Python wrapper: the
+    # core's own guard must set round-to-nearest, and give the mode back.
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    rng = np.random.default_rng(4)
+    mid = rng.normal(size=(4, 4))
+    A = IntervalMatrix.from_midrad(mid, 1e-3 * np.abs(mid))
+    nearest = [expm(A, 1.0, method=m) for m in METHODS]  # type: ignore[arg-type]
+    libm.fesetround(mode)
+    try:
+        directed = [expm(A, 1.0, method=m) for m in METHODS]  # type: ignore[arg-type]
+        assert libm.fegetround() == mode
+    finally:
+        libm.fesetround(0)
+    for a, b in zip(nearest, directed):
+        assert np.array_equal(_bits(a.lo), _bits(b.lo)) and np.array_equal(_bits(a.hi), _bits(b.hi))

@@ -141,6 +141,12 @@ def expm(
     """Lower and upper bounds shaped ``shape`` (read-only arrays), and flat
     (order, squarings, bounded) per result."""
 
+def expm_one(
+    lo: object, hi: object, t: float, method: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Read-only bounds of exp(A t) for one C-contiguous float64 n x n matrix
+    at one finite time, or None for any other input (``expm`` then takes it)."""
+
 def expm_sensitivities(
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],

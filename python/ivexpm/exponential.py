@@ -15,6 +15,9 @@ from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array, count, real
 from ivexpm.matrix import IntervalMatrix
 
+# object.__new__, bound once: an IntervalMatrix without __init__'s checks.
+_new_object = object.__new__
+
 Method = Literal["taylor", "horner", "scaling_squaring", "tight"]
 # The paper's three schemes (§4), computed by the Rust core.
 METHODS: tuple[Method, ...] = ("taylor", "horner", "scaling_squaring")
@@ -137,13 +140,16 @@ def expm(
         and method in METHODS
     ):
         # The most common call, one n x n matrix at one float time, skips the
-        # general argument handling (about half the time of a 4 x 4 call).
-        # It is the same call to the core as below.
-        lo = A._lo
-        if lo.ndim == 2 and lo.shape[0] == lo.shape[1] != 0 and math.isfinite(t):
-            n = lo.shape[0]
-            rlo, rhi, _ = _core.expm(lo.ravel(), A._hi.ravel(), 1, n, t, method, [n, n])
-            return IntervalMatrix._frozen(rlo, rhi)
+        # general argument handling: the core checks the rest, and gives None
+        # for a call it does not take (a batch, a time that is not finite),
+        # which the general path then takes or reports. The core sets
+        # round-to-nearest itself, so no wrapper is needed here.
+        pair = _core.expm_one(A._lo, A._hi, t, method)
+        if pair is not None:
+            # IntervalMatrix._frozen, inlined: one Python call fewer per result.
+            result: IntervalMatrix = _new_object(IntervalMatrix)
+            result._lo, result._hi = pair
+            return result
     return _expm(A, t, method, order, squarings, return_info)
 
 
