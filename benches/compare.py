@@ -15,6 +15,7 @@ import shutil
 import statistics
 import subprocess
 import time
+import timeit
 from collections.abc import Callable
 
 import numpy as np
@@ -35,6 +36,11 @@ def median_time(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> f
             fn()
         samples.append((time.perf_counter() - t0) / number)
     return statistics.median(samples)
+
+
+def min_time(fn: Callable[[], object], repeat: int = 200, number: int = 2000) -> float:
+    """The fastest of ``repeat`` runs of ``number`` calls, per call."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
 def random_batch(count: int, n: int = 4, seed: int = 0) -> ivexpm.IntervalMatrix:
@@ -98,6 +104,14 @@ def main() -> None:
     t_single = median_time(lambda: ivexpm.expm(single), repeat=9, number=500)
     t_batch = median_time(lambda: ivexpm.expm(batch), repeat=9, number=5) / 1000
     print(f"ivexpm single call from Python   : {t_single * 1e6:9.2f} us per matrix")
+    # The single call's latency, best of many short runs (the least disturbed by
+    # other tenants), and how much of it is the core call alone, with the arrays
+    # made beforehand.
+    lo, hi = single.lo, single.hi
+    best = min_time(lambda: ivexpm.expm(single))
+    core = min_time(lambda: ivexpm._core.expm_one(lo, hi, 1.0, "scaling_squaring"))
+    print(f"  best of 200 runs of 2000 calls : {best * 1e6:9.2f} us per matrix")
+    print(f"  of which the core call alone   : {core * 1e6:9.2f} us")
     print(f"ivexpm batch of 1000 (rayon)     : {t_batch * 1e6:9.2f} us per matrix")
     if arb_mat is not None:
         arbs = [to_arb(batch.lo[k], batch.hi[k]) for k in range(100)]

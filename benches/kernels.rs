@@ -1,4 +1,5 @@
-//! Kernel timings: interval add/mul, interval matrix products, 4x4 expm.
+//! Kernel timings: interval add/mul, interval matrix products, 4x4 expm
+//! (one call, as from Python, and batches).
 //!
 //! Run with `cargo bench`. Inputs are seeded random matrices with entries of
 //! order one and relative radii of 1e-3, so ||A|| is about 1 to 2.
@@ -73,6 +74,23 @@ fn exponentials(c: &mut Criterion) {
                 1.0,
                 Method::ScalingSquaring,
                 Options::default(),
+            )
+            .unwrap()
+        })
+    });
+    // What one `expm` call from Python runs in the core (`_core.expm_one`):
+    // the flat-buffer entry with one matrix and one time.
+    let one = a.as_slice().to_vec();
+    let mut one_out = vec![Interval::ZERO; 16];
+    g.bench_function("scaling_squaring single call, flat buffers", |b| {
+        b.iter(|| {
+            ivexpm::expm_batch_into(
+                black_box(&one),
+                4,
+                &[1.0],
+                Method::ScalingSquaring,
+                Options::default(),
+                &mut one_out,
             )
             .unwrap()
         })
