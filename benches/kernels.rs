@@ -1,5 +1,5 @@
 //! Kernel timings: interval add/mul, interval matrix products, 4x4 expm
-//! (one call, as from Python, and batches).
+//! (single calls and batches).
 //!
 //! Run with `cargo bench`. Inputs are seeded random matrices with entries of
 //! order one and relative radii of 1e-3, so ||A|| is about 1 to 2.
@@ -62,6 +62,9 @@ fn exponentials(c: &mut Criterion) {
     let a = random_matrix(&mut rng, 4, 0.5);
     let point = IntervalMatrix::point(&a.as_matrix().map(|x| x.mid())).unwrap();
     let mut g = c.benchmark_group("expm 4x4");
+    // `expm` on one matrix is what a single call from Python runs in the core
+    // (`_core.expm_one`); the rest of that call's time is the bindings' and
+    // Python's (benches/compare.py times the whole call and the core call).
     for m in [Method::Taylor, Method::Horner, Method::ScalingSquaring] {
         g.bench_function(m.name(), |b| {
             b.iter(|| expm(black_box(&a), 1.0, m, Options::default()).unwrap())
@@ -74,23 +77,6 @@ fn exponentials(c: &mut Criterion) {
                 1.0,
                 Method::ScalingSquaring,
                 Options::default(),
-            )
-            .unwrap()
-        })
-    });
-    // What one `expm` call from Python runs in the core (`_core.expm_one`):
-    // the flat-buffer entry with one matrix and one time.
-    let one = a.as_slice().to_vec();
-    let mut one_out = vec![Interval::ZERO; 16];
-    g.bench_function("scaling_squaring single call, flat buffers", |b| {
-        b.iter(|| {
-            ivexpm::expm_batch_into(
-                black_box(&one),
-                4,
-                &[1.0],
-                Method::ScalingSquaring,
-                Options::default(),
-                &mut one_out,
             )
             .unwrap()
         })
