@@ -13,6 +13,7 @@ __all__ = [
     "elementwise",
     "enter_nearest_rounding",
     "expm",
+    "expm_one",
     "expm_sensitivities",
     "face_bounds",
     "matmul",
