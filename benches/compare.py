@@ -38,8 +38,9 @@ def median_time(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> f
     return statistics.median(samples)
 
 
-def min_time(fn: Callable[[], object], repeat: int = 200, number: int = 2000) -> float:
-    """The fastest of ``repeat`` runs of ``number`` calls, per call."""
+def min_time(fn: Callable[[], object], repeat: int = 2000, number: int = 100) -> float:
+    """The fastest of ``repeat`` runs of ``number`` calls, per call: short runs,
+    which other tenants interrupt least."""
     return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
@@ -110,7 +111,7 @@ def main() -> None:
     lo, hi = single.lo, single.hi
     best = min_time(lambda: ivexpm.expm(single))
     core = min_time(lambda: ivexpm._core.expm_one(lo, hi, 1.0, "scaling_squaring"))
-    print(f"  best of 200 runs of 2000 calls : {best * 1e6:9.2f} us per matrix")
+    print(f"  best of 2000 runs of 100 calls : {best * 1e6:9.2f} us per matrix")
     print(f"  of which the core call alone   : {core * 1e6:9.2f} us")
     print(f"ivexpm batch of 1000 (rayon)     : {t_batch * 1e6:9.2f} us per matrix")
     if arb_mat is not None:
