@@ -62,9 +62,10 @@ fn exponentials(c: &mut Criterion) {
     let a = random_matrix(&mut rng, 4, 0.5);
     let point = IntervalMatrix::point(&a.as_matrix().map(|x| x.mid())).unwrap();
     let mut g = c.benchmark_group("expm 4x4");
-    // `expm` on one matrix is what a single call from Python runs in the core
-    // (`_core.expm_one`); the rest of that call's time is the bindings' and
-    // Python's (benches/compare.py times the whole call and the core call).
+    // `expm` on one matrix is the enclosure that a single call from Python
+    // runs (`_core.expm_one`, through `expm_batch_into` with one matrix and one
+    // time); the rest of that call's time is the bindings' and Python's
+    // (benches/compare.py times the whole call and the core call alone).
     for m in [Method::Taylor, Method::Horner, Method::ScalingSquaring] {
         g.bench_function(m.name(), |b| {
             b.iter(|| expm(black_box(&a), 1.0, m, Options::default()).unwrap())

@@ -20,8 +20,7 @@ use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
 use crate::interrupt::Interrupt;
 use crate::interval::Interval;
-use crate::matrix::{mul_into, IntervalMatrix};
-use nalgebra::DMatrix;
+use crate::matrix::mul_into;
 use numpy::ndarray::{ArrayD, Dimension, IxDyn};
 use numpy::{
     IntoPyArray, PyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray1,
@@ -760,10 +759,9 @@ type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 /// read-only, and nothing else. `expm` does the same for any batch, with more
 /// work around a small enclosure than the enclosure itself (flat views, a
 /// shape, the parameters, a borrow of each input array and a container per
-/// output array, the batch's bookkeeping). Returns `None` for any other input (a
-/// layout, a shape or a time this path does not take) without looking
-/// further: the caller then hands the call to `expm`, which takes it or names
-/// what is wrong.
+/// output array). Returns `None` for any other input (a layout, a shape or a
+/// time this path does not take) without looking further: the caller then
+/// hands the call to `expm`, which takes it or names what is wrong.
 #[pyfunction]
 fn expm_one<'py>(
     py: Python<'py>,
@@ -789,17 +787,17 @@ fn expm_one<'py>(
         (Ok(lo), Ok(hi)) => column_major(lo, hi, n, "A")?,
         _ => return Ok(None),
     };
-    // The core's single-matrix entry, which computes what `expm_batch_into`
-    // does for one matrix and one time (the same enclosure, bit for bit),
-    // without a batch's bookkeeping (chains, shared bases, jobs).
-    let a = IntervalMatrix::from_intervals(DMatrix::from_vec(n, n, entries));
-    let run = || crate::expm::expm(&a, t, method, Options::default());
-    let out = if n.saturating_mul(n * n) < QUICK_WORK {
+    let nn = n * n;
+    let run = || -> PyResult<Vec<Interval>> {
+        let mut out = vec![Interval::ZERO; nn];
+        expm_batch_into(&entries, n, &[t], method, Options::default(), &mut out)?;
+        Ok(out)
+    };
+    let out = if n.saturating_mul(nn) < QUICK_WORK {
         in_core_held(run)?
     } else {
         in_core(py, run)?
     };
-    let out = out.matrix.as_slice();
     // SAFETY: new arrays, C-contiguous n x n, that nothing else refers to yet;
     // every entry is written below before they are handed out.
     let (out_lo, out_hi) = unsafe {
