@@ -24,7 +24,7 @@
 //! `--release`; `PROPTEST_CASES=N` raises every count to at least N, by hand:
 //!
 //! ```text
-//! PROPTEST_CASES=5000 cargo test --release --test properties
+//! PROPTEST_CASES=5000 cargo test --profile ci --test properties
 //! ```
 //!
 //! Lines marked `known: issue 13 item N` keep a strategy inside its documented
