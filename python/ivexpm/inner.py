@@ -193,7 +193,8 @@ def _candidates(
     # half-widths do not, and rounding must not leave the box.
     centre = 0.5 * lows + 0.5 * highs
     half = 0.5 * highs - 0.5 * lows
-    return np.clip(centre + half * (2.0 * unit - 1.0), lows, highs)
+    points: FloatArray = np.clip(centre + half * (2.0 * unit - 1.0), lows, highs)
+    return points
 
 
 def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
