@@ -153,7 +153,7 @@ def test_defective_family_encloses_and_is_tight() -> None:
         A = np.array(f([k, c]))
         samples.append([scipy_expm(A * t) @ x0[:, 0] for t in times])
     S = np.array(samples)  # (points, times, states)
-    for (k, c) in itertools.product((3.9, 4.1), (0.9, 1.1)):
+    for k, c in itertools.product((3.9, 4.1), (0.9, 1.1)):
         for i, t in enumerate(times):
             exact = expm_mp(f([k, c]), float(t), digits=30)
             for s in range(4):

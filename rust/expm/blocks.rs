@@ -312,7 +312,31 @@ fn assemble(
         }
         clusters.push(order.len() - start);
     }
-    let tp = DMatrix::from_fn(n, n, |i, j| t[(i, order[j])]);
+    let mut tp = DMatrix::from_fn(n, n, |i, j| t[(i, order[j])]);
+    // Each pair's phase, last: its largest row made (r, 0). A rotation of the
+    // pair's columns commutes with its block, so the form stays; what changes
+    // is |T|, whose entries the tubes' magnitude bounds multiply (one zero
+    // per pair where the orthogonal phase spreads both columns over every row).
+    for &k in &pairs {
+        let row = (0..n)
+            .max_by(|&a, &b| {
+                let ra = tp[(a, k)].hypot(tp[(a, k + 1)]);
+                let rb = tp[(b, k)].hypot(tp[(b, k + 1)]);
+                ra.total_cmp(&rb)
+            })
+            .unwrap_or(0);
+        let r = tp[(row, k)].hypot(tp[(row, k + 1)]);
+        if !(r > 0.0 && r.is_finite()) {
+            continue;
+        }
+        let (c, sn) = (tp[(row, k)] / r, tp[(row, k + 1)] / r);
+        for i in 0..n {
+            let (u, v) = (tp[(i, k)], tp[(i, k + 1)]);
+            tp[(i, k)] = c * u + sn * v;
+            tp[(i, k + 1)] = c * v - sn * u;
+        }
+        tp[(row, k + 1)] = 0.0;
+    }
     let r = tp.clone().try_inverse()?;
     let norm1 = |m: &DMatrix<f64>| {
         (0..n)
