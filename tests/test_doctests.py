@@ -9,7 +9,9 @@ import pytest
 import ivexpm
 import ivexpm._exact
 import ivexpm._monotone
+import ivexpm._progress
 import ivexpm._validate
+import ivexpm.blocks
 import ivexpm.design
 import ivexpm.envelope
 import ivexpm.exponential
@@ -21,7 +23,10 @@ import ivexpm.paving
 import ivexpm.plot
 import ivexpm.sampling
 import ivexpm.simulation
+import ivexpm.suspension_design
 import ivexpm.tight
+import ivexpm.tube
+import ivexpm.verdict
 
 MODULES = [
     ivexpm,
@@ -30,6 +35,8 @@ MODULES = [
     ivexpm._exact,
     ivexpm._monotone,
     ivexpm._validate,
+    ivexpm._progress,
+    ivexpm.blocks,
     ivexpm.envelope,
     ivexpm.inputs,
     ivexpm.design,
@@ -39,7 +46,10 @@ MODULES = [
     ivexpm.plot,
     ivexpm.sampling,
     ivexpm.simulation,
+    ivexpm.suspension_design,
     ivexpm.tight,
+    ivexpm.tube,
+    ivexpm.verdict,
 ]
 
 
