@@ -220,7 +220,9 @@ def substeps(band: Limits, ev: Evidence, open_: BoolArray) -> NDArray[np.intp]:
         need = np.maximum(
             (ev.seg_hi[open_] - hi) / (g_hi - hi), (lo - ev.seg_lo[open_]) / (lo - g_lo)
         )
-    q = np.ceil(np.sqrt(2.0 * np.nan_to_num(need, nan=np.inf, posinf=np.inf)))
+    # A side the tube does not leave needs nothing (a negative ratio).
+    need = np.maximum(np.nan_to_num(need, nan=np.inf, posinf=np.inf), 0.0)
+    q = np.ceil(np.sqrt(2.0 * need))
     clipped = np.clip(np.nan_to_num(q, posinf=MAX_SUBSTEPS), MIN_SUBSTEPS, MAX_SUBSTEPS)
     out: NDArray[np.intp] = clipped.astype(np.intp)
     return out
