@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from fractions import Fraction
+from typing import Any
 
 import mpmath
 from mpmath import mp, mpf
@@ -43,3 +45,20 @@ def expm_mp(m: Sequence[Sequence[float]], t: float, digits: int = 32) -> list[li
         for _ in range(s):
             e = _matmul(e, e)
         return [[+v for v in row] for row in e]
+
+
+def exact_inverse(t: Any) -> list[list[Fraction]]:
+    """The exact inverse of a float matrix, by Gauss-Jordan over the rationals."""
+    n = t.shape[0]
+    m = [
+        [Fraction(float(t[i, j])) for j in range(n)] + [Fraction(int(i == j)) for j in range(n)]
+        for i in range(n)
+    ]
+    for c in range(n):
+        p = next(r for r in range(c, n) if m[r][c] != 0)
+        m[c], m[p] = m[p], m[c]
+        m[c] = [v / m[c][c] for v in m[c]]
+        for r in range(n):
+            if r != c:
+                m[r] = [a - m[r][c] * b for a, b in zip(m[r], m[c])]
+    return [row[n:] for row in m]

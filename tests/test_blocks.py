@@ -25,23 +25,7 @@ from ivexpm.inputs import Step
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.tight import enclose, function_family, modal_basis
 from model_oracle import geometry_mp, matrices_mp
-from oracle import expm_mp
-
-
-def _exact_inverse(t: np.ndarray) -> list[list[Fraction]]:
-    n = t.shape[0]
-    m = [
-        [Fraction(float(t[i, j])) for j in range(n)] + [Fraction(int(i == j)) for j in range(n)]
-        for i in range(n)
-    ]
-    for c in range(n):
-        p = next(r for r in range(c, n) if m[r][c] != 0)
-        m[c], m[p] = m[p], m[c]
-        m[c] = [v / m[c][c] for v in m[c]]
-        for r in range(n):
-            if r != c:
-                m[r] = [a - m[r][c] * b for a, b in zip(m[r], m[c])]
-    return [row[n:] for row in m]
+from oracle import exact_inverse, expm_mp
 
 
 def _check_basis(a: np.ndarray) -> None:
@@ -49,7 +33,7 @@ def _check_basis(a: np.ndarray) -> None:
     basis = block_basis(a)
     assert basis is not None
     n = a.shape[0]
-    inv = _exact_inverse(basis.T)
+    inv = exact_inverse(basis.T)
     T = [[Fraction(float(v)) for v in row] for row in basis.T]
     A = [[Fraction(float(v)) for v in row] for row in a]
     AT = [[sum(A[i][k] * T[k][j] for k in range(n)) for j in range(n)] for i in range(n)]

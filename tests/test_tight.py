@@ -13,7 +13,7 @@ from mpmath import mp, mpf
 from ivexpm import IntervalMatrix, expm
 from ivexpm.taylor_model import Response
 from ivexpm.tight import modal_basis, sensitivities, verified_inverse
-from oracle import expm_mp
+from oracle import exact_inverse, expm_mp
 
 PAPER = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
 GN = IntervalMatrix([[0, 1], [0, -3]], [[0, 1], [0, -2]])
@@ -129,21 +129,10 @@ def test_verified_inverse_contains_the_exact_inverse() -> None:
     t = np.array([[2.0, 1.0, 0.5], [0.1, 3.0, 1.0], [1.0, 0.0, 1.5]])
     inv = verified_inverse(t)
     assert inv is not None
-    # Exact inverse by Gauss-Jordan over the rationals.
+    m = exact_inverse(t)
     n = 3
-    m = [
-        [Fraction(t[i, j]) for j in range(n)] + [Fraction(int(i == j)) for j in range(n)]
-        for i in range(n)
-    ]
-    for c in range(n):
-        p = next(r for r in range(c, n) if m[r][c] != 0)
-        m[c], m[p] = m[p], m[c]
-        m[c] = [v / m[c][c] for v in m[c]]
-        for r in range(n):
-            if r != c:
-                m[r] = [a - m[r][c] * b for a, b in zip(m[r], m[c])]
     for i, j in itertools.product(range(n), range(n)):
-        assert Fraction(inv.lo[i, j]) <= m[i][n + j] <= Fraction(inv.hi[i, j])
+        assert Fraction(inv.lo[i, j]) <= m[i][j] <= Fraction(inv.hi[i, j])
     assert verified_inverse(np.array([[1.0, 1.0], [1.0, 1.0]])) is None
 
 
