@@ -920,7 +920,7 @@ def pave(
             evaluated += len(level)
             nxt = []
             for (box, _), (v, memo) in zip(level, verdicts):
-                halves = None if is_final(box, v) else _halves(box, span, e)
+                halves = None if v != UNDETERMINED else _halves(box, span, e)
                 if halves is None:
                     found[v].append(box)
                     continue
