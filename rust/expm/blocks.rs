@@ -40,7 +40,7 @@
 use super::{balance, modal};
 use crate::interval::Interval;
 use crate::round::exp2i;
-use nalgebra::{DMatrix, DVector, Schur};
+use nalgebra::{DMatrix, DVector, Dyn, Schur};
 
 /// The largest size taken: the basis costs O(n^3) floats per candidate
 /// grouping (at most n of them) and its verification O(n^3) exact dot products.
@@ -51,6 +51,10 @@ pub const MAX_N: usize = 128;
 /// is coarsened (a perturbed Jordan block of size 2 splits by about
 /// `sqrt(u)`, which would give 10^8).
 pub const MAX_CONDITION: f64 = 1e6;
+
+/// The relative deflation thresholds of the Schur iteration, tried in turn
+/// until one converges (see [`real_schur`]).
+const SCHUR_TOLERANCES: [f64; 4] = [f64::EPSILON, 1e-13, 1e-11, 1e-9];
 
 /// Eigenvalues closer than this fraction of `max |A_ij|` (balanced) are in one
 /// cluster whatever the conditioning: rounding alone moves the eigenvalues of
@@ -183,7 +187,7 @@ fn float_basis(a: &[f64], n: usize, e: &[i32]) -> Option<FloatBasis> {
 /// complex pair (one with real eigenvalues is triangularised by a rotation).
 fn schur_form(m: DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>, Blocks)> {
     let n = m.nrows();
-    let schur = Schur::try_new(m, f64::EPSILON, 64 * n.max(4))?;
+    let schur = real_schur(m)?;
     let (mut q, mut s) = schur.unpack();
     if s.iter().chain(q.iter()).any(|v| !v.is_finite()) {
         return None;
@@ -229,6 +233,19 @@ fn schur_form(m: DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>, Blocks)> {
         k += 1;
     }
     Some((q, s, blocks))
+}
+
+/// The real Schur decomposition of `m`, at the tightest of
+/// [`SCHUR_TOLERANCES`] that converges. Francis steps without exceptional
+/// shifts can stall on a cluster of nearly defective eigenvalues, with a
+/// subdiagonal entry stuck just above the deflation threshold; a looser
+/// threshold deflates it. Every basis built on the form is verified as it
+/// comes, so a looser form costs coupling left between blocks, never rigour.
+pub(super) fn real_schur(m: DMatrix<f64>) -> Option<Schur<f64, Dyn>> {
+    let iterations = 64 * m.nrows().max(4);
+    SCHUR_TOLERANCES
+        .iter()
+        .find_map(|&eps| Schur::try_new(m.clone(), eps, iterations))
 }
 
 /// The eigenvalue of a diagonal block, `(re, im)` with `im >= 0`.
@@ -533,6 +550,53 @@ mod tests {
         let mut sizes = basis.clusters.clone();
         sizes.sort();
         assert!(sizes == vec![1, 1, 1] || sizes == vec![1, 2], "{sizes:?}");
+    }
+
+    #[test]
+    fn a_stalling_schur_iteration_still_gives_a_basis() {
+        // A nearly defective triple eigenvalue near -0.979 beside a complex
+        // pair (found by test_blocks' hypothesis strategy): the Francis
+        // iteration never deflates at the machine epsilon.
+        let rows = [
+            [
+                0.645742165658193,
+                2.8601383843922283,
+                -1.394752608963066,
+                0.3302736794520375,
+                -0.9037827745059843,
+            ],
+            [
+                -2.6738333505452703,
+                0.8182814814747372,
+                -0.1519553768543002,
+                -0.35363262706961274,
+                0.4512071785473226,
+            ],
+            [
+                -0.9824095067990573,
+                1.3897972827562086,
+                -1.3093833602703042,
+                -0.10863799661380912,
+                0.04959127101137323,
+            ],
+            [
+                -1.7033328522409865,
+                1.14161451351024,
+                -0.09552459321361283,
+                -1.2044887625678258,
+                0.2879765426998145,
+            ],
+            [
+                -1.659956458630592,
+                -1.1535320080763152,
+                0.7595223328121098,
+                -0.28578681517666404,
+                -0.3374985962151511,
+            ],
+        ];
+        let a: Vec<f64> = (0..25).map(|k| rows[k % 5][k / 5]).collect();
+        let basis = check(&a, 5);
+        assert_eq!(basis.pairs.len(), 1);
     }
 
     #[test]

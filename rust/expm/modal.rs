@@ -34,7 +34,7 @@ use super::balance;
 use crate::interval::Interval;
 use crate::matrix::{mul_into, norm_inf};
 use crate::round::{self, exp2i};
-use nalgebra::{Complex, DMatrix, DVector, Schur};
+use nalgebra::{Complex, DMatrix, DVector};
 
 /// Below this magnitude a product's fma residual may be inexact (see `round.rs`).
 const TINY: f64 = f64::from_bits(((1023 - 200) as u64) << 52); // 2^-200
@@ -143,7 +143,7 @@ fn float_basis(m: &[f64], n: usize) -> Option<(Vec<f64>, Blocks)> {
     if mb.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let schur = Schur::try_new(mb.clone(), f64::EPSILON, 64 * n.max(4))?;
+    let schur = super::blocks::real_schur(mb.clone())?;
     let eig = schur.complex_eigenvalues();
     let (up, down) = (
         eig.iter().filter(|l| l.im > 0.0).count(),
