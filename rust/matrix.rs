@@ -401,8 +401,9 @@ pub(crate) fn norm_inf(x: &[Interval], n: usize, p: usize) -> f64 {
 pub(crate) mod tests {
     use super::*;
     use nalgebra::dmatrix;
+    use num_bigint::BigInt;
     use num_rational::BigRational;
-    use num_traits::{ToPrimitive, Zero};
+    use num_traits::{Pow, ToPrimitive, Zero};
 
     #[test]
     fn exact_square_beats_the_product_on_a_dependent_entry() {
@@ -435,6 +436,76 @@ pub(crate) mod tests {
         (lo, hi)
     }
 
+    /// An exact dyadic number `m 2^e`. Every float, and every sum and product
+    /// of floats, is one; unlike a rational it needs no gcd per operation, which
+    /// with exponents near 2^-1074 and 2^250 made the lane test below slow.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    struct Dyadic {
+        m: BigInt,
+        e: i64,
+    }
+
+    impl Dyadic {
+        fn of(x: f64) -> Self {
+            let (mant, exp, sign) = num_traits::float::FloatCore::integer_decode(x);
+            Dyadic {
+                m: BigInt::from(sign) * BigInt::from(mant),
+                e: i64::from(exp),
+            }
+        }
+        fn zero() -> Self {
+            Dyadic {
+                m: BigInt::zero(),
+                e: 0,
+            }
+        }
+        /// Both at the smaller exponent.
+        fn aligned(&self, other: &Self) -> (BigInt, BigInt, i64) {
+            let e = self.e.min(other.e);
+            let shift = |d: &Dyadic| d.m.clone() << usize::try_from(d.e - e).unwrap();
+            (shift(self), shift(other), e)
+        }
+        fn add(&self, other: &Self) -> Self {
+            let (a, b, e) = self.aligned(other);
+            Dyadic { m: a + b, e }
+        }
+        fn mul(&self, other: &Self) -> Self {
+            Dyadic {
+                m: &self.m * &other.m,
+                e: self.e + other.e,
+            }
+        }
+        fn rational(&self) -> BigRational {
+            let two = BigRational::from_integer(BigInt::from(2));
+            BigRational::from_integer(self.m.clone()) * two.pow(i32::try_from(self.e).unwrap())
+        }
+    }
+
+    impl PartialOrd for Dyadic {
+        fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(other))
+        }
+    }
+
+    impl Ord for Dyadic {
+        fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+            let (a, b, _) = self.aligned(other);
+            a.cmp(&b)
+        }
+    }
+
+    /// The exact range of an interval product, as dyadics.
+    fn dyadic_mul(a: Interval, b: Interval) -> (Dyadic, Dyadic) {
+        let (al, ah, bl, bh) = (
+            Dyadic::of(a.lo()),
+            Dyadic::of(a.hi()),
+            Dyadic::of(b.lo()),
+            Dyadic::of(b.hi()),
+        );
+        let c = [al.mul(&bl), al.mul(&bh), ah.mul(&bl), ah.mul(&bh)];
+        (c.iter().min().unwrap().clone(), c.iter().max().unwrap().clone())
+    }
+
     /// The exact value of the interval expression of entry `(i, j)` of the
     /// product `x y`, or of the exact square of `x` when `y` is `None`.
     fn exact_entry(
@@ -445,45 +516,42 @@ pub(crate) mod tests {
         j: usize,
     ) -> (BigRational, BigRational) {
         let at = |m: &[Interval], r: usize, c: usize| m[r + c * n];
-        let (mut lo, mut hi) = (BigRational::zero(), BigRational::zero());
-        let mut add = |(l, h): (BigRational, BigRational)| {
-            lo += l;
-            hi += h;
+        let (mut lo, mut hi) = (Dyadic::zero(), Dyadic::zero());
+        let mut add = |(l, h): (Dyadic, Dyadic)| {
+            lo = lo.add(&l);
+            hi = hi.add(&h);
         };
         match y {
-            Some(y) => (0..n).for_each(|l| add(exact_mul(at(x, i, l), at(y, l, j)))),
+            Some(y) => (0..n).for_each(|l| add(dyadic_mul(at(x, i, l), at(y, l, j)))),
             None => {
                 if i == j {
                     let v = at(x, i, i);
-                    let (l, h) = (q(v.lo()), q(v.hi()));
-                    let zero = BigRational::zero();
+                    let (l, h) = (Dyadic::of(v.lo()), Dyadic::of(v.hi()));
+                    let (ll, hh) = (l.mul(&l), h.mul(&h));
                     let sq_lo = if v.lo() <= 0.0 && v.hi() >= 0.0 {
-                        zero
+                        Dyadic::zero()
                     } else {
-                        (&l * &l).min(&h * &h)
+                        ll.clone().min(hh.clone())
                     };
-                    add((sq_lo, (&l * &l).max(&h * &h)));
+                    add((sq_lo, ll.max(hh)));
                 } else {
                     let (d, e) = (at(x, i, i), at(x, j, j));
                     let c = at(x, i, j);
-                    let (slo, shi) = (q(d.lo()) + q(e.lo()), q(d.hi()) + q(e.hi()));
-                    let corners = [
-                        q(c.lo()) * &slo,
-                        q(c.lo()) * &shi,
-                        q(c.hi()) * &slo,
-                        q(c.hi()) * &shi,
-                    ];
+                    let slo = Dyadic::of(d.lo()).add(&Dyadic::of(e.lo()));
+                    let shi = Dyadic::of(d.hi()).add(&Dyadic::of(e.hi()));
+                    let (cl, ch) = (Dyadic::of(c.lo()), Dyadic::of(c.hi()));
+                    let corners = [cl.mul(&slo), cl.mul(&shi), ch.mul(&slo), ch.mul(&shi)];
                     add((
                         corners.iter().min().unwrap().clone(),
                         corners.iter().max().unwrap().clone(),
                     ));
                 }
                 for l in (0..n).filter(|&l| l != i && l != j) {
-                    add(exact_mul(at(x, i, l), at(x, l, j)));
+                    add(dyadic_mul(at(x, i, l), at(x, l, j)));
                 }
             }
         }
-        (lo, hi)
+        (lo.rational(), hi.rational())
     }
 
     /// The lane kernels round once per entry by an a-priori error bound

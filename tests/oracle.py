@@ -11,9 +11,8 @@ from mpmath import mp, mpf
 
 
 def _matmul(a: list[list[mpf]], b: list[list[mpf]]) -> list[list[mpf]]:
-    n, k, p = len(a), len(b), len(b[0])
-    bt = [[b[r][c] for r in range(k)] for c in range(p)]
-    return [[mpmath.fsum(x * y for x, y in zip(a[i], bt[j])) for j in range(p)] for i in range(n)]
+    bt = list(zip(*b))
+    return [[mpmath.fdot(row, col) for col in bt] for row in a]
 
 
 def expm_mp(m: Sequence[Sequence[float]], t: float, digits: int = 32) -> list[list[mpf]]:

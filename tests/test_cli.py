@@ -49,46 +49,8 @@ def test_version(capsys: object) -> None:
     assert f'\nversion = "{ivexpm.__version__}"\n' in pyproject
 
 
-FIGURES = [
-    "fig06_passive_transient_fixed_taylor.png",
-    "fig06_passive_transient_fixed_horner.png",
-    "fig06_passive_transient_fixed_scaling_squaring.png",
-    "fig07_passive_transient_uncertain_taylor.png",
-    "fig07_passive_transient_uncertain_horner.png",
-    "fig08_passive_transient_uncertain_scaling_squaring.png",
-    "fig09_passive_harmonic_fixed.png",
-    "fig09_passive_harmonic_uncertain.png",
-    "fig10_active_vs_passive.png",
-    "fig11_active_transient.png",
-    "fig12_active_harmonic.png",
-    "width_ratio_passive_transient.png",
-    "wide_passive_transient.png",
-]
-
-
-def test_reproduce_writes_figures_csv_and_table(tmp_path: object) -> None:
-    out = f"{tmp_path}/figs"
-    r = subprocess.run(
-        [sys.executable, "-m", "ivexpm.cli", "reproduce", "--out", out]
-        + ["--points", "41", "--samples", "5"],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
-    assert "| passive_transient |" in r.stdout and "settling" in r.stdout
-    assert "passive_transient: outer / inner width: worst" in r.stdout
-    assert "wide_transient: outer / inner width" in r.stdout
-    assert "reproduce" in r.stderr  # the progress bar
-    for name in FIGURES:
-        with open(f"{out}/{name}", "rb") as f:
-            assert f.read(8) == b"\x89PNG\r\n\x1a\n", name
-    with open(f"{out}/passive_transient_scaling_squaring.csv") as f:
-        lines = f.read().splitlines()
-    assert len(lines) == 42 and lines[0].startswith("t,z_s_lo,z_s_hi,z_s_nominal")
-    with open(f"{out}/passive_transient_tight.csv") as f:
-        assert "z_s_inner_lo,z_s_inner_hi" in f.readline()
-    with open(f"{out}/divergence.md") as f:
-        assert "scaling_squaring" in f.read()
+# `ivexpm reproduce` itself runs once in the suite, under its progress bar:
+# test_progress.py::test_reproduce_writes_figures_csv_and_table_under_one_bar.
 
 
 def test_reproduce_rejects_bad_options(capsys: object) -> None:

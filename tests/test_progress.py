@@ -111,30 +111,50 @@ def test_decided_share_is_exact_for_halves_that_do_not_split_evenly() -> None:
     assert bar.percent == 100.0
 
 
-def test_reproduce_has_one_bar_over_the_run_and_the_files(
+def test_reproduce_writes_figures_csv_and_table_under_one_bar(
     recorder: type[Recorder],
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
-    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    from ivexpm import reproduce
+    # The one full `ivexpm reproduce` of the suite (it draws 17 figures): its
+    # files and table, and its single bar over the whole run.
     from ivexpm.cli import main
 
-    # The bar is what is tested: the tight scheme's refinement (most of the
-    # time) is swapped for scaling and squaring, which draws the same figures.
-    simulate = reproduce.simulate
-    monkeypatch.setattr(
-        reproduce,
-        "simulate",
-        lambda *args, method, **kwargs: simulate(*args, method="scaling_squaring", **kwargs),
-    )
     seen: list[int] = []
     recorder.hook = lambda: seen.append(len(list(tmp_path.glob("*.png"))))
-    assert main(["reproduce", "--out", str(tmp_path), "--points", "41", "--samples", "2"]) == 0
+    assert main(["reproduce", "--out", str(tmp_path), "--points", "41", "--samples", "5"]) == 0
+    out = capsys.readouterr().out
     (bar,) = recorder.bars
     _fixed_monotone_complete(bar)
     # The figures are written under the bar, which moves once they are.
     assert seen[-1] == len(list(tmp_path.glob("*.png"))) == 17
     # One step per simulation, Monte Carlo run, CSV and figure.
     assert len(bar.history) - 1 == 29 + 8 + 29 + 17
-    assert "Wrote 47 files" in capsys.readouterr().out
+    assert "Wrote 47 files" in out
+    assert "| passive_transient |" in out and "settling" in out
+    assert "passive_transient: outer / inner width: worst" in out
+    assert "wide_transient: outer / inner width" in out
+    for name in FIGURES:
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    lines = (tmp_path / "passive_transient_scaling_squaring.csv").read_text().splitlines()
+    assert len(lines) == 42 and lines[0].startswith("t,z_s_lo,z_s_hi,z_s_nominal")
+    with open(tmp_path / "passive_transient_tight.csv") as f:
+        assert "z_s_inner_lo,z_s_inner_hi" in f.readline()
+    assert "scaling_squaring" in (tmp_path / "divergence.md").read_text()
+
+
+FIGURES = [
+    "fig06_passive_transient_fixed_taylor.png",
+    "fig06_passive_transient_fixed_horner.png",
+    "fig06_passive_transient_fixed_scaling_squaring.png",
+    "fig07_passive_transient_uncertain_taylor.png",
+    "fig07_passive_transient_uncertain_horner.png",
+    "fig08_passive_transient_uncertain_scaling_squaring.png",
+    "fig09_passive_harmonic_fixed.png",
+    "fig09_passive_harmonic_uncertain.png",
+    "fig10_active_vs_passive.png",
+    "fig11_active_transient.png",
+    "fig12_active_harmonic.png",
+    "width_ratio_passive_transient.png",
+    "wide_passive_transient.png",
+]

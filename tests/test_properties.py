@@ -1213,6 +1213,10 @@ def tight_options(draw: st.DrawFn) -> dict[str, Any]:
         opts["taylor_levels"] = draw(st.sampled_from([None, 0, 1, 2, 3]))
     if draw(st.booleans()):
         opts["taylor_pieces"] = draw(st.sampled_from([None, 0, 1, 4, 16]))
+    # A small refinement budget: a nearly nilpotent draw that never reaches
+    # the tolerance ran all 64 default pieces for 40 s. test_refine covers
+    # the budget's end; what is tested here is the enclosure after any cut.
+    opts["max_pieces"] = draw(st.sampled_from([1, 2, 8]))
     return opts
 
 

@@ -53,7 +53,8 @@ def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) ->
         outside = env.outside(smp.trajectories)
         for s in np.unique(np.argwhere(outside)[:, 0]):
             ks, states = np.nonzero(outside[s])
-            exact = _exact_states(CASES[case], smp, int(s), env.times[np.unique(ks)])
+            step = float(env.times[1] - env.times[0])
+            exact = _exact_states(CASES[case], smp, int(s), env.times[np.unique(ks)], step)
             for k, i in zip(ks, states):
                 x = exact[float(env.times[k])][i]
                 assert env.lo[k, i] <= x <= env.hi[k, i], (case, method, int(s), k, i)
@@ -62,25 +63,47 @@ def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) ->
 CASES = {c.name: c for c in (*UNCERTAIN_CASES, *FIXED_CASES, WIDE_CASE)}
 
 
-def _exact_states(case: Case, smp: Samples, s: int, times: np.ndarray) -> dict[float, list[mpf]]:
+def _exact_states(
+    case: Case, smp: Samples, s: int, times: np.ndarray, step: float
+) -> dict[float, list[mpf]]:
     """The states of sample ``s`` of ``case`` at ``times``, at 50 digits: the model
-    at the sample's parameter values, stepped by exp(M H) and finished with
-    exp(M r), where t = k H + r exactly."""
+    at the sample's parameter values, stepped from one time to the next. A gap d
+    is m steps of exp(M D), D = ``step``, and then exp(M r) for the exact rest
+    r = d - m D, which on the float grid is a rounding error, summed as a series
+    on the state (one exponential at 45 digits per sample, not one per time)."""
     model = case.model()
     values = {n: getattr(model, n) for n in PHYSICAL}
     values.update({n: float(v[s]) for n, v in smp.parameters.items()})
     out = {}
     with mp.workdps(50):
         M, x = _augmented_mp(model, values, list(case.x0 or [0.0] * 4), case.road)
-        E = expm_mp(M, H, digits=45)
-        k = 0
+        D = mpf(step)
+        E = expm_mp(M, step, digits=45)
+        before = mpf(0)
         for t in sorted(float(v) for v in times):
-            while (k + 1) * H <= t:
+            gap = mpf(t) - before  # exact: two floats, at 50 digits
+            m = int(mp.nint(gap / D))
+            for _ in range(m):
                 x = _apply(E, x)
-                k += 1
-            r = t - k * H  # exact: t and k H are within H of each other
-            out[t] = (_apply(expm_mp(M, r, digits=45), x) if r > 0 else x)[:4]
+            x = _exp_times(M, gap - m * D, x)
+            before = mpf(t)
+            out[t] = x[:4]
     return out
+
+
+def _exp_times(M: list[list[mpf]], r: mpf, x: list[mpf]) -> list[mpf]:
+    """exp(M r) x: a series on the vector where ||M r|| is small, else by expm_mp."""
+    norm = max(mp.fsum(abs(v) for v in row) for row in M) * abs(r)
+    if norm > 0.01:
+        assert float(r) == r, f"a gap's rest {r} is neither a rounding error nor a float"
+        return _apply(expm_mp(M, float(r), digits=45), x)
+    total, term = list(x), list(x)
+    for k in range(1, 60):
+        term = [v * r / k for v in _apply(M, term)]
+        total = [a + b for a, b in zip(total, term)]
+        if norm**k < mpf(10) ** -55:
+            break
+    return total
 
 
 def _apply(E: list[list[mpf]], x: list[mpf]) -> list[mpf]:

@@ -213,17 +213,22 @@ def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArr
         with np.errstate(all="ignore"):
             E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[good][:, None, :]
             out[good] = np.einsum("jim,jkm->jki", V[good], E).real
-    for j in np.flatnonzero(~good):
-        out[j] = _fallback(A[j], t) @ x0
+    if not good.all():
+        E = _fallback(A[~good], t)  # (k, J', N, N)
+        out[~good] = np.einsum("kjab,b->jka", E, x0)
     return out
 
 
-def _fallback(a: FloatArray, t: FloatArray | float) -> FloatArray:
-    """exp(a t) from the core where the eigenbasis is unusable; NaN (a point that
-    ranks nowhere) where a is not finite."""
-    if not np.isfinite(a).all():
-        return np.full((*np.shape(t), *a.shape), np.nan)
-    return expm(IntervalMatrix(a), t).mid
+def _fallback(A: FloatArray, t: FloatArray | float) -> FloatArray:
+    """exp(A_j t) for a stack A (J, N, N) where the eigenbases are unusable, by
+    one batched call to the core: (J, N, N) for one time, (k, J, N, N) for k.
+    NaN (a point that ranks nowhere) where A_j is not finite."""
+    finite = np.isfinite(A).all(axis=(-2, -1))
+    E = np.full((*np.shape(t), *A.shape), np.nan)
+    if finite.any():
+        with np.errstate(all="ignore"):
+            E[..., finite, :, :] = expm(IntervalMatrix(A[finite]), t).mid
+    return E
 
 
 def _modes(
@@ -237,19 +242,26 @@ def _modes(
         w, V = np.linalg.eig(np.where(np.isfinite(A), A, 0.0))
         try:
             Vi = np.linalg.inv(V)
-        except np.linalg.LinAlgError:  # one singular basis: invert one by one
-            Vi = np.stack([_inverse_or_nan(v) for v in V])
+        except np.linalg.LinAlgError:  # some basis is singular: NaN for those
+            Vi = _inverses_or_nan(V)
         cond = np.abs(V).sum(axis=-2).max(axis=-1) * np.abs(Vi).sum(axis=-2).max(axis=-1)
         c = np.einsum("jmi,i->jm", Vi, x0.astype(complex))
     good = np.isfinite(cond) & (cond < _MAX_CONDITION) & np.isfinite(c).all(axis=-1)
     return w, V, c, good & np.isfinite(A).all(axis=(-2, -1))
 
 
-def _inverse_or_nan(v: NDArray[Any]) -> NDArray[Any]:
+def _inverses_or_nan(V: NDArray[Any]) -> NDArray[Any]:
+    """The inverse of each matrix of the stack V, NaN for those that are
+    singular, in one batched inversion (one by one, a stack of mostly
+    defective bases costs a LinAlgError each)."""
+    singular = np.linalg.matrix_rank(V) < V.shape[-1]
+    eye = np.eye(V.shape[-1], dtype=V.dtype)
     try:
-        return np.linalg.inv(v)
-    except np.linalg.LinAlgError:
-        return np.full_like(v, np.nan)
+        Vi = np.linalg.inv(np.where(singular[:, None, None], eye, V))
+    except np.linalg.LinAlgError:  # singular to LU, not to the rank test: NaN too
+        return np.full_like(V, np.nan)
+    Vi[singular] = np.nan
+    return Vi
 
 
 def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
@@ -263,8 +275,12 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
         with np.errstate(all="ignore"):
             e = np.exp(w[good] * t[good][:, None]) * c[good]
             out[good] = np.einsum("pim,pm->pi", V[good], e).real
-    for j in np.flatnonzero(~good):
-        out[j] = _fallback(A[j], float(t[j])) @ x0
+    if not good.all():
+        # exp(A t) as exp((A t) 1): A t is rounded, which only moves a point
+        # that is ranked, never a bound.
+        with np.errstate(all="ignore"):
+            At = A[~good] * t[~good][:, None, None]
+        out[~good] = _fallback(At, 1.0) @ x0
     return out
 
 
