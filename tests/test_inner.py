@@ -82,7 +82,9 @@ def test_inner_is_inside_the_outer_envelope_and_near_the_sampled_hull(case: str)
     make, x0, road = CASES[case]
     m = make()
     t = np.linspace(0.0, 4.0, 81)
-    env = simulate(m, t, x0=x0, road=road)
+    # Eight pieces at most: the 10 % box does not reach the default tolerance
+    # in 64 either, and the inner bounds, the subject here, need no more.
+    env = simulate(m, t, x0=x0, road=road, max_pieces=8)
     assert env.inner_lo is not None and env.inner_hi is not None
     nonempty = env.inner_lo <= env.inner_hi
     assert (env.lo[nonempty] <= env.inner_lo[nonempty]).all()
@@ -115,7 +117,8 @@ def test_many_parameters_use_random_vertices() -> None:
     hi = np.full(2 * n, 1.1)
     fam = function_family(f, lo, hi)
     t = np.linspace(0.0, 2.0, 11)
-    env = simulate(fam, t, x0=np.eye(n)[0])
+    # One piece: the subject is the inner search, not the refinement.
+    env = simulate(fam, t, x0=np.eye(n)[0], max_pieces=1)
     assert env.inner_lo is not None and env.inner_hi is not None
     nonempty = env.inner_lo <= env.inner_hi
     assert nonempty[1:].all()
