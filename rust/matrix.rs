@@ -503,7 +503,10 @@ pub(crate) mod tests {
             Dyadic::of(b.hi()),
         );
         let c = [al.mul(&bl), al.mul(&bh), ah.mul(&bl), ah.mul(&bh)];
-        (c.iter().min().unwrap().clone(), c.iter().max().unwrap().clone())
+        (
+            c.iter().min().unwrap().clone(),
+            c.iter().max().unwrap().clone(),
+        )
     }
 
     /// The exact value of the interval expression of entry `(i, j)` of the
