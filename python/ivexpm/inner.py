@@ -214,8 +214,8 @@ def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArr
             E = np.exp(w[good][:, None, :] * t[None, :, None]) * c[good][:, None, :]
             out[good] = np.einsum("jim,jkm->jki", V[good], E).real
     if not good.all():
-        E = _fallback(A[~good], t)  # (k, J', N, N)
-        out[~good] = np.einsum("kjab,b->jka", E, x0)
+        F = _fallback(A[~good], t)  # (k, J', N, N)
+        out[~good] = np.einsum("kjab,b->jka", F, x0)
     return out
 
 
