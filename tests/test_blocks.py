@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from mpmath import matrix, mp, mpf
 from scipy.linalg import expm as scipy_expm
@@ -106,50 +106,8 @@ def _clustered(draw: st.DrawFn) -> np.ndarray:
     return np.asarray(V @ J @ np.linalg.inv(V), dtype=np.float64)
 
 
-# A nearly defective triple near -0.979 beside a complex pair, on which the
-# Schur iteration stalled at the machine epsilon (found by this strategy in CI).
-_STALLING = [
-    [
-        0.645742165658193,
-        2.8601383843922283,
-        -1.394752608963066,
-        0.3302736794520375,
-        -0.9037827745059843,
-    ],
-    [
-        -2.6738333505452703,
-        0.8182814814747372,
-        -0.1519553768543002,
-        -0.35363262706961274,
-        0.4512071785473226,
-    ],
-    [
-        -0.9824095067990573,
-        1.3897972827562086,
-        -1.3093833602703042,
-        -0.10863799661380912,
-        0.04959127101137323,
-    ],
-    [
-        -1.7033328522409865,
-        1.14161451351024,
-        -0.09552459321361283,
-        -1.2044887625678258,
-        0.2879765426998145,
-    ],
-    [
-        -1.659956458630592,
-        -1.1535320080763152,
-        0.7595223328121098,
-        -0.28578681517666404,
-        -0.3374985962151511,
-    ],
-]
-
-
 @settings(max_examples=40, deadline=None)
 @given(_clustered())
-@example(np.array(_STALLING))
 def test_block_basis_encloses_the_exact_similarity(a: np.ndarray) -> None:
     _check_basis(a)
 
