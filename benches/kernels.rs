@@ -1,7 +1,8 @@
 //! Kernel timings: interval add/mul, interval matrix products, 4x4 expm
 //! (single calls and batches).
 //!
-//! Run with `cargo bench`. Inputs are seeded random matrices with entries of
+//! Run with `cargo bench` from the repository root (this package is a
+//! default member of its workspace). Inputs are seeded random matrices with entries of
 //! order one and relative radii of 1e-3, so ||A|| is about 1 to 2.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};

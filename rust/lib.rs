@@ -28,12 +28,23 @@ pub mod interrupt;
 pub mod interval;
 mod lanes;
 pub mod matrix;
+
 mod policy;
 pub mod round;
 pub mod taylor;
 
 #[cfg(feature = "python")]
 mod python;
+
+// The integration tests (tests/suite.rs) are compiled into the unit-test
+// binary: one build of the crate for both, where a test binary of their own
+// would compile its generic code a third time (issue 21, item 10). They use
+// only the public API, by the crate's own name, as an outside crate would.
+#[cfg(test)]
+extern crate self as ivexpm;
+#[cfg(test)]
+#[path = "../tests/suite.rs"]
+mod suite;
 
 pub use error::Error;
 pub use expm::{

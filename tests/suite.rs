@@ -1,12 +1,13 @@
-//! The integration tests as one binary.
+//! The integration tests, compiled into the crate's unit-test binary.
 //!
-//! Every test binary links the optimised crate and its dependencies again:
-//! four binaries cost four such links and four copies of the generic code
-//! they share. One binary that holds the four files as modules builds them
-//! once (issue 21, item 10).
+//! rust/lib.rs includes this file under `#[cfg(test)]`: one build of the
+//! crate serves both kinds of test, where a test binary of its own compiled
+//! the crate's generic code again (issue 21, item 10). The files use the
+//! public API only, through the crate's name, as an outside crate would.
 //!
-//! One part alone: `cargo test --profile ci --test suite properties::`, or its own
-//! binary, which `cargo test` skips unless named: `cargo test --profile ci --test properties`.
+//! One part alone: `cargo test --profile ci --lib suite::properties::`, or
+//! its own binary, which `cargo test` skips unless named:
+//! `cargo test --profile ci --test properties`.
 
 #[path = "expm.rs"]
 mod expm;
