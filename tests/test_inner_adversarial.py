@@ -40,7 +40,11 @@ def _finite_inner_inside(env: Envelope) -> None:
     ids=["pair", "affine"],
 )
 def test_boxes_wider_than_the_largest_float_get_inner_bounds(system: object) -> None:
-    env = simulate(system, [0.0, 1.0], x0=[1.0])  # inner is on by default
+    # The overflows inside are intended (infinite bounds); they used to reach
+    # the user as numpy RuntimeWarnings from tight.py and taylor_model.py.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        env = simulate(system, [0.0, 1.0], x0=[1.0])  # inner is on by default
     _finite_inner_inside(env)
 
 

@@ -193,9 +193,14 @@ def response(
 def quadratic_min(a: FloatArray, b: FloatArray, r: float | FloatArray) -> FloatArray:
     """min of a x + b x^2 over |x| <= r, in floats (the caller adds the rounding
     margin): at an end, or, for b > 0, at the vertex -a / (2 b) when it lies
-    inside. ``r`` broadcasts against ``a`` and ``b``."""
-    ends = np.minimum(-a * r, a * r) + b * r * r
-    with np.errstate(divide="ignore", invalid="ignore"):
+    inside. ``r`` broadcasts against ``a`` and ``b``.
+
+    On a box so wide that a term overflows, an end can be ``-inf + inf``;
+    ``-inf`` stands for it, a lower bound of any minimum."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        ends = np.minimum(-a * r, a * r) + b * r * r
+    ends = np.where(np.isnan(ends), -np.inf, ends)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inside = (b > 0) & (np.abs(a) < 2.0 * b * r)
         vertex = np.where(inside, -(a * a) / (4.0 * b), np.inf)
     return np.asarray(np.minimum(ends, vertex), dtype=np.float64)

@@ -997,11 +997,12 @@ def _second_order(
     inc = g_c[0] * rad[0]
     for j in range(1, d):
         inc = inc + g_c[j] * rad[j]
-    for j in range(d):
-        inc = inc + H[j, j] * Interval(0.0, 0.5 * float(np.nextafter(r[j] * r[j], np.inf)))
-        for k in range(j + 1, d):
-            rr = float(np.nextafter(r[j] * r[k], np.inf))
-            inc = inc + H[j, k] * Interval(-rr, rr)
+    with np.errstate(over="ignore"):  # r_j r_k beyond the floats: an infinite radius
+        for j in range(d):
+            inc = inc + H[j, j] * Interval(0.0, 0.5 * float(np.nextafter(r[j] * r[j], np.inf)))
+            for k in range(j + 1, d):
+                rr = float(np.nextafter(r[j] * r[k], np.inf))
+                inc = inc + H[j, k] * Interval(-rr, rr)
     c_lo = np.stack([g.lo for g in grads], axis=-1)
     c_hi = np.stack([g.hi for g in grads], axis=-1)
     return c_lo, c_hi, inc.lo, inc.hi, HS
@@ -1053,25 +1054,28 @@ def _face_quadratic(
     lower = np.zeros(G.lo.shape[:1] + G.lo.shape[2:])
     upper = np.zeros_like(lower)
     size = np.zeros_like(lower)
-    for a, j in enumerate(free):
-        rj = float(r[j])
-        jj = _pair_index(j, j, d)
-        b_lo, b_hi = 0.5 * h_lo[:, jj], 0.5 * h_hi[:, jj]
-        g_lo, g_hi = G.lo[:, a], G.hi[:, a]
-        lower += np.minimum(quadratic_min(g_lo, b_lo, rj), quadratic_min(g_hi, b_lo, rj))
-        upper -= np.minimum(quadratic_min(-g_lo, -b_hi, rj), quadratic_min(-g_hi, -b_hi, rj))
-        g_mag = np.maximum(np.abs(g_lo), np.abs(g_hi))
-        size += g_mag * rj + np.maximum(np.abs(b_lo), np.abs(b_hi)) * rj * rj
-        for m in free[a + 1 :]:
-            jm = _pair_index(j, int(m), d)
-            cross = np.maximum(np.abs(h_lo[:, jm]), np.abs(h_hi[:, jm])) * rj * float(r[m])
-            lower -= cross
-            upper += cross
-            size += cross
-    # Each term is a few roundings of numbers below `size`, and so is each sum
-    # (at most 3 d^2 terms): 8 u (1 + 3 d^2) size covers them all.
-    margin = 8.0 * u * (1.0 + 3.0 * d * d) * size + np.finfo(float).tiny
-    return lower - margin, upper + margin
+    # On a box wide enough to overflow, sizes and margins become infinite,
+    # and the bounds with them: the intended outcome, not a warning.
+    with np.errstate(over="ignore"):
+        for a, j in enumerate(free):
+            rj = float(r[j])
+            jj = _pair_index(j, j, d)
+            b_lo, b_hi = 0.5 * h_lo[:, jj], 0.5 * h_hi[:, jj]
+            g_lo, g_hi = G.lo[:, a], G.hi[:, a]
+            lower += np.minimum(quadratic_min(g_lo, b_lo, rj), quadratic_min(g_hi, b_lo, rj))
+            upper -= np.minimum(quadratic_min(-g_lo, -b_hi, rj), quadratic_min(-g_hi, -b_hi, rj))
+            g_mag = np.maximum(np.abs(g_lo), np.abs(g_hi))
+            size += g_mag * rj + np.maximum(np.abs(b_lo), np.abs(b_hi)) * rj * rj
+            for m in free[a + 1 :]:
+                jm = _pair_index(j, int(m), d)
+                cross = np.maximum(np.abs(h_lo[:, jm]), np.abs(h_hi[:, jm])) * rj * float(r[m])
+                lower -= cross
+                upper += cross
+                size += cross
+        # Each term is a few roundings of numbers below `size`, and so is each sum
+        # (at most 3 d^2 terms): 8 u (1 + 3 d^2) size covers them all.
+        margin = 8.0 * u * (1.0 + 3.0 * d * d) * size + np.finfo(float).tiny
+        return lower - margin, upper + margin
 
 
 def _mean_value(
