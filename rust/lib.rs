@@ -28,7 +28,7 @@ pub mod interrupt;
 pub mod interval;
 mod lanes;
 pub mod matrix;
-
+mod midrad;
 mod policy;
 pub mod round;
 pub mod taylor;

@@ -270,6 +270,7 @@ macro_rules! lane_kernels {
             if all_bounded(&a[..n * n]) && all_bounded(&b[..n * n]) {
                 match n {
                     $($n => return $mul(a, b, out),)*
+                    _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(a, b, out, n, n, n),
                     _ => {}
                 }
             }
@@ -277,10 +278,14 @@ macro_rules! lane_kernels {
         }
 
         /// [`square_into`] with [`Outward`] rounding, for the exponential.
+        /// From [`MIDRAD_FROM`] on, a midpoint-radius product `x x`, not the
+        /// exact square: for the thin entries of large models the two agree
+        /// to a few units in the last place, and only the product scales.
         pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&x[..n * n]) {
                 match n {
                     $($n => return $sq(x, out),)*
+                    _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(x, x, out, n, n, n),
                     _ => {}
                 }
             }
@@ -288,6 +293,11 @@ macro_rules! lane_kernels {
         }
     };
 }
+
+/// The size from which the exponential's products are midpoint-radius ones
+/// on float matrix products ([`crate::midrad`]), past the largest lane
+/// kernel: below it, the tightest products are also fast.
+pub(crate) const MIDRAD_FROM: usize = 17;
 
 lane_kernels! {
     2 => mul2, square2;

@@ -112,6 +112,25 @@ def test_containment_of_sampled_point_matrices(n: int) -> None:
                     assert ok, f"{method} misses exp(M t)[{i},{j}] = {v} (n={n}, t={t})"
 
 
+@pytest.mark.parametrize("n", [17, 24])
+def test_large_matrices_enclose_40_digit_exponentials(n: int) -> None:
+    # From n = 17 on, the products are midpoint-radius ones on float matrix
+    # products (rust/midrad.rs). Two boxes: thin (a large model's relative
+    # radius 1e-3) and wide (0.1), with ||A t|| up to about 30.
+    rng = np.random.default_rng(200 + n)
+    for rel, t in ((1e-3, 1.0), (0.1, 5.0)):
+        mid = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
+        A = IntervalMatrix.from_midrad(mid, rel * np.abs(mid) * rng.random((n, n)))
+        enclosures = {m: expm(A, t, method=m) for m in ("horner", "scaling_squaring")}
+        for M in sample_points(A, 2, rng):
+            exact = expm_mp(M.tolist(), t)
+            for method, E in enclosures.items():
+                for i, j in itertools.product(range(n), range(n)):
+                    v = exact[i][j]
+                    ok = mpf(float(E.lo[i, j])) <= v <= mpf(float(E.hi[i, j]))
+                    assert ok, f"{method} misses exp(M t)[{i},{j}] = {v} (n={n}, t={t})"
+
+
 def quarter_car() -> np.ndarray:
     """A point quarter-car model (||A|| ~ 10^4), standing in for the suspension's A."""
     ms, mu, ks, kt, cp = 500.0, 25.0, 20000.0, 200000.0, 2000.0

@@ -151,10 +151,11 @@ print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usab
 @pytest.mark.parametrize(
     "matrix, times, limit",
     [
-        # One matrix whose exponential takes about 80 s on 2 cores (27 products
-        # of 3 s each): without an interrupt between its products the child
-        # prints "finished" or outlives the limit. Interrupted, it stops in 2-4 s.
-        ("rng.normal(size=(400, 400))", "10.0", 60),
+        # One matrix whose exponential takes about 8 s on 2 cores (28
+        # midpoint-radius products of about 0.3 s each): without an interrupt
+        # inside and between its products the child prints "finished" or
+        # outlives the limit.
+        ("rng.normal(size=(800, 800))", "10.0", 60),
         # A batch of about 3 s: the library is still usable after an interrupt.
         ("5 * rng.normal(size=(20000, 8, 8))", "[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]", 120),
     ],

@@ -1,0 +1,95 @@
+"""Large interval matrices (issue 23): ivexpm.expm against numpy's float matmul and
+python-flint's arb_mat.exp, in one run.
+
+Run:  python benches/large.py        (python-flint from `pip install ".[bench]"`)
+
+A stable n x n matrix (entries N(0, 1/n), shifted by -1.5 I) with relative radius
+1e-3, at t = 1. Times are the best of a few runs (other tenants interrupt least);
+widths are the largest entry width. Nothing is asserted: the figures go in
+docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+import ivexpm
+
+try:
+    from flint import arb, arb_mat
+except ImportError:  # pragma: no cover - the bench extra installs it
+    arb = arb_mat = None
+
+SIZES = (8, 16, 32, 64, 128, 256)
+FLINT_UP_TO = 128  # arb_mat.exp at 256 takes about ten seconds a call
+
+
+def best_time(fn: Callable[[], object], budget: float = 0.5, most: int = 50) -> float:
+    best, spent, runs = float("inf"), 0.0, 0
+    while runs < 3 or (spent < budget and runs < most):
+        t0 = time.perf_counter()
+        fn()
+        dt = time.perf_counter() - t0
+        best, spent, runs = min(best, dt), spent + dt, runs + 1
+    return best
+
+
+def stable(n: int, seed: int = 0) -> ivexpm.IntervalMatrix:
+    rng = np.random.default_rng(seed)
+    mid = rng.standard_normal((n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
+    return ivexpm.IntervalMatrix.from_midrad(mid, 1e-3 * np.abs(mid))
+
+
+def flint_exp(A: ivexpm.IntervalMatrix) -> tuple[Callable[[], object], Callable[[], float]]:
+    n = A.shape[0]
+    M = arb_mat(
+        [[arb(float(A.lo[i, j])).union(arb(float(A.hi[i, j]))) for j in range(n)] for i in range(n)]
+    )
+
+    def width() -> float:
+        E = M.exp()
+        return max(float(E[i, j].rad()) * 2 for i in range(n) for j in range(n))
+
+    return M.exp, width
+
+
+def main() -> None:
+    print(
+        f"{'n':>4} {'expm ms':>9} {'matmul us':>10} {'/matmul':>8} {'growth':>7} "
+        f"{'flint ms':>9} {'speed-up':>8} {'width':>10} {'/flint':>7}"
+    )
+    previous = None
+    for n in SIZES:
+        A = stable(n)
+        t_ours = best_time(lambda A=A: ivexpm.expm(A, 1.0))
+        E = ivexpm.expm(A, 1.0)
+        width = float(np.max(E.hi - E.lo))
+        F = np.random.default_rng(1).standard_normal((n, n))
+        t_mm = best_time(lambda F=F: F @ F, budget=0.2, most=2000)
+        growth = "" if previous is None else f"{t_ours / previous:7.1f}"
+        previous = t_ours
+        flint = speed = ratio = ""
+        if arb_mat is not None and n <= FLINT_UP_TO:
+            run, flint_width = flint_exp(A)
+            t_flint = best_time(run, budget=1.0, most=5)
+            flint, speed = f"{t_flint * 1e3:9.2f}", f"{t_flint / t_ours:8.1f}"
+            ratio = f"{width / flint_width():7.2f}"
+        print(
+            f"{n:4d} {t_ours * 1e3:9.3f} {t_mm * 1e6:10.1f} {t_ours / t_mm:8.0f} {growth:>7} "
+            f"{flint:>9} {speed:>8} {width:10.3e} {ratio:>7}",
+            flush=True,
+        )
+
+    batch = ivexpm.IntervalMatrix.from_midrad(
+        np.stack([stable(16, seed).mid for seed in range(1000)]),
+        1e-3 * np.abs(np.stack([stable(16, seed).mid for seed in range(1000)])),
+    )
+    t_batch = best_time(lambda: ivexpm.expm(batch, 1.0), budget=2.0, most=5)
+    print(f"batch of 1000 16 x 16: {t_batch / 1000 * 1e6:.1f} us per matrix")
+
+
+if __name__ == "__main__":
+    main()
