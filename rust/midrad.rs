@@ -98,7 +98,15 @@ pub(crate) fn mul_into(
         return;
     }
     let (ma, ra) = split(a);
-    let (mb, rb) = split(b);
+    // A square (most of an exponential's products) splits its factor once.
+    let square = std::ptr::eq(a, b) && n == k;
+    let split_b;
+    let (mb, rb) = if square {
+        (&ma, &ra)
+    } else {
+        split_b = split(b);
+        (&split_b.0, &split_b.1)
+    };
     // [|ma| ra], n x 2k: the columns of |ma|, then those of ra.
     let mut abs_a = Vec::with_capacity(2 * n * k);
     abs_a.extend(ma.iter().map(|x| x.abs()));
@@ -156,11 +164,15 @@ pub(crate) fn mul_into(
             &DMatrixView::from_slice(&q[2 * j0 * k..][..2 * k * cols], 2 * k, cols),
             0.0,
         );
-        let tails = tail.iter().cycle();
-        for (((o, m), s), tail) in out.iter_mut().zip(&mid).zip(&rad).zip(tails) {
-            let r = s * scale + tail;
+        // The radii column by column (a loop that vectorizes), then the bounds.
+        for col in rad.chunks_exact_mut(n) {
+            for (s, tail) in col.iter_mut().zip(&tail) {
+                *s = *s * scale + tail;
+            }
+        }
+        for ((o, m), r) in out.iter_mut().zip(&mid).zip(&rad) {
             *o = if m.is_finite() && r.is_finite() {
-                Interval::from_bounds(sub_down(*m, r), add_up(*m, r))
+                Interval::from_bounds(sub_down(*m, *r), add_up(*m, *r))
             } else {
                 Interval::ENTIRE
             };
