@@ -439,27 +439,31 @@ pub fn expm_batch_into(
         };
     }
     // Block k * count + j holds (t_k, A_j); each job is one matrix along one chain.
+    let token = crate::interrupt::current();
     let mut slots: Vec<Option<&mut [Interval]>> = out.chunks_mut(nn).map(Some).collect();
-    type Job<'a> = (usize, Vec<usize>, Vec<&'a mut [Interval]>);
-    let mut jobs: Vec<Job<'_>> = Vec::new();
+    type Job<'a> = (usize, usize, Vec<&'a mut [Interval]>); // (matrix, chain, its blocks)
+    let mut jobs: Vec<Job<'_>> = Vec::with_capacity(count.saturating_mul(chains.len()));
     for j in 0..count {
-        for chain in &chains {
+        // Listing millions of jobs takes seconds: Ctrl-C need not wait for it.
+        if j % 4096 == 0 && token.is_requested() {
+            return Err(Error::Interrupted);
+        }
+        for (c, chain) in chains.iter().enumerate() {
             let outs = chain
                 .iter()
                 .map(|&k| slots[k * count + j].take().expect("one job per block"))
                 .collect();
-            jobs.push((j, chain.clone(), outs));
+            jobs.push((j, c, outs));
         }
     }
-    let token = crate::interrupt::current();
     let bases: Vec<SharedBasis> = (0..count).map(|_| SharedBasis::new()).collect();
-    let run = |(j, chain, mut outs): Job<'_>| {
+    let run = |(j, c, mut outs): Job<'_>| {
         let a_j = &a[j * nn..][..nn];
-        let t = times[chain[0]];
+        let t = times[chains[c][0]];
         job(&token, || {
             enclose_shared(a_j, n, t, method, opts, &mut outs, Some(&bases[j]))
         })
-        .map(|p| (j, chain, p))
+        .map(|p| (j, c, p))
     };
     let done: Result<Vec<_>, Error> = if parallel {
         jobs.into_par_iter().with_min_len(4).map(run).collect()
@@ -471,8 +475,8 @@ pub fn expm_batch_into(
         ExpmParams::default(),
         "the exponentials' parameters",
     )?;
-    for (j, chain, ps) in done? {
-        for (k, p) in chain.into_iter().zip(ps) {
+    for (j, c, ps) in done? {
+        for (&k, p) in chains[c].iter().zip(ps) {
             params[k * count + j] = p;
         }
     }
