@@ -9,9 +9,8 @@
 //! matrixmultiply underneath), and a-priori bounds of their rounding errors
 //! make the result rigorous with no change of rounding mode. The entry-wise
 //! steps are rounded to nearest too, each inflated by a factor that covers
-//! its own rounding, so that they vectorize; only the scalar constants and
-//! the two final bounds use the exactly rounded operations of
-//! [`crate::round`]. The derivation, step by step, is in docs/algorithms.md
+//! its own rounding, so that they vectorize; only the scalar constants use
+//! the exactly rounded operations of [`crate::round`]. The derivation, step by step, is in docs/algorithms.md
 //! ("Midpoint-radius products"); in short, with `u = 2^-53`, `η = 2^-1074`
 //! and `γ_m = m u / (1 - m u)`:
 //!
@@ -170,9 +169,13 @@ pub(crate) fn mul_into(
                 *s = *s * scale + tail;
             }
         }
+        // The bounds M -+ R, rounded outward by widening R to
+        // R' = fl(fl(fl(4 u |M|) + R)(1 + 8 u)), for which fl(M -+ R') lies
+        // outside M -+ R (R >= 6 η; docs/algorithms.md, step 5).
         for ((o, m), r) in out.iter_mut().zip(&mid).zip(&rad) {
+            let wide = (m.abs() * (4.0 * U) + r) * INFLATE;
             *o = if m.is_finite() && r.is_finite() {
-                Interval::from_bounds(sub_down(*m, *r), add_up(*m, *r))
+                Interval::from_bounds(m - wide, m + wide)
             } else {
                 Interval::ENTIRE
             };
@@ -276,6 +279,45 @@ mod tests {
             );
             let (wm, wt) = (m.hi() - m.lo(), t.hi() - t.lo());
             assert!(wm <= 1.5 * wt + 1e-12, "entry {i}: {m:?} against {t:?}");
+        }
+    }
+
+    #[test]
+    fn products_near_the_bottom_of_the_normal_range_are_enclosed() {
+        // Step 5's cases meet at 2^-1022 and 2^-1021: point and thin 2 x 2
+        // products whose entries land on either side, against exact rationals.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for e in -1080..-990 {
+            for _ in 0..20 {
+                let x = (1.0 + next()) * 2f64.powi(e / 2);
+                let y = (1.0 + next()) * 2f64.powi(e - e / 2);
+                let w = if next() < 0.5 { 0.0 } else { next() * 1e-15 };
+                let a = [
+                    Interval::from_bounds(x, x + x * w),
+                    Interval::from_bounds(-y, -y),
+                    Interval::from_bounds(y, y),
+                    Interval::from_bounds(x, x),
+                ];
+                let b = [a[3], a[2], a[1], a[0]];
+                let mut out = [Interval::ZERO; 4];
+                mul_into(&a, &b, &mut out, 2, 2, 2);
+                for j in 0..2 {
+                    for i in 0..2 {
+                        let (lo, hi) = exact_entry(&a, &b, 2, 2, i, j);
+                        let o = out[i + j * 2];
+                        assert!(
+                            q(o.lo()) <= lo && hi <= q(o.hi()),
+                            "2^{e}: ({i}, {j}) {o:?}"
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -96,6 +96,24 @@ def random_case(n: int, rng: np.random.Generator) -> tuple[IntervalMatrix, float
     return A, t
 
 
+def assert_encloses_samples(
+    A: IntervalMatrix,
+    t: float,
+    enclosures: dict[str, IntervalMatrix],
+    points: list[np.ndarray],
+    digits: int = 32,
+) -> None:
+    """Every enclosure holds exp(M t), to ``digits`` digits, of every point M."""
+    n = A.shape[0]
+    for M in points:
+        exact = expm_mp(M.tolist(), t, digits)
+        for method, E in enclosures.items():
+            for i, j in itertools.product(range(n), range(n)):
+                v = exact[i][j]
+                ok = mpf(float(E.lo[i, j])) <= v <= mpf(float(E.hi[i, j]))
+                assert ok, f"{method} misses exp(M t)[{i},{j}] = {v} (n={n}, t={t})"
+
+
 @pytest.mark.parametrize("n", range(1, 9))
 def test_containment_of_sampled_point_matrices(n: int) -> None:
     rng = np.random.default_rng(100 + n)
@@ -103,13 +121,7 @@ def test_containment_of_sampled_point_matrices(n: int) -> None:
     for _ in range(cases):
         A, t = random_case(n, rng)
         enclosures = {m: expm(A, t, method=m) for m in METHODS}  # type: ignore[arg-type]
-        for M in sample_points(A, 100, rng):
-            exact = expm_mp(M.tolist(), t)
-            for method, E in enclosures.items():
-                for i, j in itertools.product(range(n), range(n)):
-                    v = exact[i][j]
-                    ok = mpf(float(E.lo[i, j])) <= v <= mpf(float(E.hi[i, j]))
-                    assert ok, f"{method} misses exp(M t)[{i},{j}] = {v} (n={n}, t={t})"
+        assert_encloses_samples(A, t, enclosures, sample_points(A, 100, rng))
 
 
 @pytest.mark.parametrize("n", [17, 24])
@@ -122,13 +134,7 @@ def test_large_matrices_enclose_40_digit_exponentials(n: int) -> None:
         mid = rng.normal(size=(n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
         A = IntervalMatrix.from_midrad(mid, rel * np.abs(mid) * rng.random((n, n)))
         enclosures = {m: expm(A, t, method=m) for m in ("horner", "scaling_squaring")}
-        for M in sample_points(A, 2, rng):
-            exact = expm_mp(M.tolist(), t)
-            for method, E in enclosures.items():
-                for i, j in itertools.product(range(n), range(n)):
-                    v = exact[i][j]
-                    ok = mpf(float(E.lo[i, j])) <= v <= mpf(float(E.hi[i, j]))
-                    assert ok, f"{method} misses exp(M t)[{i},{j}] = {v} (n={n}, t={t})"
+        assert_encloses_samples(A, t, enclosures, sample_points(A, 2, rng), digits=40)
 
 
 def quarter_car() -> np.ndarray:
