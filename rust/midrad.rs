@@ -205,6 +205,8 @@ mod tests {
     use crate::matrix::tests::{exact_mul, q};
     use num_rational::BigRational;
     use proptest::prelude::*;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
 
     /// The exact bounds of `sum_l a_il b_lj`, the hull of the exact products.
     fn exact_entry(
@@ -286,13 +288,8 @@ mod tests {
     fn products_near_the_bottom_of_the_normal_range_are_enclosed() {
         // Step 5's cases meet at 2^-1022 and 2^-1021: point and thin 2 x 2
         // products whose entries land on either side, against exact rationals.
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = StdRng::seed_from_u64(12345);
+        let mut next = || rng.random::<f64>();
         for e in -1080..-990 {
             for _ in 0..20 {
                 let x = (1.0 + next()) * 2f64.powi(e / 2);
