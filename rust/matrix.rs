@@ -295,8 +295,9 @@ macro_rules! lane_kernels {
 }
 
 /// The size from which the exponential's products are midpoint-radius ones
-/// on float matrix products ([`crate::midrad`]), past the largest lane
-/// kernel: below it, the tightest products are also fast.
+/// on float matrix products ([`crate::midrad`]); n = 18 keeps its lane
+/// kernel, which the match tries first. Below it, the tightest products are
+/// also fast.
 pub(crate) const MIDRAD_FROM: usize = 17;
 
 lane_kernels! {
