@@ -56,10 +56,11 @@ def test_version(capsys: object) -> None:
 def test_reproduce_rejects_bad_options(capsys: object) -> None:
     import pytest
 
-    for args in (["--samples", "-1"], ["--points", "1"]):
+    for args in (["--samples", "-1"], ["--points", "1"], ["--max-pieces", "0"]):
         with pytest.raises(SystemExit) as exc:
             main(["reproduce", *args])
         assert exc.value.code == 2
+        assert args[0] in capsys.readouterr().err  # type: ignore[attr-defined]
 
 
 def test_design_writes_the_map(tmp_path: object, capsys: object) -> None:

@@ -122,7 +122,22 @@ def test_reproduce_writes_figures_csv_and_table_under_one_bar(
 
     seen: list[int] = []
     recorder.hook = lambda: seen.append(len(list(tmp_path.glob("*.png"))))
-    assert main(["reproduce", "--out", str(tmp_path), "--points", "41", "--samples", "5"]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--out",
+                str(tmp_path),
+                "--points",
+                "41",
+                "--samples",
+                "5",
+                "--max-pieces",
+                "4",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     (bar,) = recorder.bars
     _fixed_monotone_complete(bar)

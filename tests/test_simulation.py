@@ -34,8 +34,11 @@ from oracle import expm_mp
 
 @pytest.fixture(scope="module")
 def paper_runs() -> ivexpm.reproduce.Results:
-    """All the paper's cases with all three schemes, 1001 times, vertices + 200 points."""
-    return run(n_random=200)
+    """All the paper's cases with all three schemes, 1001 times, vertices + 200 points.
+
+    The wide case is refined into 8 pieces, not 64: its envelope is as guaranteed
+    either way, and test_refine checks that refinement reaches its tolerance."""
+    return run(n_random=200, max_pieces=8)
 
 
 def test_no_sample_outside_any_envelope(paper_runs: ivexpm.reproduce.Results) -> None:

@@ -445,13 +445,24 @@ def _random_quadratics(
 def _exact_quadratic(
     lin: np.ndarray, quad: np.ndarray, pairs: list[tuple[int, int]], x: np.ndarray
 ) -> Fraction:
-    """The quadratic's value at the float point x, in exact rationals."""
-    X = [Fraction(float(v)) for v in x]
-    linear = sum((Fraction(float(a)) * X[j] for j, a in enumerate(lin)), Fraction(0))
-    square = sum(
-        (Fraction(float(quad[p])) * X[j] * X[k] for p, (j, k) in enumerate(pairs)), Fraction(0)
-    )
-    return linear + square
+    """The quadratic's value at the float point x, in exact rationals.
+
+    Every float is m 2^e with integer m, so each term is an integer times a power
+    of two: the sum is one integer over the smallest power, with one rational
+    made at the end (Fractions term by term spend their time on gcds)."""
+    X = [_dyadic(v) for v in x]
+    terms = [(m * X[j][0], e + X[j][1]) for j, (m, e) in enumerate(map(_dyadic, lin))]
+    for p, (j, k) in enumerate(pairs):
+        m, e = _dyadic(quad[p])
+        terms.append((m * X[j][0] * X[k][0], e + X[j][1] + X[k][1]))
+    low = min(e for _, e in terms)
+    return Fraction(sum(m << (e - low) for m, e in terms)) * Fraction(2) ** low
+
+
+def _dyadic(v: float) -> tuple[int, int]:
+    """(m, e) with v = m 2^e exactly."""
+    num, den = float(v).as_integer_ratio()
+    return num, 1 - den.bit_length()
 
 
 def test_free_quadratic_bound_is_below_the_exact_minimum() -> None:

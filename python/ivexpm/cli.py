@@ -16,6 +16,7 @@ from ivexpm import Interval, IntervalMatrix, expm
 from ivexpm._validate import count
 from ivexpm.exponential import METHODS
 from ivexpm.reproduce import SAMPLES_LIMIT
+from ivexpm.simulation import MAX_PIECES_LIMIT
 
 # The largest --points accepted. Every case and scheme is simulated on the grid,
 # so the run grows with it: 19 s at the default 1001 points, 71 s (0.8 GB) at
@@ -107,6 +108,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=1001,
         help=f"time points in [0, 10] s (2 to {POINTS_LIMIT})",
     )
+    rep.add_argument(
+        "--max-pieces",
+        type=int,
+        default=None,
+        help="refinement budget of the tight envelopes, in pieces (default 64; 1 turns it off)",
+    )
     rep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     des = sub.add_parser(
         "design",
@@ -135,11 +142,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             samples = count(args.samples, "--samples", SAMPLES_LIMIT)
             points = count(args.points, "--points", POINTS_LIMIT, minimum=2)
+            pieces = (
+                None
+                if args.max_pieces is None
+                else count(args.max_pieces, "--max-pieces", MAX_PIECES_LIMIT, minimum=1)
+            )
         except ValueError as exc:
             parser.error(str(exc))
         times = np.linspace(0.0, 10.0, points)
         reproduce.reproduce(
-            args.out, times, n_random=samples, progress=not args.no_progress, stream=sys.stdout
+            args.out,
+            times,
+            n_random=samples,
+            progress=not args.no_progress,
+            stream=sys.stdout,
+            max_pieces=pieces,
         )
     elif args.command == "design":
         from ivexpm import suspension_design

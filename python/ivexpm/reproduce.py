@@ -224,6 +224,7 @@ def run(
     n_random: int = 200,
     progress: bool = False,
     bar: Any = None,
+    max_pieces: int | None = None,
 ) -> Results:
     """Simulates every uncertain case with every scheme, plus the fixed-value cases.
 
@@ -231,6 +232,9 @@ def run(
     vertices), at most :data:`SAMPLES_LIMIT` (10_000); beyond, ``ValueError``.
     ``progress`` shows a bar, advanced by each step's cost (``_COST``);
     ``bar``, from :func:`reproduce`, is one to advance instead.
+    ``max_pieces`` is the tight envelopes' refinement budget
+    (:func:`ivexpm.simulate`'s, default 64 pieces); only the wide case is
+    refined, and a smaller budget gives a wider, still guaranteed, envelope.
     """
     n_random = count(n_random, "n_random", SAMPLES_LIMIT)
     t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
@@ -244,8 +248,9 @@ def run(
         for case, method in tasks:
             model = case.model()
             bar.set_postfix_str(f"{case.name}, {method}")
+            pieces = {"max_pieces": max_pieces} if method == TIGHT else {}
             envelopes[case.name, method] = simulate(
-                model, t, x0=case.x0, road=case.road, method=method
+                model, t, x0=case.x0, road=case.road, method=method, **pieces
             )
             bar.update(_simulation_cost(case, method, t.size))
             if case.name not in samples:
@@ -275,19 +280,21 @@ def reproduce(
     n_random: int = 200,
     progress: bool = False,
     stream: TextIO | None = None,
+    max_pieces: int | None = None,
 ) -> tuple[Results, list[Path]]:
     """:func:`run`, then :func:`write` to ``out``, under one progress bar.
 
     Each step (a simulation, a Monte Carlo run, a CSV, a figure) advances the
     bar by its measured share of the time, so the bar moves evenly and its
     ETA holds; the report goes to ``stream`` once the bar is closed.
+    ``max_pieces`` is :func:`run`'s.
     """
     n_random = count(n_random, "n_random", SAMPLES_LIMIT)
     t = DEFAULT_TIMES if times is None else np.asarray(times, dtype=np.float64)
     total = _run_cost(t.size, n_random) + _writing_cost(t.size)
     bar = counter(total, "reproduce", progress, _BAR_FORMAT)
     try:
-        results = run(t, n_random=n_random, bar=bar)
+        results = run(t, n_random=n_random, bar=bar, max_pieces=max_pieces)
         written = write(results, out, bar=bar)
     finally:
         bar.close()
