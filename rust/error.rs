@@ -55,9 +55,53 @@ pub fn filled<T: Clone>(len: usize, value: T, what: &'static str) -> Result<Vec<
     Ok(v)
 }
 
+/// Plain data whose all-zero bit pattern is a value: the one [`zeroed`] gives.
+///
+/// # Safety
+/// Every field of an implementor is a float or an integer (so any bits are a
+/// value), and all zero bits are a valid instance of the type.
+pub unsafe trait Zeroable: Copy {}
+
+// SAFETY: any bits are an f64; zero bits are +0.0.
+unsafe impl Zeroable for f64 {}
+// SAFETY: two f64 fields; zero bits are [+0, +0], Interval::ZERO.
+unsafe impl Zeroable for crate::interval::Interval {}
+
+/// [`filled`] with zeros, from memory the allocator hands out already zeroed
+/// (`calloc`). A large block then comes as fresh pages from the system, which
+/// are zero until first written, so it costs nothing until the kernels write
+/// it: `filled` writes every byte first, which for a 1.2 GB batch output took
+/// most of a second before the work (or a Ctrl-C) could start.
+pub fn zeroed<T: Zeroable>(len: usize, what: &'static str) -> Result<Vec<T>, Error> {
+    let bytes = len.saturating_mul(std::mem::size_of::<T>());
+    let oom = || Error::OutOfMemory { what, bytes };
+    let layout = std::alloc::Layout::array::<T>(len).map_err(|_| oom())?;
+    if layout.size() == 0 {
+        return Ok(Vec::new());
+    }
+    // SAFETY: the layout's size is nonzero (checked above).
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<T>();
+    if ptr.is_null() {
+        return Err(oom());
+    }
+    // SAFETY: `ptr` comes from the global allocator with the layout of `len`
+    // values of T, and all zero bits are a T (the trait's contract), so all
+    // `len` of them are initialised.
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zeroed_memory_holds_zeros_and_an_impossible_size_is_an_error() {
+        let v: Vec<crate::interval::Interval> = zeroed(1000, "z").unwrap();
+        assert!(v.iter().all(|&x| x == crate::interval::Interval::ZERO));
+        assert!(zeroed::<f64>(0, "z").unwrap().is_empty());
+        let e = zeroed::<f64>(usize::MAX / 4, "x").unwrap_err();
+        assert!(matches!(e, Error::OutOfMemory { what: "x", .. }));
+    }
 
     #[test]
     fn an_impossible_size_is_an_error_not_an_abort() {

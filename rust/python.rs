@@ -14,7 +14,7 @@
 //! Shorter work runs on the calling thread ([`in_core_quick`]), and a single
 //! small exponential keeps the GIL too ([`in_core_held`]).
 
-use crate::error::{filled, Error};
+use crate::error::{zeroed, Error};
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::hyperdual::{pair_index, HyperDual};
@@ -597,12 +597,27 @@ fn elementwise<'py>(
                 "elementwise division: divisor entry {k} is [0, 0]"
             )));
         }
-        let out = in_core_quick(py, || {
-            a.iter()
-                .zip(&b)
-                .map(|(&x, &y)| x.checked_div(y))
-                .collect::<Result<Vec<_>, Error>>()
-        })?;
+        let run = || {
+            let mut out = zeroed(a.len(), "the quotient")?;
+            for ((o, x), y) in out
+                .chunks_mut(INTERRUPT_WORK)
+                .zip(a.chunks(INTERRUPT_WORK))
+                .zip(b.chunks(INTERRUPT_WORK))
+            {
+                if crate::interrupt::requested() {
+                    return Err(Error::Interrupted);
+                }
+                for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
+                    *o = x.checked_div(y)?;
+                }
+            }
+            Ok(out)
+        };
+        let out = if a.len() < QUICK_WORK {
+            in_core_quick(py, run)?
+        } else {
+            in_core(py, run)?
+        };
         return Ok(split(py, &out));
     }
     let f: fn(Interval, Interval) -> Interval = match op {
@@ -615,9 +630,28 @@ fn elementwise<'py>(
             )))
         }
     };
-    let out = in_core_quick(py, || {
-        Ok::<_, Error>(a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect::<Vec<_>>())
-    })?;
+    let run = || {
+        let mut out = zeroed(a.len(), "the result")?;
+        // In runs, between which Ctrl-C is seen.
+        for ((o, x), y) in out
+            .chunks_mut(INTERRUPT_WORK)
+            .zip(a.chunks(INTERRUPT_WORK))
+            .zip(b.chunks(INTERRUPT_WORK))
+        {
+            if crate::interrupt::requested() {
+                return Err(Error::Interrupted);
+            }
+            for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
+                *o = f(x, y);
+            }
+        }
+        Ok::<_, Error>(out)
+    };
+    let out = if a.len() < QUICK_WORK {
+        in_core_quick(py, run)?
+    } else {
+        in_core(py, run)?
+    };
     Ok(split(py, &out))
 }
 
@@ -658,27 +692,37 @@ fn matmul<'py>(
             "matmul: array sizes do not match the shapes",
         ));
     }
-    let out = in_core_quick(py, || {
-        let mut out = filled(
-            batch.saturating_mul(n).saturating_mul(p),
-            Interval::ZERO,
-            "the product",
-        )?;
+    let run = || {
+        let mut out = zeroed(batch.saturating_mul(n).saturating_mul(p), "the product")?;
+        // A row-major n x k buffer is the column-major buffer of A^T, and
+        // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T) writes
+        // A B in row-major order, whose rows are the kernel's columns: a run
+        // of rows is a contiguous block, computed by the same operations as in
+        // one call, so a large product is cut into runs between which Ctrl-C
+        // is seen.
+        let rows = (INTERRUPT_WORK / (k * p).max(1)).clamp(1, n.max(1));
         for i in 0..batch {
-            // A row-major n x k buffer is the column-major buffer of A^T, and
-            // (A B)^T = B^T A^T, so the column-major kernel on (B^T, A^T)
-            // writes A B in row-major order.
-            mul_into(
+            let (bt, at) = (
                 &b[i * k * p..(i + 1) * k * p],
                 &a[i * n * k..(i + 1) * n * k],
-                &mut out[i * n * p..(i + 1) * n * p],
-                p,
-                k,
-                n,
             );
+            let out_i = &mut out[i * n * p..(i + 1) * n * p];
+            for (r, block) in out_i.chunks_mut((rows * p).max(1)).enumerate() {
+                if crate::interrupt::requested() {
+                    return Err(Error::Interrupted);
+                }
+                let count = block.len() / p.max(1);
+                mul_into(bt, &at[r * rows * k..][..count * k], block, p, k, count);
+            }
         }
         Ok::<_, Error>(out)
-    })?;
+    };
+    let work = batch.saturating_mul(n).saturating_mul(k).saturating_mul(p);
+    let out = if work < QUICK_WORK {
+        in_core_quick(py, run)?
+    } else {
+        in_core(py, run)?
+    };
     Ok(split(py, &out))
 }
 
@@ -714,7 +758,7 @@ fn expm<'py>(
         Times::One(t) => vec![t.value()],
         Times::Many(a) => {
             let t = read(a, "times")?;
-            let mut v = filled(t.len(), 0.0, "the times")?;
+            let mut v = zeroed(t.len(), "the times")?;
             v.copy_from_slice(t);
             v
         }
@@ -739,7 +783,7 @@ fn expm<'py>(
     let work = total.saturating_mul(n.saturating_mul(nn));
     let run = || -> PyResult<_> {
         let entries = column_major(lo, hi, n, "A")?;
-        let mut out = filled(total.saturating_mul(nn), Interval::ZERO, "the exponentials")?;
+        let mut out = zeroed(total.saturating_mul(nn), "the exponentials")?;
         let params = expm_batch_into(&entries, n, &times, method, opts, &mut out)?;
         let (out_lo, out_hi) = row_major(&out, n)?;
         Ok((out_lo, out_hi, params))
@@ -801,7 +845,7 @@ fn expm_one<'py>(
     };
     let nn = n * n;
     let run = || -> PyResult<Vec<Interval>> {
-        let mut out = filled(nn, Interval::ZERO, "the exponential")?;
+        let mut out = zeroed(nn, "the exponential")?;
         expm_batch_into(&entries, n, &[t], method, Options::default(), &mut out)?;
         Ok(out)
     };
@@ -839,6 +883,10 @@ fn in_core_held<T, E: Into<PyErr>>(f: impl FnOnce() -> Result<T, E>) -> PyResult
     let _nearest = NearestRounding::new();
     guarded(f)
 }
+
+/// The operations (multiply-adds, or entries) between two looks at the
+/// interrupt token in `matmul` and `elementwise`: about a millisecond of work.
+const INTERRUPT_WORK: usize = 1 << 18;
 
 /// Multiply-adds (results times n^3) below which an `expm` call runs on the
 /// calling thread without polling for Ctrl-C: the core's own threshold for
@@ -882,7 +930,7 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
             hi.len()
         )));
     }
-    let mut out = filled(lo.len(), Interval::ZERO, "the matrices")?;
+    let mut out = zeroed(lo.len(), "the matrices")?;
     let convert = |(b, block): (usize, &mut [Interval])| -> PyResult<()> {
         for j in 0..n {
             for i in 0..n {
@@ -905,8 +953,8 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
 fn row_major(v: &[Interval], n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let nn = n * n;
     let (mut lo, mut hi) = (
-        filled(v.len(), 0.0, "the bounds")?,
-        filled(v.len(), 0.0, "the bounds")?,
+        zeroed(v.len(), "the bounds")?,
+        zeroed(v.len(), "the bounds")?,
     );
     let convert = |((lo_b, hi_b), block): ((&mut [f64], &mut [f64]), &[Interval])| {
         for i in 0..n {
@@ -981,9 +1029,9 @@ fn expm_sensitivities<'py>(
         let dirs = blocks(dlo, dhi, "D")?;
         let seconds = blocks(slo, shi, "S")?;
         let per = |m: usize| times.len().saturating_mul(m);
-        let mut e = filled(per(n * n), Interval::ZERO, "the exponentials")?;
-        let mut f = filled(per(dirs.len()), Interval::ZERO, "the first derivatives")?;
-        let mut h = filled(per(seconds.len()), Interval::ZERO, "the second derivatives")?;
+        let mut e = zeroed(per(n * n), "the exponentials")?;
+        let mut f = zeroed(per(dirs.len()), "the first derivatives")?;
+        let mut h = zeroed(per(seconds.len()), "the second derivatives")?;
         expm_sensitivities_into(&a, &dirs, &seconds, n, times, &mut e, &mut f, &mut h)?;
         Ok((e, f, h))
     })?;

@@ -135,11 +135,15 @@ INTERRUPTED = """
 import os, signal, threading, traceback
 import numpy as np
 import ivexpm
+# A process started in the background by a non-interactive shell inherits
+# SIGINT ignored, and Python then installs no KeyboardInterrupt handler: the
+# test needs the handler an interactive Python has.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 rng = np.random.default_rng(0)
 A = ivexpm.IntervalMatrix.from_midrad({matrix}, 1e-3)
 threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
 try:
-    ivexpm.expm(A, {times})
+    {call}
     print("finished")
 except KeyboardInterrupt as exc:
     frames = traceback.extract_tb(exc.__traceback__)
@@ -149,27 +153,36 @@ print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usab
 
 
 @pytest.mark.parametrize(
-    "matrix, times, limit",
+    "matrix, call, where, limit",
     [
         # One matrix whose exponential takes about 8 s on 2 cores (28
         # midpoint-radius products of about 0.3 s each): without an interrupt
         # inside and between its products the child prints "finished" or
         # outlives the limit.
-        ("rng.normal(size=(800, 800))", "10.0", 60),
+        ("rng.normal(size=(800, 800))", "ivexpm.expm(A, 10.0)", "exponential.py", 60),
         # A batch of about 3 s: the library is still usable after an interrupt.
-        ("5 * rng.normal(size=(20000, 8, 8))", "[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]", 120),
+        (
+            "5 * rng.normal(size=(20000, 8, 8))",
+            "ivexpm.expm(A, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])",
+            "exponential.py",
+            120,
+        ),
+        # The tightest product of two 700 x 700 interval matrices, about 5 s.
+        # (Entry-wise operations are interruptible in the same way, but their
+        # work is a fraction of the call's copying: benches/interrupt.py.)
+        ("rng.normal(size=(700, 700))", "A @ A", "matrix.py", 60),
     ],
-    ids=["one_large_matrix", "batch"],
+    ids=["one_large_matrix", "batch", "matmul"],
 )
-def test_interrupt_stops_a_long_call(matrix: str, times: str, limit: int) -> None:
+def test_interrupt_stops_a_long_call(matrix: str, call: str, where: str, limit: int) -> None:
     # The child sends itself SIGINT while the call runs. The KeyboardInterrupt
     # must come out of the core call (its innermost frame is in ivexpm), and
     # the library must still work afterwards.
-    script = INTERRUPTED.format(matrix=matrix, times=times)
+    script = INTERRUPTED.format(matrix=matrix, call=call)
     out = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=limit, check=False
     )
-    assert "interrupted in exponential.py\nTrue" in out.stdout, out.stdout + out.stderr
+    assert f"interrupted in {where}\nTrue" in out.stdout, out.stdout + out.stderr
 
 
 # -- items 4, 5, 6, 9: the tight method -------------------------------------------
