@@ -248,9 +248,8 @@ def run(
         for case, method in tasks:
             model = case.model()
             bar.set_postfix_str(f"{case.name}, {method}")
-            pieces = {"max_pieces": max_pieces} if method == TIGHT else {}
             envelopes[case.name, method] = simulate(
-                model, t, x0=case.x0, road=case.road, method=method, **pieces
+                model, t, x0=case.x0, road=case.road, method=method, max_pieces=max_pieces
             )
             bar.update(_simulation_cost(case, method, t.size))
             if case.name not in samples:
