@@ -589,41 +589,19 @@ fn elementwise<'py>(
             "elementwise: operands differ in size",
         ));
     }
-    if op == "div" {
-        // The quotient of each pair; a divisor of [0, 0] has no quotient, and
-        // the error names the first such entry.
-        if let Some(k) = b.iter().position(|y| y.lo() == 0.0 && y.hi() == 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "elementwise division: divisor entry {k} is [0, 0]"
-            )));
-        }
-        let run = || {
-            let mut out = zeroed(a.len(), "the quotient")?;
-            for ((o, x), y) in out
-                .chunks_mut(INTERRUPT_WORK)
-                .zip(a.chunks(INTERRUPT_WORK))
-                .zip(b.chunks(INTERRUPT_WORK))
-            {
-                if crate::interrupt::requested() {
-                    return Err(Error::Interrupted);
-                }
-                for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
-                    *o = x.checked_div(y)?;
-                }
+    let f: fn(Interval, Interval) -> Result<Interval, Error> = match op {
+        "add" => |x, y| Ok(x + y),
+        "sub" => |x, y| Ok(x - y),
+        "mul" => |x, y| Ok(x * y),
+        "div" => {
+            // A divisor of [0, 0] has no quotient; the error names the first such entry.
+            if let Some(k) = b.iter().position(|y| y.lo() == 0.0 && y.hi() == 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "elementwise division: divisor entry {k} is [0, 0]"
+                )));
             }
-            Ok(out)
-        };
-        let out = if a.len() < QUICK_WORK {
-            in_core_quick(py, run)?
-        } else {
-            in_core(py, run)?
-        };
-        return Ok(split(py, &out));
-    }
-    let f: fn(Interval, Interval) -> Interval = match op {
-        "add" => |x, y| x + y,
-        "sub" => |x, y| x - y,
-        "mul" => |x, y| x * y,
+            |x, y| x.checked_div(y)
+        }
         _ => {
             return Err(PyValueError::new_err(format!(
                 "elementwise: unknown op {op:?}"
@@ -642,16 +620,12 @@ fn elementwise<'py>(
                 return Err(Error::Interrupted);
             }
             for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
-                *o = f(x, y);
+                *o = f(x, y)?;
             }
         }
         Ok::<_, Error>(out)
     };
-    let out = if a.len() < QUICK_WORK {
-        in_core_quick(py, run)?
-    } else {
-        in_core(py, run)?
-    };
+    let out = in_core_sized(py, a.len(), run)?;
     Ok(split(py, &out))
 }
 
@@ -718,11 +692,7 @@ fn matmul<'py>(
         Ok::<_, Error>(out)
     };
     let work = batch.saturating_mul(n).saturating_mul(k).saturating_mul(p);
-    let out = if work < QUICK_WORK {
-        in_core_quick(py, run)?
-    } else {
-        in_core(py, run)?
-    };
+    let out = in_core_sized(py, work, run)?;
     Ok(split(py, &out))
 }
 
@@ -788,11 +758,7 @@ fn expm<'py>(
         let (out_lo, out_hi) = row_major(&out, n)?;
         Ok((out_lo, out_hi, params))
     };
-    let (out_lo, out_hi, params) = if work < QUICK_WORK {
-        in_core_quick(py, run)?
-    } else {
-        in_core(py, run)?
-    };
+    let (out_lo, out_hi, params) = in_core_sized(py, work, run)?;
     let info: Vec<u64> = params
         .iter()
         .flat_map(|p| [p.order as u64, u64::from(p.squarings), u64::from(p.bounded)])
@@ -874,6 +840,21 @@ fn expm_one<'py>(
         }
     }
     Ok(Some((frozen(out_lo), frozen(out_hi))))
+}
+
+/// [`in_core_quick`] for `work` below [`QUICK_WORK`] operations, where the
+/// polling thread would cost more than the work; [`in_core`], which Ctrl-C
+/// stops, above.
+fn in_core_sized<T: Send, E: Into<PyErr> + Send>(
+    py: Python<'_>,
+    work: usize,
+    f: impl FnOnce() -> Result<T, E> + Send,
+) -> PyResult<T> {
+    if work < QUICK_WORK {
+        in_core_quick(py, f)
+    } else {
+        in_core(py, f)
+    }
 }
 
 /// [`in_core_quick`] without releasing the GIL, for work of a few
