@@ -167,10 +167,13 @@ print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usab
             "exponential.py",
             120,
         ),
-        # The tightest product of two 700 x 700 interval matrices, about 5 s.
+        # The tightest product of two 1000 x 1000 interval matrices, which runs
+        # for over a minute (700 x 700: 25 s) and stops in a second or two. A
+        # KeyboardInterrupt raised only once the product has ended comes from
+        # the same frame, so here the limit is what tells the two apart.
         # (Entry-wise operations are interruptible in the same way, but their
         # work is a fraction of the call's copying: benches/interrupt.py.)
-        ("rng.normal(size=(700, 700))", "A @ A", "matrix.py", 60),
+        ("rng.normal(size=(1000, 1000))", "A @ A", "matrix.py", 30),
     ],
     ids=["one_large_matrix", "batch", "matmul"],
 )
