@@ -247,18 +247,18 @@ pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
 }
 }
 
-/// Lane kernels for the sizes that matter most, compiled with AVX2 and FMA when the CPU has them:
+/// Lane kernels for the sizes that matter most, compiled with AVX2 and FMA and run when the CPU has them:
 /// 2 to 8 for models, and 10 to 18 for the block matrices of the sensitivities
 /// (`[[A, dA], [0, A]]` of 4- to 9-state systems, used by python/ivexpm/tight.py).
 macro_rules! lane_kernels {
     ($($n:literal => $mul:ident, $sq:ident;)*) => {
         $(
-            cpu_dispatched! { ["avx2", "fma"],
+            cpu_only! { ["avx2", "fma"],
                 fn $mul(a: &[Interval], b: &[Interval], out: &mut [Interval]) {
                     lanes::mul_into::<$n>(a, b, out)
                 }
             }
-            cpu_dispatched! { ["avx2", "fma"],
+            cpu_only! { ["avx2", "fma"],
                 fn $sq(x: &[Interval], out: &mut [Interval]) {
                     lanes::square_into::<$n>(x, out)
                 }
@@ -268,10 +268,15 @@ macro_rules! lane_kernels {
         /// [`mul_into`] of square n x n matrices with [`Outward`] rounding, for the exponential.
         pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&a[..n * n]) && all_bounded(&b[..n * n]) {
-                match n {
-                    $($n => return $mul(a, b, out),)*
+                // A lane size on a CPU without the lane kernels' features
+                // takes the tightest product below, which gives the same bits.
+                let done = match n {
+                    $($n => $mul(a, b, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(a, b, out, n, n, n),
-                    _ => {}
+                    _ => false,
+                };
+                if done {
+                    return;
                 }
             }
             mul_kernel::<Outward>(a, b, out, n, n, n)
@@ -283,10 +288,13 @@ macro_rules! lane_kernels {
         /// to a few units in the last place, and only the product scales.
         pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&x[..n * n]) {
-                match n {
-                    $($n => return $sq(x, out),)*
+                let done = match n {
+                    $($n => $sq(x, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(x, x, out, n, n, n),
-                    _ => {}
+                    _ => false,
+                };
+                if done {
+                    return;
                 }
             }
             square_kernel::<Outward>(x, out, n)
@@ -597,25 +605,32 @@ pub(crate) mod tests {
                     .collect();
                 let y: Vec<Interval> = (0..n * n).map(|k| x[(k * 7) % (n * n)]).collect();
                 let mut lane = vec![Interval::ZERO; n * n];
+                let mut general = vec![Interval::ZERO; n * n];
                 for (what, other) in [("square", None), ("mul", Some(&y[..]))] {
-                    match other {
-                        None => square_into_outward(&x, &mut lane, n),
-                        Some(y) => mul_into_outward(&x, y, &mut lane, n),
-                    }
+                    let product = |out: &mut [Interval]| match other {
+                        None => square_into_outward(&x, out, n),
+                        Some(y) => mul_into_outward(&x, y, out, n),
+                    };
+                    product(&mut lane);
+                    // What a CPU without AVX2 runs instead: the general kernels.
+                    crate::dispatch::as_general_only(|| product(&mut general));
                     for j in 0..n {
                         for i in 0..n {
                             let (lo, hi) = exact_entry(&x, other, n, i, j);
-                            let got = lane[i + j * n];
-                            assert!(
-                                q(got.lo()) <= lo && hi <= q(got.hi()),
-                                "{what} n={n} scale={scale:e} ({i}, {j}): {got:?} misses [{lo}, {hi}]"
-                            );
-                            let slack = 1e-14 * got.mag() + 1e-300;
-                            assert!(
-                                got.lo() >= lo.to_f64().unwrap() - slack
-                                    && got.hi() <= hi.to_f64().unwrap() + slack,
-                                "{what} n={n} ({i}, {j}): {got:?} is loose"
-                            );
+                            for (path, got) in
+                                [("lane", lane[i + j * n]), ("general", general[i + j * n])]
+                            {
+                                assert!(
+                                    q(got.lo()) <= lo && hi <= q(got.hi()),
+                                    "{what} {path} n={n} scale={scale:e} ({i}, {j}): {got:?} misses [{lo}, {hi}]"
+                                );
+                                let slack = 1e-14 * got.mag() + 1e-300;
+                                assert!(
+                                    got.lo() >= lo.to_f64().unwrap() - slack
+                                        && got.hi() <= hi.to_f64().unwrap() + slack,
+                                    "{what} {path} n={n} ({i}, {j}): {got:?} is loose"
+                                );
+                            }
                         }
                     }
                 }

@@ -270,7 +270,7 @@ fn upper_right_square(
 macro_rules! lane_sizes {
     ($($n:literal => $name:ident),*) => {
         $(
-            cpu_dispatched! { ["avx2", "fma"],
+            cpu_only! { ["avx2", "fma"],
                 fn $name(e: &[Interval], f: &[Interval], cross: Cross<'_>, out: &mut [Interval]) -> bool {
                     let (e, f) = (LaneMatrix::<$n>::load(e), LaneMatrix::<$n>::load(f));
                     let cross = cross.map(|(a, b)| (LaneMatrix::<$n>::load(a), LaneMatrix::<$n>::load(b)));
@@ -292,7 +292,7 @@ macro_rules! lane_sizes {
         /// Whether the lane kernel took it (sizes 2 to 9, finite bounds).
         fn lane_upper_right_square(e: &[Interval], f: &[Interval], cross: Cross<'_>, out: &mut [Interval], n: usize) -> bool {
             match n {
-                $($n => $name(e, f, cross, out),)*
+                $($n => $name(e, f, cross, out).unwrap_or(false),)*
                 _ => false,
             }
         }

@@ -194,7 +194,7 @@ fn min_rad<const N: usize>(x: &LaneMatrix<N>) -> f64 {
 macro_rules! small_sizes {
     ($($n:literal => $name:ident),*) => {
         $(
-            cpu_dispatched! { ["avx2", "fma"],
+            cpu_only! { ["avx2", "fma"],
                 fn $name(a: &[Interval], t: f64, method: Method, opts: Options, outs: &mut [&mut [Interval]]) -> Outcome {
                     enclose_n::<$n>(a, t, method, opts, outs)
                 }
@@ -216,7 +216,7 @@ macro_rules! small_sizes {
                 return None;
             }
             match n {
-                $($n => $name(a, t, method, opts, outs),)*
+                $($n => $name(a, t, method, opts, outs).flatten(),)*
                 _ => None,
             }
         }
