@@ -372,12 +372,19 @@ def _certify(
     code_hi = best_hi * K + ks
     codes = np.unique(np.concatenate([code_lo[need_lo], code_hi[need_hi]]))
     j, k = np.divmod(codes, K)
-    A = points_at(candidates[j])
-    # A(p) t as an interval matrix (each product rounded outward), then its
-    # exponential at time 1, for every pair in one batched call.
-    scaled = A * IntervalMatrix(t[k][:, None, None])
-    X = expm(scaled, 1.0) @ IntervalMatrix(x0[:, None])
-    lo_all, hi_all = X.lo[..., 0], X.hi[..., 0]
+    # One call per candidate, at all of its times: the core then shares the
+    # candidate's work across them (doubling chains, one modal basis), which
+    # costs about a third of enclosing each A(p) t_k on its own.
+    used, first = np.unique(j, return_index=True)
+    A = points_at(candidates[used])
+    x = IntervalMatrix(x0[:, None])
+    lo_all = np.empty((codes.size, x0.size))
+    hi_all = np.empty((codes.size, x0.size))
+    bounds = np.append(first, codes.size)  # codes are sorted, so j is grouped
+    for q in range(used.size):
+        rows = slice(bounds[q], bounds[q + 1])
+        X = expm(A[q], t[k[rows]]) @ x
+        lo_all[rows], hi_all[rows] = X.lo[..., 0], X.hi[..., 0]
     states = np.broadcast_to(np.arange(n)[None, :], best_lo.shape)
     at_lo = np.minimum(np.searchsorted(codes, code_lo), codes.size - 1)
     at_hi = np.minimum(np.searchsorted(codes, code_hi), codes.size - 1)
