@@ -821,6 +821,11 @@ def _piece_bound(
 # against 1.0151 in 1.2 s) and lets the wide box go on to 64 pieces.
 TAYLOR_REFINE_SHARE = 4e-3
 TAYLOR_MAX_PIECES = 64
+# The width below which an entry's share is taken of this fraction of its
+# state's peak instead: a response that has decayed to a millionth of its peak
+# is not refined for digits no plot or requirement can see (after a snap,
+# t = 10 s alone kept the paper box's outputs halving to 64 pieces).
+TAYLOR_FLOOR = 1e-6
 # The largest ``taylor_pieces`` accepted. On the paper box the refinement stops
 # by itself (4096 allowed: 0.03 s at three times); on the 10x box's transient it
 # goes on, each added piece being scored against all the others: 64 / 256 / 512
@@ -876,8 +881,9 @@ def _taylor_bounds(
         r_lo = np.take_along_axis(Rs, lows.argmin(axis=0)[None], axis=0)[0]
         r_hi = np.take_along_axis(Rs, highs.argmax(axis=0)[None], axis=0)[0]
         with np.errstate(invalid="ignore"):
-            done_lo = (tm_lo >= lo) & (2.0 * r_lo <= TAYLOR_REFINE_SHARE * width)
-            done_hi = (tm_hi <= hi) & (2.0 * r_hi <= TAYLOR_REFINE_SHARE * width)
+            room = TAYLOR_REFINE_SHARE * np.maximum(width, TAYLOR_FLOOR * scale)
+            done_lo = (tm_lo >= lo) & (2.0 * r_lo <= room)
+            done_hi = (tm_hi <= hi) & (2.0 * r_hi <= room)
         return tm_lo, tm_hi, done_lo, done_hi
 
     while True:
@@ -888,12 +894,13 @@ def _taylor_bounds(
         if len(pieces) >= max_pieces:
             return settled(lows, highs, width)
         counted = np.isfinite(width) & (width > 1e-9 * scale)
+        reference = np.maximum(width, TAYLOR_FLOOR * scale)
         scores = []
         for u, p in enumerate(pieces):
             binding = counted & (
                 ((lows[u] <= tm_lo) & (tm_lo >= lo)) | ((highs[u] >= tm_hi) & (tm_hi <= hi))
             )
-            share = np.where(binding, 2.0 * p.resp.R / np.where(binding, width, 1.0), 0.0)
+            share = np.where(binding, 2.0 * p.resp.R / np.where(binding, reference, 1.0), 0.0)
             scores.append(float(share.max()) if share.size else 0.0)
         worst = int(np.argmax(scores))
         if scores[worst] <= TAYLOR_REFINE_SHARE:
