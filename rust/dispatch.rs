@@ -8,8 +8,9 @@
 //!
 //! A kernel that only speeds up a general path (the lane kernels of fixed
 //! sizes) is wrapped in [`cpu_only!`] instead: on x86-64 it is compiled once,
-//! with the features, and a CPU without them takes the general path, which
-//! gives the same bits. The kernels are a large share of the crate's code,
+//! with the features, and a CPU without them takes the general path, as
+//! rigorous (it rounds outward at each operation where the lanes widen once,
+//! so the last bits may differ). The kernels are a large share of the crate's code,
 //! so a second copy of each would cost build time and run nowhere that
 //! matters (every x86-64 CPU since 2013 has AVX2 and FMA).
 
@@ -95,11 +96,17 @@ pub(crate) fn general_only() -> bool {
     }
 }
 
-/// Runs `f` on this thread as a CPU without the kernels' features would.
+/// Runs `f` on this thread as a CPU without the kernels' features would
+/// (not on the pool's threads: for kernels called directly).
 #[cfg(test)]
 pub(crate) fn as_general_only<R>(f: impl FnOnce() -> R) -> R {
+    struct Reset;
+    impl Drop for Reset {
+        fn drop(&mut self) {
+            GENERAL_ONLY.with(|g| g.set(false)); // also when f panics
+        }
+    }
     GENERAL_ONLY.with(|g| g.set(true));
-    let out = f();
-    GENERAL_ONLY.with(|g| g.set(false));
-    out
+    let _reset = Reset;
+    f()
 }

@@ -269,7 +269,8 @@ macro_rules! lane_kernels {
         pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&a[..n * n]) && all_bounded(&b[..n * n]) {
                 // A lane size on a CPU without the lane kernels' features
-                // takes the tightest product below, which gives the same bits.
+                // (n = 18 too) takes the tightest product below: as rigorous,
+                // outward at each operation, so its last bits may differ.
                 let done = match n {
                     $($n => $mul(a, b, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(a, b, out, n, n, n),
@@ -304,8 +305,8 @@ macro_rules! lane_kernels {
 
 /// The size from which the exponential's products are midpoint-radius ones
 /// on float matrix products ([`crate::midrad`]); n = 18 keeps its lane
-/// kernel, which the match tries first. Below it, the tightest products are
-/// also fast.
+/// kernel, which the match tries first (or, on a CPU without AVX2, the
+/// tightest scalar product). Below it, the tightest products are also fast.
 pub(crate) const MIDRAD_FROM: usize = 17;
 
 lane_kernels! {

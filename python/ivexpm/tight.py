@@ -847,7 +847,8 @@ def _taylor_bounds(
     upper with ``patterns[1]``), after halving the pieces that limit it (see
     TAYLOR_REFINE_SHARE); ``lo`` and ``hi`` are the other bounds, for the widths.
     Also where each is settled: at least as tight as ``lo`` (``hi``), from a piece
-    with 2 R within TAYLOR_REFINE_SHARE of the width there.
+    with 2 R within TAYLOR_REFINE_SHARE of the width there, or of TAYLOR_FLOOR
+    times the state's peak where the width is below that.
     """
 
     Near = tuple[NDArray[np.bool_], NDArray[np.bool_]]

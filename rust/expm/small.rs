@@ -285,7 +285,15 @@ mod tests {
                 (w, g) => panic!("case {case}: {w:?} vs {g:?}"),
             }
         }
-        assert!(handled > 2000, "only {handled} cases took the stack path");
+        // A CPU without AVX2 and FMA has no stack path (cpu_only!): every case is general.
+        #[cfg(target_arch = "x86_64")]
+        let lanes = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        #[cfg(not(target_arch = "x86_64"))]
+        let lanes = true;
+        assert!(
+            !lanes || handled > 2000,
+            "only {handled} cases took the stack path"
+        );
     }
 
     macro_rules! norm_under_avx {
