@@ -873,6 +873,7 @@ def _taylor_bounds(
     pieces = [bounded(p) for p in pieces]
     scale = np.maximum(np.abs(lo), np.abs(hi))
     scale = np.where(np.isfinite(scale), scale, 0.0).max(axis=0, keepdims=True)
+    floor = TAYLOR_FLOOR * scale  # the smallest width a share is taken of
 
     def settled(
         lows: FloatArray, highs: FloatArray, width: FloatArray
@@ -882,7 +883,7 @@ def _taylor_bounds(
         r_lo = np.take_along_axis(Rs, lows.argmin(axis=0)[None], axis=0)[0]
         r_hi = np.take_along_axis(Rs, highs.argmax(axis=0)[None], axis=0)[0]
         with np.errstate(invalid="ignore"):
-            room = TAYLOR_REFINE_SHARE * np.maximum(width, TAYLOR_FLOOR * scale)
+            room = TAYLOR_REFINE_SHARE * np.maximum(width, floor)
             done_lo = (tm_lo >= lo) & (2.0 * r_lo <= room)
             done_hi = (tm_hi <= hi) & (2.0 * r_hi <= room)
         return tm_lo, tm_hi, done_lo, done_hi
@@ -895,7 +896,7 @@ def _taylor_bounds(
         if len(pieces) >= max_pieces:
             return settled(lows, highs, width)
         counted = np.isfinite(width) & (width > 1e-9 * scale)
-        reference = np.maximum(width, TAYLOR_FLOOR * scale)
+        reference = np.maximum(width, floor)
         scores = []
         for u, p in enumerate(pieces):
             binding = counted & (
