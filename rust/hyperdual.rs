@@ -173,6 +173,22 @@ impl HyperDual {
     pub fn div(&self, o: &HyperDual) -> Result<HyperDual, Error> {
         self.mul(&o.recip()?)
     }
+
+    /// The chain rule through a scalar function g with g(u) = `value`,
+    /// g'(u) = `slope` and g''(u) = `curve` enclosed over this value:
+    /// (g o u)_j = g' u_j and (g o u)_jk = g' u_jk + g'' u_j u_k.
+    pub(crate) fn chain(&self, value: Interval, slope: Interval, curve: Interval) -> HyperDual {
+        let d = self.dims();
+        let grad = self.grad.iter().map(|&g| g * slope).collect();
+        let mut hess = Vec::with_capacity(self.hess.len());
+        for j in 0..d {
+            for k in j..d {
+                let p = hess.len();
+                hess.push(self.hess[p] * slope + curve * (self.grad[j] * self.grad[k]));
+            }
+        }
+        HyperDual { value, grad, hess }
+    }
 }
 
 #[cfg(test)]

@@ -31,6 +31,7 @@ pub mod matrix;
 mod midrad;
 mod policy;
 pub mod round;
+pub mod tape;
 pub mod taylor;
 
 #[cfg(feature = "python")]

@@ -1210,10 +1210,16 @@ fn restore_rounding(mode: i32) {
     crate::fpenv::restore(mode);
 }
 
+#[path = "python_tape.rs"]
+mod python_tape;
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInterval>()?;
     m.add_class::<PyDual2>()?;
+    m.add_class::<python_tape::PyTape>()?;
+    m.add("TAPE_OPS", python_tape::OPS.to_vec())?;
+    m.add("TAPE_MAX_POWER", crate::tape::MAX_POWER)?;
     m.add_function(wrap_pyfunction!(elementwise, m)?)?;
     m.add_function(wrap_pyfunction!(midrad, m)?)?;
     m.add_function(wrap_pyfunction!(matmul, m)?)?;

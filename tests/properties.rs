@@ -33,6 +33,7 @@
 
 use ivexpm::expm::{remainder_bound, MAX_SQUARINGS};
 use ivexpm::hyperdual::{pair_index, HyperDual};
+use ivexpm::tape::{Op as TapeOp, Tape};
 use ivexpm::taylor::faces::{face_bounds, Faces};
 use ivexpm::taylor::quadratic::Refinement;
 use ivexpm::taylor::{response, Problem};
@@ -325,6 +326,49 @@ proptest! {
         }
         prop_assert_eq!(x.subset(y), y.lo() <= x.lo() && x.hi() <= y.hi());
         prop_assert!(!x.contains(f64::NAN));
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Expression tapes
+
+/// `q^n` for a nonzero rational or `n >= 0`.
+fn rational_pow(a: &BigRational, n: i32) -> BigRational {
+    let p = (0..n.unsigned_abs()).fold(BigRational::one(), |acc, _| acc * a);
+    if n < 0 {
+        p.recip()
+    } else {
+        p
+    }
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// x^n and its derivative n x^(n-1) over a box, from a one-slot tape,
+    /// contain the exact values at members of the box.
+    #[test]
+    fn tape_powers_and_their_slopes_contain_the_exact_ones(x in bounded_interval(), n in -6i32..=9) {
+        let tape = Tape::new(1, vec![TapeOp::Param(0), TapeOp::Powi(0, n)], vec![1]).unwrap();
+        let members: Vec<BigRational> = members(x).into_iter().filter(|a| n >= 0 || !a.is_zero()).collect();
+        match no_panic("powi", || tape.gradients(&[x], 1))? {
+            Err(_) => prop_assert!(n < 0, "x^{n} of {x:?} failed"),
+            Ok((v, g)) => {
+                let powers: Vec<BigRational> = members.iter().map(|a| rational_pow(a, n)).collect();
+                check_encloses(v[0], &powers, &format!("{x:?}^{n}"))?;
+                let nq = BigRational::from_integer(n.into());
+                let slopes: Vec<BigRational> = members
+                    .iter()
+                    .map(|a| if n == 0 { BigRational::zero() } else { &nq * rational_pow(a, n - 1) })
+                    .collect();
+                check_encloses(g[0], &slopes, &format!("d/dx {x:?}^{n}"))?;
+                let (lo, hi) = (v[0].lo(), v[0].hi());
+                if n >= 0 && x.lo() == x.hi() && lo.is_finite() && hi.is_finite() && lo.abs() >= f64::MIN_POSITIVE {
+                    // A point: n roundings of a relative 2^-53 each, at most.
+                    prop_assert!(hi - lo <= 4.0 * f64::from(n) * f64::EPSILON * hi.abs(), "{x:?}^{n} = {:?}", v[0]);
+                }
+            }
+        }
     }
 }
 

@@ -8,7 +8,6 @@ import pytest
 
 import ivexpm
 import ivexpm._exact
-import ivexpm._monotone
 import ivexpm._progress
 import ivexpm._validate
 import ivexpm.blocks
@@ -33,7 +32,6 @@ MODULES = [
     ivexpm.matrix,
     ivexpm.exponential,
     ivexpm._exact,
-    ivexpm._monotone,
     ivexpm._validate,
     ivexpm._progress,
     ivexpm.blocks,

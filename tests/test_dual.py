@@ -133,7 +133,7 @@ def test_model_second_derivatives_contain_exact_ones_in_the_box() -> None:
     model = MacPherson.paper_uncertain()
     names = list(model.uncertain)
     first, second = model.second_derivatives(names)
-    geometry = model._geometry.midpoints()
+    geometry = model._geometry
     box = [model.uncertain[n] for n in names]
     rng = np.random.default_rng(5)
     corners = [list(c) for c in itertools.product(*box)]
@@ -144,13 +144,7 @@ def test_model_second_derivatives_contain_exact_ones_in_the_box() -> None:
         p: dict[str, Any] = {n: Fraction(float(getattr(model.nominal, n))) for n in PHYSICAL}
         for j, (n, v) in enumerate(zip(names, point)):
             p[n] = Exact.variable(float(v), j, d)
-        g = {
-            "L": Fraction(geometry.L),
-            "c": Fraction(geometry.c),
-            "S": Fraction(geometry.S),
-            "P": Fraction(geometry.P),
-            "G": Fraction(geometry.G),
-        }
+        g = {name: Fraction(getattr(geometry, name).mid) for name in "LcSPG"}
         cells = _entries(p, type(geometry)(**g))
         for (i, col), key in _A_LAYOUT.items():
             cell = cells[key]

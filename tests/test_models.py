@@ -10,8 +10,8 @@ import pytest
 from mpmath import mp, mpf
 
 from ivexpm import Interval, MacPherson, _exact
-from ivexpm._monotone import enclose
 from ivexpm.models import DEFAULTS, PHYSICAL
+from ivexpm.tight import function_family
 from model_oracle import matrices_mp
 
 # --- rigorous constants -------------------------------------------------------
@@ -45,8 +45,8 @@ def test_sin_refuses_huge_arguments() -> None:
 
 def test_monotone_enclosure_is_the_exact_hull() -> None:
     # f(m, k) = m / (m + k) over [1, 2] x [3, 4]: the hull is [1/5, 2/5] exactly.
-    box = {"m": Interval(1, 2), "k": Interval(3, 4)}
-    r = enclose(lambda p: p["m"] / (p["m"] + p["k"]), box)  # type: ignore[operator]
+    box = function_family(lambda p: [[p[0] / (p[0] + p[1])]], [1, 3], [2, 4]).box
+    r = Interval(box.lo[0, 0], box.hi[0, 0])
     assert Fraction(r.lo) <= Fraction(1, 5) <= Fraction(r.hi)
     assert Fraction(r.lo) <= Fraction(2, 5) <= Fraction(r.hi)
     assert r.wid <= 0.2 + 1e-15
@@ -54,7 +54,8 @@ def test_monotone_enclosure_is_the_exact_hull() -> None:
 
 def test_monotone_enclosure_keeps_non_monotone_parameters() -> None:
     # x (1 - x) on [0, 1] is not monotone; the enclosure still contains 1/4.
-    r = enclose(lambda p: p["x"] * (1.0 - p["x"]), {"x": Interval(0, 1)})  # type: ignore[operator]
+    box = function_family(lambda p: [[p[0] * (1.0 - p[0])]], [0.0], [1.0]).box
+    r = Interval(box.lo[0, 0], box.hi[0, 0])
     assert r.contains(0.25) and r.contains(0.0)
 
 

@@ -10,6 +10,9 @@ __all__ = [
     "Interval",
     "MAX_ORDER",
     "MAX_SQUARINGS",
+    "TAPE_MAX_POWER",
+    "TAPE_OPS",
+    "Tape",
     "block_basis",
     "elementwise",
     "enter_nearest_rounding",
@@ -25,6 +28,8 @@ __all__ = [
 
 MAX_ORDER: int
 MAX_SQUARINGS: int
+TAPE_OPS: list[str]
+TAPE_MAX_POWER: int
 
 _Real = SupportsFloat
 _Operand: TypeAlias = "Interval | float | int"
@@ -108,6 +113,33 @@ class Dual2:
     def __rmul__(self, other: _DualOperand, /) -> Dual2: ...
     def __truediv__(self, other: _DualOperand, /) -> Dual2: ...
     def __rtruediv__(self, other: _DualOperand, /) -> Dual2: ...
+
+_F64: TypeAlias = NDArray[np.float64]
+_Bounds: TypeAlias = tuple[_F64, _F64]
+
+@final
+class Tape:
+    """An expression tape: a family's formulas in ``params`` parameters as
+    rows ``(op, a, b)`` (``op`` indexes :data:`TAPE_OPS`), evaluated by the core.
+    ``ivexpm._tape`` records one by tracing a function."""
+
+    def __new__(
+        cls,
+        params: int,
+        code: NDArray[np.int64],
+        const_lo: _F64,
+        const_hi: _F64,
+        outputs: NDArray[np.int64],
+    ) -> Tape: ...
+    @property
+    def params(self) -> int: ...
+    @property
+    def outputs(self) -> int: ...
+    def floats(self, points: _F64) -> _F64: ...
+    def intervals(self, lo: _F64, hi: _F64) -> _Bounds: ...
+    def gradients(self, lo: _F64, hi: _F64) -> tuple[_Bounds, _Bounds]: ...
+    def monotone(self, lo: _F64, hi: _F64) -> _Bounds: ...
+    def hyperduals(self, lo: _F64, hi: _F64) -> tuple[_Bounds, _Bounds, _Bounds]: ...
 
 def elementwise(
     op: str,

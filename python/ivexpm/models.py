@@ -23,19 +23,20 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _exact
+from ivexpm import _core, _exact, _tape
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
-from ivexpm._monotone import Dual, Dual2, enclose
 from ivexpm._validate import as_float_array, real
 from ivexpm.matrix import IntervalMatrix
+
+FloatArray = NDArray[np.float64]
 
 ParameterValue = Union[float, int, tuple[float, float], Interval]
 
@@ -84,20 +85,27 @@ DEFAULTS: dict[str, float] = {
 PAPER_UNCERTAINTY = {"ks": 0.002, "kt": 0.004, "ms": 0.003, "mu": 0.001, "cp": 0.005}
 
 
-def _pick(
-    cells: Mapping[str, Any], part: Callable[[Any], Interval]
-) -> tuple[IntervalMatrix, IntervalMatrix]:
-    """(dA, dB2) from one part (a gradient or Hessian entry) of each model cell."""
-    dA = (np.zeros((4, 4)), np.zeros((4, 4)))
-    dB = (np.zeros((4, 1)), np.zeros((4, 1)))
-    for (i, j), key in _A_LAYOUT.items():
-        g = part(cells[key])
-        dA[0][i, j], dA[1][i, j] = g.lo, g.hi
-    for row, key in ((1, "b2_2"), (3, "b2_4")):
-        g = part(cells[key])
-        dB[0][row, 0], dB[1][row, 0] = g.lo, g.hi
-    # The bounds of Intervals, valid by construction: no checks needed.
-    return IntervalMatrix._trusted(*dA), IntervalMatrix._trusted(*dB)
+def _pair(lo: FloatArray, hi: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
+    """(A-like, B2-like) interval matrices from one bound per cell (:data:`_CELLS`):
+    a gradient or Hessian entry of each, zero elsewhere."""
+    cells = {key: (lo[k], hi[k]) for k, key in enumerate(_CELLS)}
+    return _layout(cells, _A_LAYOUT, (4, 4)), _layout(cells, _B_LAYOUT["b2"], (4, 1))
+
+
+def _layout(
+    cells: Mapping[str, tuple[float, float]],
+    where: Mapping[tuple[int, int], str],
+    shape: tuple[int, int],
+    ones: Sequence[tuple[int, int]] = (),
+) -> IntervalMatrix:
+    """A matrix of ``shape`` with the cells' bounds at ``where``, ones at ``ones``,
+    zero elsewhere; the bounds come from the core, valid by construction."""
+    lo, hi = np.zeros(shape), np.zeros(shape)
+    for at in ones:
+        lo[at] = hi[at] = 1.0
+    for at, key in where.items():
+        lo[at], hi[at] = cells[key]
+    return IntervalMatrix._trusted(lo, hi)
 
 
 @dataclass(frozen=True)
@@ -126,16 +134,15 @@ class _Geometry:
     P: Any  # dl/dtheta at equilibrium (negative: the strut shortens as the wheel rises)
     G: Any  # P^2
 
-    def midpoints(self) -> _Geometry:
-        return _Geometry(*(x.mid for x in (self.L, self.c, self.S, self.P, self.G)))
-
 
 def _entries(p: Mapping[str, Any], g: _Geometry) -> dict[str, Any]:
     """The nonzero entries of A, B1, B2, B3 as formulas in + - * / only.
 
-    They run unchanged on floats, numpy arrays, Intervals and Duals. Each is
-    written with its parameters occurring as few times as the algebra allows;
-    the rest of the dependency is removed by monotonicity (see _monotone).
+    They run on Intervals and on the tracers of :mod:`ivexpm._tape`, which
+    record them once as a tape for the core. Each is written with its
+    parameters occurring as few times as the algebra allows;
+    the rest of the dependency is removed by monotonicity (the core's
+    ``Tape.monotone``).
     """
     ms, mu, ks, kt, cp, csky = (p[n] for n in PHYSICAL)
     L, c, S, P, G = g.L, g.c, g.S, g.P, g.G
@@ -166,6 +173,10 @@ def _entries(p: Mapping[str, Any], g: _Geometry) -> dict[str, Any]:
 
 _A_LAYOUT = {(1, 0): "a21", (1, 1): "a22", (1, 2): "a23", (1, 3): "a24"}
 _A_LAYOUT.update({(3, 0): "a41", (3, 1): "a42", (3, 2): "a43", (3, 3): "a44"})
+_A_INDEX = {key: at for at, key in _A_LAYOUT.items()}
+_B_LAYOUT = {b: {(1, 0): f"{b}_2", (3, 0): f"{b}_4"} for b in ("b1", "b2", "b3")}
+# The nonzero cells of (A, B1, B2, B3), in the order of a model's tape.
+_CELLS = (*_A_LAYOUT.values(), *(key for b in _B_LAYOUT.values() for key in b.values()))
 
 
 class MacPherson:
@@ -278,39 +289,53 @@ class MacPherson:
     def state_space(self) -> StateSpace:
         """Encloses the linearization at equilibrium over the parameter box.
 
+        Each entry is the range of its formula over the box, tightened by
+        monotonicity where its partial derivatives have fixed signs (the
+        core's ``Tape.monotone``).
+
         >>> ss = MacPherson.paper().state_space()
         >>> bool((ss.A.wid <= 1e-12 * abs(ss.A.mid)).all())   # point up to rounding
         True
         """
-        box = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
-        g = self._geometry
-        if not self.uncertain:
-            # A point model: one evaluation gives every entry (enclose would
-            # repeat it for each of them).
-            cells: dict[str, Interval] = _entries(box, g)
-        else:
-            keys = _entries({n: 1.0 for n in PHYSICAL}, g.midpoints()).keys()
-            cells = {
-                key: enclose(lambda p, key=key: _entries(p, g)[key], box)  # type: ignore[misc]
-                for key in keys
-            }
-        lo = np.zeros((4, 4))
-        hi = np.zeros((4, 4))
-        lo[0, 1] = hi[0, 1] = lo[2, 3] = hi[2, 3] = 1.0
+        names = list(self.uncertain)
+        tape, lo, hi = self._recorded(names)
+        clo, chi = tape.monotone(lo, hi)
+        cells = {key: (clo[k], chi[k]) for k, key in enumerate(_CELLS)}
+        A = _layout(cells, _A_LAYOUT, (4, 4), ((0, 1), (2, 3)))
+        B1, B2, B3 = (_layout(cells, _B_LAYOUT[b], (4, 1)) for b in ("b1", "b2", "b3"))
+        return StateSpace(A, B1, B2, B3)
+
+    def _recorded(self, names: Sequence[str]) -> tuple[_core.Tape, FloatArray, FloatArray]:
+        """The model's cells (:data:`_CELLS`, in order) as one tape in the
+        parameters ``names``, and the box of those parameters; the others keep
+        their (interval) values as constants."""
+        for name in names:
+            if name not in PHYSICAL:
+                raise ValueError(f"unknown parameter {name!r}; expected one of {PHYSICAL}")
+        rec, params = _tape.recorder(len(names))
+        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        box = [p[n] for n in names]
+        p.update(zip(names, params))
+        e = _entries(p, self._geometry)
+        tape = _tape.finish(rec, [[e[key] for key in _CELLS]])
+        return tape, np.array([v.lo for v in box]), np.array([v.hi for v in box])
+
+    def traced(self, names: Sequence[str]) -> tuple[Any, list[list[Any]], list[Any]]:
+        """The recording of A and B2 (road) in the parameters ``names``, for
+        :func:`ivexpm.tight.tape_family`: the recorder (:mod:`ivexpm._tape`),
+        A's cells (4 x 4) and B2's (4), each a formula or a constant; the other
+        parameters keep the model's own (interval) values."""
+        rec, params = _tape.recorder(len(names))
+        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
+        p.update(zip(names, params))
+        e = _entries(p, self._geometry)
+        A: list[list[Any]] = [[0.0] * 4 for _ in range(4)]
+        A[0][1] = A[2][3] = 1.0
         for (i, j), key in _A_LAYOUT.items():
-            lo[i, j], hi[i, j] = cells[key].lo, cells[key].hi
+            A[i][j] = e[key]
+        B2: list[Any] = [0.0, e["b2_2"], 0.0, e["b2_4"]]
+        return rec, A, B2
 
-        def column(prefix: str) -> IntervalMatrix:
-            clo = np.zeros((4, 1))
-            chi = np.zeros((4, 1))
-            for row in (1, 3):
-                x = cells[f"{prefix}_{row + 1}"]
-                clo[row, 0], chi[row, 0] = x.lo, x.hi
-            return IntervalMatrix(clo, chi)
-
-        return StateSpace(IntervalMatrix(lo, hi), column("b1"), column("b2"), column("b3"))
-
-    @nearest_rounding
     def derivatives(
         self, names: Sequence[str] | None = None
     ) -> dict[str, tuple[IntervalMatrix, IntervalMatrix]]:
@@ -323,19 +348,10 @@ class MacPherson:
         True
         """
         names = list(self.uncertain) if names is None else list(names)
-        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
-        zero = Interval(0.0)
-        for k, name in enumerate(names):
-            unit = tuple(Interval(1.0) if j == k else zero for j in range(len(names)))
-            p[name] = Dual(p[name], unit)
-        cells = _entries(p, self._geometry)
+        tape, lo, hi = self._recorded(names)
+        _, (glo, ghi) = tape.gradients(lo[None], hi[None])
+        return {n: _pair(glo[0, :, k], ghi[0, :, k]) for k, n in enumerate(names)}
 
-        def grad(k: int) -> Callable[[Any], Interval]:
-            return lambda x: x.grad[k] if isinstance(x, Dual) else zero
-
-        return {n: _pick(cells, grad(k)) for k, n in enumerate(names)}
-
-    @nearest_rounding
     def second_derivatives(
         self, names: Sequence[str] | None = None
     ) -> tuple[
@@ -349,29 +365,11 @@ class MacPherson:
         at that point. Returns ({p: (dA, dB2)}, {(p, q): (d2A, d2B2)}).
         """
         names = list(self.uncertain) if names is None else list(names)
-        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
-        for k, name in enumerate(names):
-            p[name] = Dual2.variable(p[name], k, len(names))
-        cells = _entries(p, self._geometry)
-
-        def pick(part: Callable[[Any], Interval]) -> tuple[IntervalMatrix, IntervalMatrix]:
-            return _pick(cells, part)
-
-        zero = Interval(0.0)
-
-        def grad(k: int) -> Callable[[Any], Interval]:
-            return lambda x: x.grad[k] if isinstance(x, Dual2) else zero
-
-        def hess(j: int, k: int) -> Callable[[Any], Interval]:
-            return lambda x: x.second(j, k) if isinstance(x, Dual2) else zero
-
-        first = {n: pick(grad(k)) for k, n in enumerate(names)}
-        second = {
-            (a, b): pick(hess(j, k))
-            for j, a in enumerate(names)
-            for k, b in enumerate(names)
-            if k >= j
-        }
+        tape, lo, hi = self._recorded(names)
+        _, (glo, ghi), (hlo, hhi) = tape.hyperduals(lo, hi)
+        first = {n: _pair(glo[:, k], ghi[:, k]) for k, n in enumerate(names)}
+        pairs = [(a, b) for j, a in enumerate(names) for b in names[j:]]
+        second = {ab: _pair(hlo[:, q], hhi[:, q]) for q, ab in enumerate(pairs)}
         return first, second
 
     def point_matrices(
@@ -384,20 +382,24 @@ class MacPherson:
         arrays of shape (..., 4, 4) and (..., 4, 1). Not rigorous: this is the
         Monte Carlo reference, not an enclosure.
         """
-        base: dict[str, Any] = {n: _as_interval(getattr(self, n)).mid for n in PHYSICAL}
-        base.update(values or {})
-        arrays = {n: np.asarray(v, dtype=np.float64) for n, v in base.items()}
-        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
-        e = _entries(arrays, self._geometry.midpoints())
-        A = np.zeros((*shape, 4, 4))
-        A[..., 0, 1] = A[..., 2, 3] = 1.0
-        for (i, j), key in _A_LAYOUT.items():
-            A[..., i, j] = e[key]
-        B2 = np.zeros((*shape, 4, 1))
-        B2[..., 1, 0], B2[..., 3, 0] = e["b2_2"], e["b2_4"]
-        return A, B2
+        names = list(values or {})
+        arrays = [np.asarray(values[n], dtype=np.float64) for n in names] if values else []
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
+        columns = [np.broadcast_to(a, shape).ravel() for a in arrays]
+        size = math.prod(shape)
+        stacked = np.stack(columns, axis=-1) if columns else np.zeros((size, 0))
+        points = np.ascontiguousarray(stacked)
+        tape, _, _ = self._recorded(names)
+        e = tape.floats(points)
+        A = np.zeros((e.shape[0], 4, 4))
+        A[:, 0, 1] = A[:, 2, 3] = 1.0
+        B2 = np.zeros((e.shape[0], 4, 1))
+        for k, key in enumerate(_CELLS):
+            if key in _A_INDEX:
+                A[(slice(None), *_A_INDEX[key])] = e[:, k]
+        B2[:, 1, 0], B2[:, 3, 0] = e[:, _CELLS.index("b2_2")], e[:, _CELLS.index("b2_4")]
+        return A.reshape(*shape, 4, 4), B2.reshape(*shape, 4, 1)
 
-    @nearest_rounding
     def enclose_points(
         self, values: Mapping[str, ArrayLike]
     ) -> tuple[IntervalMatrix, IntervalMatrix]:
@@ -414,34 +416,33 @@ class MacPherson:
         >>> A.shape, bool(A.contains(m.replace(ks=22000.0).point_matrices()[0])[1].all())
         ((2, 4, 4), True)
         """
-        p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
-        sizes = set()
+        arrays = {}
         for name, v in values.items():
             if name not in PHYSICAL:
                 raise ValueError(f"unknown parameter {name!r}; expected one of {PHYSICAL}")
             arr = as_float_array(v, name)
             if arr.ndim != 1:
                 raise ValueError(f"{name} must be a 1-D array of values, got shape {arr.shape}")
-            sizes.add(arr.size)
-            p[name] = IntervalMatrix(arr)
-        if len(sizes) != 1:
+            arrays[name] = arr
+        if len({a.size for a in arrays.values()}) != 1:
             raise ValueError("values must hold equal-length arrays, at least one")
-        (P,) = sizes
-        cells = _entries(p, self._geometry)
-
-        def fill(out: tuple[Any, Any], at: tuple[Any, ...], key: str) -> None:
-            # An IntervalMatrix of P values, or an Interval where no varying
-            # parameter enters the entry: both broadcast.
-            out[0][at], out[1][at] = cells[key].lo, cells[key].hi
-
+        names = list(arrays)
+        points = np.ascontiguousarray(np.stack([arrays[n] for n in names], axis=-1))
+        tape, _, _ = self._recorded(names)
+        clo, chi = tape.intervals(points, points)
+        P = points.shape[0]
         A = (np.zeros((P, 4, 4)), np.zeros((P, 4, 4)))
-        for out in A:
-            out[:, 0, 1] = out[:, 2, 3] = 1.0
-        for (i, j), key in _A_LAYOUT.items():
-            fill(A, (slice(None), i, j), key)
         B2 = (np.zeros((P, 4, 1)), np.zeros((P, 4, 1)))
-        for row, key in ((1, "b2_2"), (3, "b2_4")):
-            fill(B2, (slice(None), row, 0), key)
+        for out, bound in zip(A, (clo, chi)):
+            out[:, 0, 1] = out[:, 2, 3] = 1.0
+            for k, key in enumerate(_CELLS):
+                if key in _A_INDEX:
+                    out[(slice(None), *_A_INDEX[key])] = bound[:, k]
+        for out, bound in zip(B2, (clo, chi)):
+            out[:, 1, 0], out[:, 3, 0] = (
+                bound[:, _CELLS.index("b2_2")],
+                bound[:, _CELLS.index("b2_4")],
+            )
         return IntervalMatrix._trusted(*A), IntervalMatrix._trusted(*B2)
 
     # -- outputs --------------------------------------------------------------

@@ -15,7 +15,7 @@ from typing import Any, Union, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import refine, tight
+from ivexpm import _tape, refine, tight
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._progress import progress as progress_bar
 from ivexpm._validate import as_float_array, count, flag, real
@@ -714,97 +714,27 @@ def _augmented_family(
 
 
 def _model_family(model: MacPherson, road: Input | None) -> tight.ParametricMatrix:
+    """The model's augmented matrix as a family of its uncertain parameters,
+    from one recording of its formulas (:meth:`MacPherson.traced`)."""
     box = model.uncertain
     names = list(box)
-    lows = np.array([box[n][0] for n in names])
-    highs = np.array([box[n][1] for n in names])
-    # The centre the model's own nominal uses, without overflow for huge boxes.
-    centre, radius = tight.centre_radius(lows, highs)
-    zero = np.zeros(4)
+    lows = np.array([box[n][0] for n in names], dtype=np.float64)
+    highs = np.array([box[n][1] for n in names], dtype=np.float64)
+    rec, A, B = model.traced(names)
+    cells = _augmented_cells(A, B, road)
+    return tight.tape_family(_tape.finish(rec, cells), len(cells), lows, highs)
 
-    def augmented(lo_a: Any, hi_a: Any, lo_b: Any, hi_b: Any, constant: bool) -> IntervalMatrix:
-        lo, hi, _ = augment(lo_a, hi_a, lo_b, hi_b, zero, road)
-        lo, hi = np.array(lo), np.array(hi)
-        if not constant:  # the input's own dynamics do not depend on p
-            lo[4:, 4:] = 0.0
-            hi[4:, 4:] = 0.0
-        # Bounds of valid interval matrices, placed in a larger one: still valid.
-        return IntervalMatrix._trusted(lo, hi)
 
-    first, second = model.second_derivatives(names)
-    derivatives = [
-        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in first.values()
-    ]
-    at_centre = model.nominal.derivatives(names)
-    centre_derivatives = [
-        augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False) for dA, dB in at_centre.values()
-    ]
-    index = {n: k for k, n in enumerate(names)}
-    second_matrices = {
-        (index[a], index[b]): augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
-        for (a, b), (dA, dB) in second.items()
-    }
-
-    def point(key: NDArray[np.float64]) -> MacPherson:
-        """The model at a key's point: -1 the lower end, 0 the centre, +1 the upper end."""
-        values = np.where(key < 0, lows, np.where(key > 0, highs, centre))
-        return model.replace(**{n: float(v) for n, v in zip(names, values)})
-
-    cache: dict[tuple[float, ...], IntervalMatrix] = {}
-    slope_cache: dict[tuple[float, ...], list[IntervalMatrix]] = {}
-
-    def at(keys: NDArray[np.float64]) -> IntervalMatrix:
-        for key in keys:
-            k = tuple(float(v) for v in key)
-            if k not in cache:
-                s = point(key).state_space()
-                cache[k] = augmented(s.A.lo, s.A.hi, s.B2.lo, s.B2.hi, constant=True)
-        return tight.stack([cache[tuple(float(v) for v in key)] for key in keys])
-
-    def derivatives_at(keys: NDArray[np.float64]) -> list[IntervalMatrix]:
-        for key in keys:
-            k = tuple(float(v) for v in key)
-            if k not in slope_cache:
-                slope_cache[k] = [
-                    augmented(dA.lo, dA.hi, dB.lo, dB.hi, constant=False)
-                    for dA, dB in point(key).derivatives(names).values()
-                ]
-        return tight.stack_slopes([slope_cache[tuple(float(v) for v in key)] for key in keys])
-
-    def split(k: int) -> tuple[tight.ParametricMatrix, tight.ParametricMatrix]:
-        name = names[k]
-        a, b, m = lows[k], highs[k], centre[k]
-        return (
-            _model_family(model.replace(**{name: (a, m)}), road),
-            _model_family(model.replace(**{name: (m, b)}), road),
-        )
-
-    def whole() -> tuple[IntervalMatrix, list[IntervalMatrix]]:
-        # The box enclosure costs more than the rest of the family together
-        # (monotone enclosures of each entry), and Taylor-model pieces never use it.
-        ss = model.state_space()
-        return augmented(ss.A.lo, ss.A.hi, ss.B2.lo, ss.B2.hi, constant=True), derivatives
-
-    def points(values: NDArray[np.float64]) -> IntervalMatrix:
-        A_p, B_p = model.enclose_points({n: values[:, k] for k, n in enumerate(names)})
-        return augmented(A_p.lo, A_p.hi, B_p.lo, B_p.hi, constant=True)
-
-    def float_points(values: NDArray[np.float64]) -> NDArray[np.float64]:
-        A_f, B_f = model.point_matrices({n: values[:, k] for k, n in enumerate(names)})
-        return augment(A_f, A_f, B_f, B_f, zero, road)[0]
-
-    return tight.ParametricMatrix(
-        whole,
-        radius,
-        at,
-        split,
-        centre_derivatives,
-        second_matrices,
-        derivatives_at,
-        (lows, centre, highs),
-        points,
-        float_points,
-    )
+def _augmented_cells(A: list[list[Any]], B: list[Any], road: Input | None) -> list[list[Any]]:
+    """The cells of [[A, B e_0^T], [0, W]] (:func:`ivexpm.inputs.augment`), from
+    A's and B's cells (formulas or constants) and the road's constant W."""
+    if road is None:
+        return A
+    W, _ = road.dynamics()
+    n, m = len(A), W.shape[0]
+    rows = [[*A[i], B[i], *([0.0] * (m - 1))] for i in range(n)]
+    rows += [[0.0] * n + [float(w) for w in W[r]] for r in range(m)]
+    return rows
 
 
 def _chunks(size: int, show: bool, label: str) -> Iterable[slice]:

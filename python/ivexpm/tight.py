@@ -56,10 +56,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _core, taylor_model
+from ivexpm import _core, _tape, taylor_model
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
-from ivexpm._monotone import Dual, Dual2
 from ivexpm._residual import real_residual
 from ivexpm._validate import as_float_array, count, entry, flag, real
 from ivexpm.blocks import block_basis
@@ -1213,11 +1212,14 @@ def function_family(
     """The family A(p) = f(p) for p in the box [lo, hi], from a user function.
 
     ``f`` takes the d parameters and returns an (n, n) nested sequence (or
-    array) of entries. It may use ``+ - * /`` and constants only, so that it
-    runs on intervals and on the dual numbers that give its derivatives: the
-    box enclosure, the first and second derivatives over the box, and the
-    matrices and slopes at the box's vertices and face centres all come from
-    evaluating ``f`` itself, rigorously.
+    array) of entries. It runs once, on tracer objects that record its
+    arithmetic as an expression tape (:mod:`ivexpm._tape`), so it may use
+    ``+ - * /``, integer powers (``p[0] ** 2``), ``.sqr()``, ``.sqrt()`` and
+    constants, but not the parameters' values (no comparisons or branches on
+    them). The core then evaluates the tape rigorously wherever the family is
+    needed: the box enclosure, the first and second derivatives over the box
+    (hyper-dual numbers), and the matrices and slopes at the box's vertices,
+    face centres and sampled points.
 
     The damped oscillator with uncertain stiffness k and damping c:
 
@@ -1229,37 +1231,37 @@ def function_family(
     True
     """
     plo, phi = _box(lo, hi)
+    rec, params = _tape.recorder(plo.size)
+    cells = _cells(f, params, "f(box)", "on the box")
+    return tape_family(_tape.finish(rec, cells), len(cells), plo, phi)
+
+
+def tape_family(tape: _core.Tape, n: int, plo: FloatArray, phi: FloatArray) -> ParametricMatrix:
+    """The family of an n x n matrix whose entries, row by row, are the outputs
+    of ``tape`` (:mod:`ivexpm._tape`), over the box [plo, phi]."""
     d = plo.size
     centre, radius = centre_radius(plo, phi)
-    box_args = [Interval(float(a), float(b)) for a, b in zip(plo, phi)]
-    cells = _cells(f, box_args, "f(box)", "on the box")
-    n = len(cells)
 
-    def as_matrix(values: list[list[Any]], part: Callable[[Any], Interval]) -> IntervalMatrix:
-        lo_m = np.empty((n, n))
-        hi_m = np.empty((n, n))
-        for i in range(n):
-            for j in range(n):
-                v = part(values[i][j])
-                lo_m[i, j], hi_m[i, j] = v.lo, v.hi
-        return IntervalMatrix(lo_m, hi_m)
+    def matrices(lo: FloatArray, hi: FloatArray) -> IntervalMatrix:
+        return IntervalMatrix._trusted(lo.reshape(-1, n, n), hi.reshape(-1, n, n))
 
-    zero = Interval(0.0)
+    def slopes(lo: FloatArray, hi: FloatArray) -> list[IntervalMatrix]:
+        # (P, n n, d) partials: one (P, n, n) matrix per parameter.
+        return [matrices(lo[:, :, j], hi[:, :, j]) for j in range(d)]
 
-    def value(x: Any) -> Interval:
-        if isinstance(x, (Dual, Dual2)):
-            return x.value
-        # The constructor encloses a constant a float cannot hold (an int above
-        # 2^53, a longdouble) outward; an Interval stays itself.
-        return Interval(x)
+    def evaluate(call: Callable[[], Any], where: str) -> Any:
+        try:
+            return call()
+        except ValueError as exc:
+            raise ValueError(
+                f"f could not be evaluated {where} ({exc}): f must be defined on the whole"
+                " box, and is singular there (a division by an interval that contains zero)"
+            ) from exc
 
-    def grad(k: int) -> Callable[[Any], Interval]:
-        return lambda x: x.grad[k] if isinstance(x, (Dual, Dual2)) else zero
-
-    def hess(j: int, k: int) -> Callable[[Any], Interval]:
-        return lambda x: x.second(j, k) if isinstance(x, Dual2) else zero
-
-    box = as_matrix(cells, value)
+    # Each entry over the box, tightened by monotonicity where its partial
+    # derivatives have fixed signs (the core's Tape::monotone).
+    lo_box, hi_box = evaluate(lambda: tape.monotone(plo, phi), "on the box")
+    box = matrices(lo_box, hi_box)[0]
     if not box.is_bounded:
         # Every bound below would be infinite, and f is not even defined at
         # the points where a denominator vanishes: refuse, and say where.
@@ -1269,110 +1271,53 @@ def function_family(
             " is unbounded (a division by an interval that contains zero, or an"
             " overflow); f must be finite on the whole box"
         )
-    # Derivatives over the box: hyper-dual numbers on f.
-    dual2 = _cells(
-        f, [Dual2.variable(v, k, d) for k, v in enumerate(box_args)], "f", "on the box", n
-    )
-    derivatives = [as_matrix(dual2, grad(k)) for k in range(d)]
-    second = {(j, k): as_matrix(dual2, hess(j, k)) for j in range(d) for k in range(j, d)}
+    # Derivatives over the box: hyper-dual numbers on the tape.
+    _, (glo, ghi), (hlo, hhi) = evaluate(lambda: tape.hyperduals(plo, phi), "on the box")
+    derivatives = slopes(glo[None], ghi[None])
+    derivatives = [m[0] for m in derivatives]
+    second = {
+        (j, k): matrices(hlo[:, p], hhi[:, p])[0]
+        for p, (j, k) in enumerate((j, k) for j in range(d) for k in range(j, d))
+    }
     choices = np.stack([plo, centre, phi])
 
-    def points(key: FloatArray) -> list[Interval]:
-        return [Interval(float(choices[int(c) + 1, j])) for j, c in enumerate(key)]
+    def points_of(keys: FloatArray) -> FloatArray:
+        return np.ascontiguousarray(choices[keys.astype(np.intp) + 1, np.arange(d)])
 
-    def where(key: FloatArray) -> str:
-        return (
-            "at p = ["
-            + ", ".join(repr(float(choices[int(c) + 1, j])) for j, c in enumerate(key))
-            + "]"
-        )
-
-    def first_at(key: FloatArray) -> list[IntervalMatrix]:
-        unit = [tuple(Interval(1.0) if m == k else zero for m in range(d)) for k in range(d)]
-        duals = [Dual(v, unit[k]) for k, v in enumerate(points(key))]
-        values = _cells(f, duals, "f", where(key), n)
-        return [as_matrix(values, grad(k)) for k in range(d)]
-
-    def at(keys: FloatArray) -> IntervalMatrix:
-        return stack([as_matrix(_cells(f, points(key), "f", where(key), n), value) for key in keys])
+    def at_values(values: FloatArray) -> IntervalMatrix:
+        v = np.ascontiguousarray(values, dtype=np.float64)
+        return matrices(*evaluate(lambda: tape.intervals(v, v), "at points of the box"))
 
     def derivatives_at(keys: FloatArray) -> Sequence[IntervalMatrix]:
-        return stack_slopes([first_at(key) for key in keys])
+        v = points_of(np.atleast_2d(keys))
+        _, (lo_, hi_) = evaluate(lambda: tape.gradients(v, v), "at points of the box")
+        return slopes(lo_, hi_)
+
+    def at(keys: FloatArray) -> IntervalMatrix:
+        return at_values(points_of(np.atleast_2d(keys)))
 
     def split(k: int) -> tuple[ParametricMatrix, ParametricMatrix]:
         left_hi, right_lo = phi.copy(), plo.copy()
         left_hi[k] = right_lo[k] = centre[k]
-        return function_family(f, plo, left_hi), function_family(f, right_lo, phi)
-
-    def at_values(values: FloatArray) -> IntervalMatrix:
-        return _function_points(f, values, n)
+        return tape_family(tape, n, plo, left_hi), tape_family(tape, n, right_lo, phi)
 
     def floats_at(values: FloatArray) -> FloatArray:
-        return _function_floats(f, values, n)
+        v = np.ascontiguousarray(values, dtype=np.float64)
+        with np.errstate(all="ignore"):
+            return np.asarray(tape.floats(v)).reshape(-1, n, n)
 
     return ParametricMatrix(
         lambda: (box, derivatives),
         radius,
         at,
         split,
-        first_at(np.zeros(d)),
+        [m[0] for m in derivatives_at(np.zeros((1, d)))],
         second,
         derivatives_at,
         (plo, centre, phi),
         at_values,
         floats_at,
     )
-
-
-def _function_floats(f: Callable[[Sequence[Any]], Any], values: FloatArray, n: int) -> FloatArray:
-    """f at a batch of points in floating point, (P, n, n), for ranking points
-    only; where f cannot run on float arrays, the rigorous enclosures' midpoints."""
-    P = values.shape[0]
-    out = np.empty((P, n, n))
-    try:
-        with np.errstate(all="ignore"):
-            cells = f([values[:, j] for j in range(values.shape[1])])
-            for i in range(n):
-                for j in range(n):
-                    out[:, i, j] = np.broadcast_to(np.asarray(cells[i][j], dtype=np.float64), (P,))
-    except Exception:
-        return _function_points(f, values, n).mid
-    return out
-
-
-def _function_points(
-    f: Callable[[Sequence[Any]], Any], values: FloatArray, n: int
-) -> IntervalMatrix:
-    """Rigorous enclosures of f at a batch of points (P, d): (P, n, n).
-
-    f runs once on batched intervals (an IntervalMatrix of shape (P,) per
-    parameter), which its ``+ - * /`` and constants accept like Intervals do;
-    where f does something a batch cannot (a comparison, ``**``), it runs
-    point by point on Intervals instead.
-    """
-    P = values.shape[0]
-    lo = np.empty((P, n, n))
-    hi = np.empty((P, n, n))
-    try:
-        cells = f([IntervalMatrix(values[:, j]) for j in range(values.shape[1])])
-        for i in range(n):
-            for j in range(n):
-                c = cells[i][j]
-                if isinstance(c, IntervalMatrix):
-                    if c.shape != (P,):
-                        raise TypeError
-                    lo[:, i, j], hi[:, i, j] = c.lo, c.hi
-                else:
-                    v = Interval(c)
-                    lo[:, i, j], hi[:, i, j] = v.lo, v.hi
-    except Exception:
-        for k, p in enumerate(values):
-            cells = f([Interval(float(v)) for v in p])
-            for i in range(n):
-                for j in range(n):
-                    v = Interval(cells[i][j])
-                    lo[k, i, j], hi[k, i, j] = v.lo, v.hi
-    return IntervalMatrix._trusted(lo, hi)
 
 
 def _cells(
@@ -1420,7 +1365,7 @@ def _cells(
 
 # What a cell of f's matrix may be: a constant, or an expression in p evaluated
 # on intervals or on (hyper-)dual numbers.
-_CELL_TYPES = (Interval, Dual, Dual2, int, float, np.integer, np.floating)
+_CELL_TYPES = (Interval, _tape.Expr, int, float, np.integer, np.floating)
 
 
 def _box(lo: ArrayLike, hi: ArrayLike) -> tuple[FloatArray, FloatArray]:
