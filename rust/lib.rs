@@ -20,6 +20,7 @@
 
 #[macro_use]
 mod dispatch;
+pub mod engine;
 pub mod error;
 pub mod expm;
 pub mod fpenv;

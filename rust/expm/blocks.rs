@@ -241,7 +241,7 @@ fn schur_form(m: DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>, Blocks)> {
 /// subdiagonal entry stuck just above the deflation threshold; a looser
 /// threshold deflates it. Every basis built on the form is verified as it
 /// comes, so a looser form costs coupling left between blocks, never rigour.
-pub(super) fn real_schur(m: DMatrix<f64>) -> Option<Schur<f64, Dyn>> {
+pub(crate) fn real_schur(m: DMatrix<f64>) -> Option<Schur<f64, Dyn>> {
     let iterations = 64 * m.nrows().max(4);
     SCHUR_TOLERANCES
         .iter()

@@ -11,7 +11,7 @@
 mod balance;
 pub mod blocks;
 mod horner;
-mod modal;
+pub(crate) mod modal;
 mod remainder;
 mod scaling_squaring;
 mod sensitivity;

@@ -128,7 +128,7 @@ fn mul(a: &[Interval], b: &[Interval], n: usize) -> Vec<Interval> {
 }
 
 /// (first index, size 1 or 2) of each diagonal block of `B`.
-type Blocks = Vec<(usize, usize)>;
+pub(crate) type Blocks = Vec<(usize, usize)>;
 
 /// The float eigenvector basis of the column-major `m` (real columns for a
 /// real eigenvalue, `Re v`, `Im v` for a pair `s +- i w`, `w > 0`), and its blocks.
@@ -136,7 +136,7 @@ type Blocks = Vec<(usize, usize)>;
 /// The eigenvectors come from the balanced matrix (its row and column scales
 /// are comparable, so the basis is better conditioned) by two steps of
 /// inverse iteration at each eigenvalue of the real Schur form.
-fn float_basis(m: &[f64], n: usize) -> Option<(Vec<f64>, Blocks)> {
+pub(crate) fn float_basis(m: &[f64], n: usize) -> Option<(Vec<f64>, Blocks)> {
     let mut e = vec![0i32; n];
     balance::balance_into(|i, j| m[i + j * n].abs(), &mut e);
     let mb = DMatrix::from_fn(n, n, |i, j| m[i + j * n] * exp2i(e[j] - e[i]));
@@ -198,7 +198,7 @@ fn dot_f(x: &[f64], y: &[f64]) -> f64 {
 
 /// An approximate eigenvector of `mc` for the eigenvalue `l`: two steps of
 /// inverse iteration, shifted a little where `mc - l I` is exactly singular.
-fn eigenvector(
+pub(crate) fn eigenvector(
     mc: &DMatrix<Complex<f64>>,
     l: Complex<f64>,
     scale: f64,
@@ -235,7 +235,7 @@ fn eigenvector(
 /// The rigorous part of a basis `T = T1 + T2` (two float matrices, summed
 /// exactly): `R ~ inv(T1)`, `Z` with `T^-1 in R + Z`, and `B` enclosing
 /// `T^-1 M T` for every `M` with `|M - Am| <= Ar` entrywise.
-pub(super) struct Similarity {
+pub(crate) struct Similarity {
     r: Vec<f64>,
     z: Vec<Interval>,
     /// `M T = H + L + W`: floats H, L and a small interval W.
@@ -246,7 +246,7 @@ pub(super) struct Similarity {
 }
 
 /// The [`Similarity`] of a basis and an enclosure of `B`.
-pub(super) fn similarity(
+pub(crate) fn similarity(
     am: &[f64],
     ar: &[f64],
     t1: &[f64],
