@@ -2,7 +2,8 @@
 //! for the Python layer while the engine is built.
 
 use super::{guarded, Interval};
-use crate::engine::eigen::eigen_models as models;
+use crate::engine::complex::CInterval;
+use crate::engine::eigen::mode_models as models;
 use numpy::{
     PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
     PyUntypedArrayMethods,
@@ -16,34 +17,45 @@ fn matrix(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<Interval
     Ok((0..n * n).map(|k| v[(k % n) * n + k / n]).collect())
 }
 
+/// The four bounds (re lo, re hi, im lo, im hi) of each complex interval.
+fn parts(z: impl Iterator<Item = CInterval>) -> Vec<f64> {
+    z.flat_map(|c| [c.re.lo(), c.re.hi(), c.im.lo(), c.im.hi()])
+        .collect()
+}
+
 type Arrays<'py> = Vec<Bound<'py, PyArrayDyn<f64>>>;
 
-/// First-order models of a family's eigenvalues over a piece: from the bounds
-/// of A at the centre, (n, n), of the d derivatives over the piece, (d, n, n),
-/// and the piece's radii, (d,). Returns ``None`` where a pair does
-/// not verify or eigenvalues may meet, else eight arrays: the centre values'
-/// (re lo, re hi, im lo, im hi), (n,), and the gradients' likewise, (n, d).
+/// First-order models of a family's modes over a piece: from the bounds of A
+/// at the centre, (n, n), of the d derivatives over the piece, (d, n, n), the
+/// piece's radii, (d,), and the start x0, (n,). Returns ``None`` where a pair
+/// does not verify or eigenvalues may meet, else four arrays whose last axis
+/// holds (re lo, re hi, im lo, im hi): the eigenvalues at the centre (n, 4)
+/// and their gradients over the piece (n, d, 4), and the coefficients
+/// c[j, i] of mode j in state i at the centre (n, n, 4) and their gradients
+/// (n, n, d, 4).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn eigen_models<'py>(
+pub(super) fn mode_models<'py>(
     py: Python<'py>,
     c_lo: PyReadonlyArray2<'py, f64>,
     c_hi: PyReadonlyArray2<'py, f64>,
     s_lo: PyReadonlyArray3<'py, f64>,
     s_hi: PyReadonlyArray3<'py, f64>,
     radii: PyReadonlyArray1<'py, f64>,
+    x0_lo: PyReadonlyArray1<'py, f64>,
+    x0_hi: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Option<Arrays<'py>>> {
     let n = c_lo.shape()[0];
     let d = s_lo.shape()[0];
     let read2 = |a: &PyReadonlyArray2<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
     let read3 = |a: &PyReadonlyArray3<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
-    if c_lo.shape() != [n, n] || s_lo.shape() != [d, n, n] {
+    let read1 = |a: &PyReadonlyArray1<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
+    if c_lo.shape() != [n, n] || s_lo.shape() != [d, n, n] || radii.len() != d || x0_lo.len() != n {
         return Err(PyValueError::new_err(
-            "eigen_models: A must be (n, n) and its slopes (d, n, n)",
+            "mode_models: A must be (n, n), its slopes (d, n, n), the radii (d,) and x0 (n,)",
         ));
     }
     let centre = matrix(&read2(&c_lo), &read2(&c_hi), n, "centre")?;
-    let radii: Vec<f64> = radii.as_array().iter().copied().collect();
     let (sl, sh) = (read3(&s_lo), read3(&s_hi));
     let slopes = (0..d)
         .map(|k| {
@@ -55,19 +67,28 @@ pub(super) fn eigen_models<'py>(
             )
         })
         .collect::<PyResult<Vec<_>>>()?;
-    let found = guarded(|| Ok::<_, PyErr>(models(&centre, &slopes, &radii, n)))?;
+    let radii = read1(&radii);
+    let x0 = super::intervals(&read1(&x0_lo), &read1(&x0_hi), "x0")?;
+    let found = guarded(|| Ok::<_, PyErr>(models(&centre, &slopes, &radii, &x0, n)))?;
     let Some(found) = found else { return Ok(None) };
-    let vec = |f: &dyn Fn(&crate::engine::eigen::EigenModel) -> Vec<f64>, shape: &[usize]| {
-        PyArray1::from_vec(py, found.iter().flat_map(f).collect()).reshape(shape)
-    };
+    let array = |v: Vec<f64>, shape: &[usize]| PyArray1::from_vec(py, v).reshape(shape);
     Ok(Some(vec![
-        vec(&|m| vec![m.centre.re.lo()], &[n])?,
-        vec(&|m| vec![m.centre.re.hi()], &[n])?,
-        vec(&|m| vec![m.centre.im.lo()], &[n])?,
-        vec(&|m| vec![m.centre.im.hi()], &[n])?,
-        vec(&|m| m.grad.iter().map(|g| g.re.lo()).collect(), &[n, d])?,
-        vec(&|m| m.grad.iter().map(|g| g.re.hi()).collect(), &[n, d])?,
-        vec(&|m| m.grad.iter().map(|g| g.im.lo()).collect(), &[n, d])?,
-        vec(&|m| m.grad.iter().map(|g| g.im.hi()).collect(), &[n, d])?,
+        array(parts(found.iter().map(|m| m.lambda.centre)), &[n, 4])?,
+        array(
+            parts(found.iter().flat_map(|m| m.lambda.grad.iter().copied())),
+            &[n, d, 4],
+        )?,
+        array(
+            parts(found.iter().flat_map(|m| m.coeff.iter().map(|a| a.centre))),
+            &[n, n, 4],
+        )?,
+        array(
+            parts(
+                found
+                    .iter()
+                    .flat_map(|m| m.coeff.iter().flat_map(|a| a.grad.iter().copied())),
+            ),
+            &[n, n, d, 4],
+        )?,
     ]))
 }

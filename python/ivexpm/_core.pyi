@@ -22,6 +22,7 @@ __all__ = [
     "face_bounds",
     "matmul",
     "midrad",
+    "mode_models",
     "restore_rounding",
     "taylor_response",
 ]
@@ -248,6 +249,19 @@ def block_basis(
     | None
 ):
     """(T, T^-1 lo, T^-1 hi, cluster sizes, pair starts, condition), flat row-major, or None."""
+
+def mode_models(
+    c_lo: _F64,
+    c_hi: _F64,
+    s_lo: _F64,
+    s_hi: _F64,
+    radii: _F64,
+    x0_lo: _F64,
+    x0_hi: _F64,
+) -> list[_F64] | None:
+    """First-order models of a family's modes over a piece (the modal engine's
+    first part): eigenvalues and coefficients at the centre and their gradients
+    over the piece, each last axis (re lo, re hi, im lo, im hi)."""
 
 def enter_nearest_rounding() -> int | None:
     """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""

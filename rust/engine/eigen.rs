@@ -236,19 +236,66 @@ pub struct EigenModel {
     pub range: CInterval,
 }
 
-/// Models of all n eigenvalues of a family over a piece, from `centre`
-/// (thin enclosures of A at the piece's centre, column-major), `slopes` (each
-/// dA/dp_k over the piece) and `radii` (the piece's half-widths `r_k`):
-/// `A(p) in centre + sum_k slopes_k (p_k - c_k)` by the mean value theorem.
-/// `None` where a pair does not verify or two eigenvalues may meet in the
-/// piece.
+/// A complex quantity over a piece: `centre + sum_k grad_k (p_k - c_k)` holds
+/// it for every `p` in the piece, and so does `range`.
+#[derive(Clone, Debug)]
+pub struct Affine {
+    pub centre: CInterval,
+    pub grad: Vec<CInterval>,
+    pub range: CInterval,
+}
+
+/// One mode of a response `x(t) = sum_j c_j e^(lambda_j t)` over a piece: its
+/// eigenvalue's model and, per state `i`, the model of `c_ij`.
+#[derive(Clone, Debug)]
+pub struct ModeModel {
+    pub lambda: EigenModel,
+    pub coeff: Vec<Affine>,
+}
+
+/// [`mode_models`] without the coefficients' use: the eigenvalue models alone
+/// (the coefficients of `x0 = e_1`, computed and dropped).
 pub fn eigen_models(
     centre: &[Interval],
     slopes: &[Vec<Interval>],
     radii: &[f64],
     n: usize,
 ) -> Option<Vec<EigenModel>> {
-    if slopes.len() != radii.len() || radii.iter().any(|r| !(r.is_finite() && *r >= 0.0)) {
+    let x0: Vec<Interval> = (0..n)
+        .map(|i| {
+            if i == 0 {
+                Interval::ONE
+            } else {
+                Interval::ZERO
+            }
+        })
+        .collect();
+    Some(
+        mode_models(centre, slopes, radii, &x0, n)?
+            .into_iter()
+            .map(|m| m.lambda)
+            .collect(),
+    )
+}
+
+/// Models of all n eigenvalues of a family over a piece, from `centre`
+/// (thin enclosures of A at the piece's centre, column-major), `slopes` (each
+/// dA/dp_k over the piece) and `radii` (the piece's half-widths `r_k`):
+/// `A(p) in centre + sum_k slopes_k (p_k - c_k)` by the mean value theorem.
+/// `None` where a pair does not verify or two eigenvalues may meet in the
+/// piece. With them, the coefficients `c_ij` of the response from `x0` (a
+/// real interval vector): `x_i(t; p) = sum_j c_ij(p) e^(lambda_j(p) t)`.
+pub fn mode_models(
+    centre: &[Interval],
+    slopes: &[Vec<Interval>],
+    radii: &[f64],
+    x0: &[Interval],
+    n: usize,
+) -> Option<Vec<ModeModel>> {
+    if slopes.len() != radii.len()
+        || x0.len() != n
+        || radii.iter().any(|r| !(r.is_finite() && *r >= 0.0))
+    {
         return None;
     }
     // In the centre's real modal basis T the matrices are nearly block
@@ -258,33 +305,82 @@ pub fn eigen_models(
     let mids: Vec<f64> = centre.iter().map(|x| x.mid()).collect();
     if let Some((t, _)) = float_basis(&mids, n) {
         let zero = vec![0.0; n * n];
-        let similar = |m: &[Interval]| -> Option<Vec<Interval>> {
+        // T^-1 M T, and (R, Z) with T^-1 in R + Z.
+        type Moved = (Vec<Interval>, (Vec<f64>, Vec<Interval>));
+        let similar = |m: &[Interval]| -> Option<Moved> {
             let (am, ar): (Vec<f64>, Vec<f64>) = m.iter().map(|x| (x.mid(), x.rad())).unzip();
-            Some(similarity(&am, &ar, &t, &zero, n)?.1)
+            let (sim, b) = similarity(&am, &ar, &t, &zero, n)?;
+            Some((b, sim.inverse()))
         };
         let moved = (|| {
             let slopes = slopes
                 .iter()
-                .map(|s| similar(s))
+                .map(|s| Some(similar(s)?.0))
                 .collect::<Option<Vec<_>>>()?;
-            Some((similar(centre)?, slopes))
+            let (c, (r, z)) = similar(centre)?;
+            // y0 = T^-1 x0, with T^-1 in R + Z.
+            let y0: Vec<CInterval> = (0..n)
+                .map(|i| {
+                    let mut acc = Interval::ZERO;
+                    for (m, &x) in x0.iter().enumerate() {
+                        acc = acc
+                            + (Interval::from_bounds(r[i + m * n], r[i + m * n]) + z[i + m * n])
+                                * x;
+                    }
+                    CInterval::real(acc)
+                })
+                .collect();
+            Some((c, slopes, y0))
         })();
-        if let Some((c, s)) = moved {
-            if let Some(models) = models_in_basis(&c, &s, radii, n) {
+        if let Some((c, s, y0)) = moved {
+            if let Some(mut models) = models_in_basis(&c, &s, radii, &y0, n) {
+                // Back to the original states: c^A = T c^B for every part.
+                let back = |x: &[CInterval]| -> Vec<CInterval> {
+                    (0..n)
+                        .map(|i| {
+                            cdot(
+                                (0..n).map(|m| {
+                                    CInterval::real(Interval::from_bounds(
+                                        t[i + m * n],
+                                        t[i + m * n],
+                                    ))
+                                }),
+                                x.iter().copied(),
+                            )
+                        })
+                        .collect()
+                };
+                for mode in &mut models {
+                    let d = radii.len();
+                    let centre = back(&mode.coeff.iter().map(|a| a.centre).collect::<Vec<_>>());
+                    let range = back(&mode.coeff.iter().map(|a| a.range).collect::<Vec<_>>());
+                    let grads: Vec<Vec<CInterval>> = (0..d)
+                        .map(|k| back(&mode.coeff.iter().map(|a| a.grad[k]).collect::<Vec<_>>()))
+                        .collect();
+                    mode.coeff = (0..n)
+                        .map(|i| Affine {
+                            centre: centre[i],
+                            grad: (0..d).map(|k| grads[k][i]).collect(),
+                            range: range[i],
+                        })
+                        .collect();
+                }
                 return Some(models);
             }
         }
     }
-    models_in_basis(centre, slopes, radii, n)
+    let x0c: Vec<CInterval> = x0.iter().map(|&x| CInterval::real(x)).collect();
+    models_in_basis(centre, slopes, radii, &x0c, n)
 }
 
-/// [`eigen_models`] in the basis the matrices are given in.
+/// [`mode_models`] in the basis the matrices (and `x0`) are given in.
 fn models_in_basis(
     centre: &[Interval],
     slopes: &[Vec<Interval>],
     radii: &[f64],
+    x0: &[CInterval],
     n: usize,
-) -> Option<Vec<EigenModel>> {
+) -> Option<Vec<ModeModel>> {
     let mid = DMatrix::from_fn(n, n, |i, j| centre[i + j * n].mid());
     if mid.iter().any(|v| !v.is_finite()) {
         return None;
@@ -324,13 +420,19 @@ fn models_in_basis(
         centre,
         terms: vec![],
     };
+    let point_t = Parametric {
+        centre: &centre_t,
+        terms: vec![],
+    };
     let mut right = Vec::with_capacity(n);
     let mut left = Vec::with_capacity(n);
     let mut at_centre = Vec::with_capacity(n);
+    let mut at_centre_left = Vec::with_capacity(n);
     for &l in eig.iter() {
         let v: DVector<Complex<f64>> = eigenvector(&mc, l, scale)?;
         let u: DVector<Complex<f64>> = eigenvector(&mtc, l, scale)?;
         at_centre.push(eigenpair(&point, n, l, v.as_slice())?);
+        at_centre_left.push(eigenpair(&point_t, n, l, u.as_slice())?);
         right.push(eigenpair(&piece, n, l, v.as_slice())?);
         left.push(eigenpair(&piece_t, n, l, u.as_slice())?);
     }
@@ -369,7 +471,72 @@ fn models_in_basis(
             range: right[j].value,
         });
     }
-    Some(models)
+    let coeffs = coefficients(&right, &left, &at_centre, &at_centre_left, slopes, x0, n)?;
+    Some(
+        models
+            .into_iter()
+            .zip(coeffs)
+            .map(|(lambda, coeff)| ModeModel { lambda, coeff })
+            .collect(),
+    )
+}
+
+/// `P y = v (u^T y) / (u^T v)`: the spectral projector of a pair applied to `y`.
+fn project(u: &[CInterval], v: &[CInterval], y: &[CInterval]) -> Option<Vec<CInterval>> {
+    let uv = cdot(u.iter().copied(), v.iter().copied());
+    let s = cdot(u.iter().copied(), y.iter().copied())
+        .checked_div(uv)
+        .ok()?;
+    Some(v.iter().map(|&vi| vi * s).collect())
+}
+
+/// The coefficient models `c_j = P_j x0` of every mode: at the centre, over
+/// the piece, and their gradients over the piece, by
+/// `dP_j / dp_k = sum_{l != j} (P_l A_k P_j + P_j A_k P_l) / (lambda_j - lambda_l)`
+/// (the derivative of a simple eigenvalue's spectral projector), so
+/// `dc_j / dp_k = sum_{l != j} (P_l A_k c_j + P_j A_k c_l) / (lambda_j - lambda_l)`.
+fn coefficients(
+    right: &[Pair],
+    left: &[Pair],
+    right_c: &[Pair],
+    left_c: &[Pair],
+    slopes: &[Vec<Interval>],
+    x0: &[CInterval],
+    n: usize,
+) -> Option<Vec<Vec<Affine>>> {
+    let over: Vec<Vec<CInterval>> = (0..n)
+        .map(|j| project(&left[j].vector, &right[j].vector, x0))
+        .collect::<Option<_>>()?;
+    let mut out = Vec::with_capacity(n);
+    for j in 0..n {
+        let at_c = project(&left_c[j].vector, &right_c[j].vector, x0)?;
+        let mut grads = vec![Vec::with_capacity(slopes.len()); n];
+        for ak in slopes {
+            let mut g = vec![CInterval::ZERO; n];
+            let akc_j = matvec(ak, n, &over[j]);
+            for l in (0..n).filter(|&l| l != j) {
+                let gap = right[j].value - right[l].value;
+                let a = project(&left[l].vector, &right[l].vector, &akc_j)?;
+                let b = project(&left[j].vector, &right[j].vector, &matvec(ak, n, &over[l]))?;
+                for i in 0..n {
+                    g[i] = g[i] + (a[i] + b[i]).checked_div(gap).ok()?;
+                }
+            }
+            for i in 0..n {
+                grads[i].push(g[i]);
+            }
+        }
+        out.push(
+            (0..n)
+                .map(|i| Affine {
+                    centre: at_c[i],
+                    grad: std::mem::take(&mut grads[i]),
+                    range: over[j][i],
+                })
+                .collect(),
+        );
+    }
+    Some(out)
 }
 
 #[cfg(test)]

@@ -326,7 +326,7 @@ pub(crate) fn similarity(
 
 impl Similarity {
     /// `(R, Z)` with `T^-1 in R + Z`.
-    pub(super) fn inverse(self) -> (Vec<f64>, Vec<Interval>) {
+    pub(crate) fn inverse(self) -> (Vec<f64>, Vec<Interval>) {
         (self.r, self.z)
     }
 
