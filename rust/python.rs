@@ -17,7 +17,6 @@
 use crate::error::{zeroed, Error};
 use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
-use crate::hyperdual::{pair_index, HyperDual};
 use crate::interrupt::Interrupt;
 use crate::interval::Interval;
 use crate::matrix::mul_into;
@@ -387,148 +386,6 @@ fn require(x: &Bound<'_, PyAny>, op: &str) -> PyResult<Interval> {
             type_name(x)
         ))
     })
-}
-
-/// An interval value with interval first and second partial derivatives in d
-/// variables (`hyperdual`): formulas written with + - * / run on it and give
-/// enclosures of their gradient and Hessian over a box.
-#[pyclass(name = "Dual2", module = "ivexpm", frozen)]
-#[derive(Clone)]
-pub struct PyDual2 {
-    inner: HyperDual,
-}
-
-/// A Dual2 operand, or an interval or real number as a constant.
-enum DualOperand {
-    Dual(HyperDual),
-    Constant(Interval),
-}
-
-fn dual_operand(x: &Bound<'_, PyAny>) -> PyResult<Option<DualOperand>> {
-    if let Ok(dual) = x.cast::<PyDual2>() {
-        return Ok(Some(DualOperand::Dual(dual.get().inner.clone())));
-    }
-    Ok(operand(x)?.map(DualOperand::Constant))
-}
-
-/// Applies `f` to the operand, or returns `NotImplemented` for other types.
-fn dual_binop(
-    py: Python<'_>,
-    o: &Bound<'_, PyAny>,
-    f: impl FnOnce(DualOperand) -> Result<HyperDual, Error>,
-) -> PyResult<Py<PyAny>> {
-    let _nearest = NearestRounding::new();
-    match dual_operand(o)? {
-        Some(b) => Ok(Py::new(
-            py,
-            PyDual2 {
-                inner: f(black_box(b))?,
-            },
-        )?
-        .into_any()),
-        None => Ok(py.NotImplemented().into_any()),
-    }
-}
-
-impl PyDual2 {
-    fn lift(&self, o: DualOperand) -> HyperDual {
-        match o {
-            DualOperand::Dual(x) => x,
-            DualOperand::Constant(c) => HyperDual::constant(c, self.inner.dims()),
-        }
-    }
-}
-
-#[pymethods]
-impl PyDual2 {
-    /// The variable p_index of ``count``, with value ``value`` (an Interval or a number).
-    #[staticmethod]
-    fn variable(value: &Bound<'_, PyAny>, index: usize, count: usize) -> PyResult<Self> {
-        let v = require(value, "Dual2.variable")?;
-        Ok(PyDual2 {
-            inner: HyperDual::variable(v, index, count)?,
-        })
-    }
-    #[getter]
-    fn value(&self) -> PyInterval {
-        wrap(self.inner.value)
-    }
-    /// The partial derivatives, a tuple of d Intervals.
-    #[getter]
-    fn grad(&self) -> Vec<PyInterval> {
-        self.inner.grad.iter().map(|&g| wrap(g)).collect()
-    }
-    /// The second partial derivatives, d tuples of d Intervals (symmetric).
-    #[getter]
-    fn hess(&self) -> Vec<Vec<PyInterval>> {
-        let d = self.inner.dims();
-        (0..d)
-            .map(|j| {
-                (0..d)
-                    .map(|k| wrap(self.inner.hess[pair_index(j, k, d)]))
-                    .collect()
-            })
-            .collect()
-    }
-    /// d2f / dp_j dp_k, one entry of ``hess`` (without building the rest).
-    fn second(&self, j: usize, k: usize) -> PyResult<PyInterval> {
-        let d = self.inner.dims();
-        if j >= d || k >= d {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "Dual2.second: ({j}, {k}) is outside the {d} variables"
-            )));
-        }
-        Ok(wrap(self.inner.hess[pair_index(j, k, d)]))
-    }
-    fn __neg__(&self) -> Self {
-        PyDual2 {
-            inner: self.inner.neg(),
-        }
-    }
-    fn __add__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| match b {
-            DualOperand::Constant(c) => Ok(self.inner.add_interval(c)),
-            b => self.inner.add(&self.lift(b)),
-        })
-    }
-    fn __radd__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        self.__add__(py, o)
-    }
-    fn __sub__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| match b {
-            DualOperand::Constant(c) => Ok(self.inner.add_interval(-c)),
-            b => self.inner.sub(&self.lift(b)),
-        })
-    }
-    fn __rsub__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| match b {
-            DualOperand::Constant(c) => Ok(self.inner.neg().add_interval(c)),
-            b => self.lift(b).sub(&self.inner),
-        })
-    }
-    fn __mul__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| match b {
-            DualOperand::Constant(c) => Ok(self.inner.mul_interval(c)),
-            b => self.inner.mul(&self.lift(b)),
-        })
-    }
-    fn __rmul__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        self.__mul__(py, o)
-    }
-    fn __truediv__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| self.inner.div(&self.lift(b)))
-    }
-    fn __rtruediv__(&self, py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        dual_binop(py, o, |b| self.lift(b).div(&self.inner))
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "Dual2(value=Interval({}, {}), {} variables)",
-            py_float(self.inner.value.lo()),
-            py_float(self.inner.value.hi()),
-            self.inner.dims()
-        )
-    }
 }
 
 /// Python's repr of a float (shortest round-trip), with inf spelled as Python does.
@@ -1219,7 +1076,6 @@ mod python_engine;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInterval>()?;
-    m.add_class::<PyDual2>()?;
     m.add_class::<python_tape::PyTape>()?;
     m.add("TAPE_OPS", python_tape::OPS.to_vec())?;
     m.add("TAPE_MAX_POWER", crate::tape::MAX_POWER)?;

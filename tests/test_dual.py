@@ -1,4 +1,5 @@
-"""Dual2, the core's hyper-dual intervals, against exact rational derivatives."""
+"""The core's hyper-dual intervals (through a traced family's derivatives) against
+exact rational derivatives."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import numpy as np
 import pytest
 
 from ivexpm import Interval, MacPherson
-from ivexpm._core import Dual2
 from ivexpm.models import _A_LAYOUT, PHYSICAL, _entries
+from ivexpm.tight import function_family
 
 
 class Exact:
@@ -98,32 +99,43 @@ def holds(iv: Interval, exact: Fraction) -> bool:
     return Fraction(iv.lo) <= exact <= Fraction(iv.hi)
 
 
+def family(lo: Any, hi: Any) -> Any:
+    return function_family(lambda p: [[formula(*p)]], lo, hi)
+
+
+def parts(fam: Any) -> tuple[Interval, list[Interval], dict[tuple[int, int], Interval]]:
+    """The value, gradient and Hessian (j <= k) enclosures of the 1 x 1 family."""
+    value = Interval(fam.box.lo[0, 0], fam.box.hi[0, 0])
+    grad = [Interval(g.lo[0, 0], g.hi[0, 0]) for g in fam.derivatives]
+    hess = {jk: Interval(h.lo[0, 0], h.hi[0, 0]) for jk, h in fam.second.items()}
+    return value, grad, hess
+
+
 def test_point_derivatives_contain_the_exact_ones() -> None:
     rng = np.random.default_rng(3)
     for _ in range(20):
         p = rng.uniform(0.5, 2.0, size=3)
-        f = formula(*(Dual2.variable(Interval(float(v)), j, 3) for j, v in enumerate(p)))
+        value, grad, hess = parts(family(p, p))
         e = formula(*(Exact.variable(float(v), j, 3) for j, v in enumerate(p)))
-        assert holds(f.value, e.value)
+        assert holds(value, e.value)
         for j in range(3):
-            assert holds(f.grad[j], e.grad[j])
-            for k in range(3):
-                assert holds(f.hess[j][k], e.hess[j][k])
-                assert f.second(j, k) == f.hess[j][k] == f.hess[k][j]
+            assert holds(grad[j], e.grad[j])
+            for k in range(j, 3):
+                assert holds(hess[j, k], e.hess[j][k])
         # At a point, each enclosure is a few ulps wide.
-        assert f.value.hi - f.value.lo <= 1e-13 * (1 + abs(f.value.lo))
+        assert value.hi - value.lo <= 1e-13 * (1 + abs(value.lo))
 
 
 def test_box_derivatives_contain_the_exact_ones_at_points_of_the_box() -> None:
     lo, hi = np.array([0.8, 1.0, 0.5]), np.array([1.2, 1.5, 0.9])
-    f = formula(*(Dual2.variable(Interval(a, b), j, 3) for j, (a, b) in enumerate(zip(lo, hi))))
+    value, grad, hess = parts(family(lo, hi))
     rng = np.random.default_rng(4)
     corners = [np.array(c) for c in itertools.product(*zip(lo, hi))]
     for p in corners + [rng.uniform(lo, hi) for _ in range(30)]:
         e = formula(*(Exact.variable(float(v), j, 3) for j, v in enumerate(p)))
-        assert holds(f.value, e.value)
+        assert holds(value, e.value)
         for j, k in itertools.product(range(3), range(3)):
-            assert holds(f.grad[j], e.grad[j]) and holds(f.second(j, k), e.hess[j][k])
+            assert holds(grad[j], e.grad[j]) and holds(hess[min(j, k), max(j, k)], e.hess[j][k])
 
 
 def test_model_second_derivatives_contain_exact_ones_in_the_box() -> None:
@@ -160,16 +172,7 @@ def test_model_second_derivatives_contain_exact_ones_in_the_box() -> None:
     assert checked > 500
 
 
-def test_bad_operands_and_indices_raise() -> None:
-    x = Dual2.variable(Interval(1.0), 0, 2)
-    y = Dual2.variable(Interval(1.0), 0, 3)
-    with pytest.raises(ValueError, match="variables"):
-        _ = x + y
-    with pytest.raises(ValueError):
-        Dual2.variable(Interval(1.0), 2, 2)
-    with pytest.raises(ValueError, match="division"):
-        _ = x / Dual2.variable(Interval(0.0), 1, 2)
-    with pytest.raises(TypeError):
-        _ = x + "a"  # type: ignore[operator]
-    with pytest.raises(IndexError, match="outside"):
-        x.second(0, 2)
+def test_a_zero_divisor_at_a_point_is_an_error() -> None:
+    # 1 / (p - 1) at p = 1: the box [1, 1] divides by [0, 0].
+    with pytest.raises(ValueError, match="could not be evaluated"):
+        function_family(lambda p: [[1.0 / (p[0] - 1.0)]], [1.0], [1.0])
