@@ -164,3 +164,23 @@ def test_tapes_refuse_malformed_rows() -> None:
     good = ivexpm._core.Tape(1, code[:1], empty, empty, np.array([0], dtype=np.int64))
     with pytest.raises(ValueError, match="shape"):
         good.floats(np.zeros((3, 2)))
+
+
+def test_samples_of_a_family_are_its_own_members_and_lie_in_its_envelope() -> None:
+    # A family's samples are A(p) for p in the box, not its entries drawn
+    # independently (a matrix outside the family need not lie in the envelope).
+    from ivexpm.inputs import Sine
+    from ivexpm.sampling import sample
+
+    def g(p: Any) -> list[list[Any]]:
+        return [[0.0, 1.0], [-p[0] / p[1], -1.0 / p[1]]]
+
+    fam = function_family(g, [3.8, 0.9], [4.2, 1.1])
+    t = np.linspace(0.0, 5.0, 101)
+    s = sample((fam, [0.0, 1.0]), t, road=Sine(0.5, 2.0), n_random=30)
+    assert s.trajectories.shape == (4 + 30, 101, 2)
+    assert set(s.parameters) == {"p0", "p1"}
+    p = np.stack([s.parameters["p0"], s.parameters["p1"]], axis=1)
+    assert ((p >= [3.8, 0.9]) & (p <= [4.2, 1.1])).all()
+    env = ivexpm.simulate((fam, [0.0, 1.0]), t, road=Sine(0.5, 2.0))
+    assert env.contains(s.trajectories)

@@ -19,7 +19,7 @@ from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array, count, flag
 from ivexpm.inputs import Input, augment, check_road
 from ivexpm.models import MacPherson
-from ivexpm.simulation import System, check_times, system_matrices
+from ivexpm.simulation import System, _family_and_input, check_times, system_matrices
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +59,9 @@ class Samples:
 # 0.1 / 0.4 / 3.2 GB for 1 000 / 10 000 / 100 000 random points.
 N_RANDOM_LIMIT = 100_000
 
+# The most parameters of a family whose box's vertices are all sampled (2^12).
+_FAMILY_VERTICES = 12
+
 
 @nearest_rounding
 def sample(
@@ -73,8 +76,11 @@ def sample(
 ) -> Samples:
     """Trajectories of the box's vertices and ``n_random`` uniform random points.
 
-    For an (A, B) pair every entry is sampled independently, and "vertices"
-    are ``n_random`` random corners (there are too many to take them all).
+    For a family A(p) (or a (family, B) pair) the parameters p are sampled in
+    their box, with the box's vertices up to 2^12 of them (beyond, its centre),
+    and each A(p) is the family's own float matrix. For an (A, B) pair every
+    entry is sampled independently, and "vertices" are ``n_random`` random
+    corners (there are too many to take them all).
     ``n_random`` is at most :data:`N_RANDOM_LIMIT` (100_000); beyond,
     ``ValueError``. Needs scipy.
 
@@ -98,6 +104,7 @@ def sample(
         raise ValueError(f"x0 must have shape ({n},), got {x.shape}")
 
     params: dict[str, NDArray[np.float64]] = {}
+    family, _ = _family_and_input(system)
     if isinstance(system, MacPherson):
         box = system.uncertain
         if box:
@@ -111,6 +118,19 @@ def sample(
         else:  # a point model has one trajectory
             A, B = system.point_matrices()
             A, B = A[None], B[None]
+    elif family is not None and family.float_points is not None and family.ends is not None:
+        lows, centre, highs = family.ends
+        d = lows.size
+        inner = _uniform(lows, highs, rng.random((n_random, d)))
+        many = not vertices or d > _FAMILY_VERTICES
+        corners = centre[None] if many else np.array(list(itertools.product(*zip(lows, highs))))
+        table = np.concatenate([corners.reshape(-1, d), inner])
+        params = {f"p{j}": table[:, j] for j in range(d)}
+        A = family.float_points(table)
+        # B does not depend on p: its entries are drawn on their own.
+        P = A.shape[0]
+        b = _uniform(B_box.lo, B_box.hi, rng.random((P, *B_box.shape)))
+        B = np.where(B_box.lo == B_box.hi, B_box.lo, b)
     else:
         A, B = _entry_samples(A_box.lo, A_box.hi, B_box.lo, B_box.hi, n_random, vertices, rng)
 
