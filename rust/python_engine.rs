@@ -1,7 +1,7 @@
 //! The Python face of the modal engine ([`crate::engine`]), for its tests and
 //! for the Python layer while the engine is built.
 
-use super::{guarded, Interval};
+use super::{in_core_quick, Interval};
 use crate::engine::complex::CInterval;
 use crate::engine::eigen::mode_models as models;
 use numpy::{
@@ -50,7 +50,14 @@ pub(super) fn mode_models<'py>(
     let read2 = |a: &PyReadonlyArray2<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
     let read3 = |a: &PyReadonlyArray3<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
     let read1 = |a: &PyReadonlyArray1<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
-    if c_lo.shape() != [n, n] || s_lo.shape() != [d, n, n] || radii.len() != d || x0_lo.len() != n {
+    if c_lo.shape() != [n, n]
+        || c_hi.shape() != [n, n]
+        || s_lo.shape() != [d, n, n]
+        || s_hi.shape() != [d, n, n]
+        || radii.len() != d
+        || x0_lo.len() != n
+        || x0_hi.len() != n
+    {
         return Err(PyValueError::new_err(
             "mode_models: A must be (n, n), its slopes (d, n, n), the radii (d,) and x0 (n,)",
         ));
@@ -69,7 +76,11 @@ pub(super) fn mode_models<'py>(
         .collect::<PyResult<Vec<_>>>()?;
     let radii = read1(&radii);
     let x0 = super::intervals(&read1(&x0_lo), &read1(&x0_hi), "x0")?;
-    let found = guarded(|| Ok::<_, PyErr>(models(&centre, &slopes, &radii, &x0, n)))?;
+    // Round-to-nearest, which the core's error-free transformations assume,
+    // whatever the caller's mode; off the GIL.
+    let found = in_core_quick(py, || {
+        Ok::<_, PyErr>(models(&centre, &slopes, &radii, &x0, n))
+    })?;
     let Some(found) = found else { return Ok(None) };
     let array = |v: Vec<f64>, shape: &[usize]| PyArray1::from_vec(py, v).reshape(shape);
     Ok(Some(vec![

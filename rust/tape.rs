@@ -68,7 +68,7 @@ impl Tape {
                     earlier(a) && earlier(b)
                 }
                 Op::Neg(a) | Op::Sqr(a) | Op::Sqrt(a) => earlier(a),
-                Op::Powi(a, n) => earlier(a) && n.abs() <= MAX_POWER,
+                Op::Powi(a, n) => earlier(a) && n.unsigned_abs() <= MAX_POWER.unsigned_abs(),
             };
             if !ok {
                 return Err(bad(format!(
@@ -582,6 +582,7 @@ mod tests {
         assert!(Tape::new(1, vec![Param(1)], vec![]).is_err());
         assert!(Tape::new(1, vec![Param(0)], vec![1]).is_err());
         assert!(Tape::new(1, vec![Param(0), Powi(0, MAX_POWER + 1)], vec![]).is_err());
+        assert!(Tape::new(1, vec![Param(0), Powi(0, i32::MIN)], vec![]).is_err());
         assert!(tape().floats(&[1.0, 2.0, 3.0], 1).is_err());
         let constant = Tape::new(0, vec![Const(Interval::ONE)], vec![0]).unwrap();
         assert_eq!(constant.floats(&[], 3).unwrap(), vec![1.0; 3]);

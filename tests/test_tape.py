@@ -184,3 +184,22 @@ def test_samples_of_a_family_are_its_own_members_and_lie_in_its_envelope() -> No
     assert ((p >= [3.8, 0.9]) & (p <= [4.2, 1.1])).all()
     env = ivexpm.simulate((fam, [0.0, 1.0]), t, road=Sine(0.5, 2.0))
     assert env.contains(s.trajectories)
+
+
+def test_a_long_double_on_either_side_is_enclosed_not_rounded() -> None:
+    third = np.longdouble(1) / np.longdouble(3)
+    for g in (lambda p: [[third * p[0]]], lambda p: [[p[0] * third]]):
+        box = function_family(g, [1.0], [1.0]).box
+        assert box.lo[0, 0] <= third <= box.hi[0, 0] and box.lo[0, 0] < box.hi[0, 0]
+
+
+def test_point_matrices_take_the_midpoints_of_parameters_not_given() -> None:
+    # A wide mass: the float matrix at the midpoint, not the midpoint of an
+    # interval formula (1 / q over [100, 900] has its midpoint far from 1 / 500).
+    model = ivexpm.MacPherson(ms=(100.0, 900.0))
+    A, B = model.point_matrices()
+    A_mid, B_mid = model.nominal.point_matrices()
+    assert np.allclose(A, A_mid, rtol=1e-12, atol=0) and np.allclose(B, B_mid, rtol=1e-12, atol=0)
+    A_ks, _ = model.point_matrices({"ks": np.array([20000.0, 22000.0])})
+    A_exp, _ = model.nominal.point_matrices({"ks": np.array([20000.0, 22000.0])})
+    assert np.allclose(A_ks, A_exp, rtol=1e-12, atol=0)

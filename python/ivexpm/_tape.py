@@ -115,7 +115,9 @@ class Expr:
             # Entry by entry, through numpy's object loops, which call back
             # into the operators here (an Expr inside a 0-d object array).
             return ufunc(*(np.asarray(x, dtype=object) for x in inputs))
-        return op(*(x.item() if isinstance(x, (np.generic, np.ndarray)) else x for x in inputs))
+        # A numpy scalar becomes an Interval first (a long double enclosed
+        # outward, not rounded), which defers to this Expr's operators.
+        return op(*(_scalar(x) for x in inputs))
 
     def _refuse(self, *_: Any) -> Any:
         raise TypeError(
@@ -128,6 +130,16 @@ class Expr:
     __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = _refuse
     __abs__ = __floor__ = __ceil__ = __round__ = __trunc__ = __mod__ = __floordiv__ = _refuse
     __hash__ = None  # type: ignore[assignment]
+
+
+def _scalar(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        x = x[()]
+    if isinstance(x, (np.bool_, np.complexfloating)):
+        raise TypeError(
+            f"f uses a {type(x).__name__} constant: only real constants can be recorded"
+        )
+    return Interval(x) if isinstance(x, np.generic) else x
 
 
 _UFUNCS: dict[str, Callable[..., Any]] = {

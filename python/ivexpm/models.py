@@ -305,16 +305,22 @@ class MacPherson:
         B1, B2, B3 = (_layout(cells, _B_LAYOUT[b], (4, 1)) for b in ("b1", "b2", "b3"))
         return StateSpace(A, B1, B2, B3)
 
-    def _recorded(self, names: Sequence[str]) -> tuple[_core.Tape, FloatArray, FloatArray]:
+    def _recorded(
+        self, names: Sequence[str], midpoints: bool = False
+    ) -> tuple[_core.Tape, FloatArray, FloatArray]:
         """The model's cells (:data:`_CELLS`, in order) as one tape in the
         parameters ``names``, and the box of those parameters; the others keep
-        their (interval) values as constants."""
+        their (interval) values as constants, or with ``midpoints`` their
+        midpoints (the float matrices of :meth:`point_matrices`: the midpoint of
+        a formula of intervals is not the formula at the midpoints)."""
         for name in names:
             if name not in PHYSICAL:
                 raise ValueError(f"unknown parameter {name!r}; expected one of {PHYSICAL}")
         rec, params = _tape.recorder(len(names))
         p: dict[str, Any] = {n: _as_interval(getattr(self, n)) for n in PHYSICAL}
         box = [p[n] for n in names]
+        if midpoints:
+            p = {n: Interval(v.mid) for n, v in p.items()}
         p.update(zip(names, params))
         e = _entries(p, self._geometry)
         tape = _tape.finish(rec, [[e[key] for key in _CELLS]])
@@ -389,7 +395,7 @@ class MacPherson:
         size = math.prod(shape)
         stacked = np.stack(columns, axis=-1) if columns else np.zeros((size, 0))
         points = np.ascontiguousarray(stacked)
-        tape, _, _ = self._recorded(names)
+        tape, _, _ = self._recorded(names, midpoints=True)
         e = tape.floats(points)
         A = np.zeros((e.shape[0], 4, 4))
         A[:, 0, 1] = A[:, 2, 3] = 1.0

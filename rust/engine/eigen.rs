@@ -437,7 +437,7 @@ fn models_in_basis(
         left.push(eigenpair(&piece_t, n, l, u.as_slice())?);
     }
     // Simple throughout the piece: every right range apart from every other
-    // eigenvalue's right and left ranges.
+    // eigenvalue's right and left ranges, and so are the centre's pairs.
     let apart = |a: CInterval, b: CInterval| {
         a.re.hi() < b.re.lo()
             || b.re.hi() < a.re.lo()
@@ -446,8 +446,13 @@ fn models_in_basis(
     };
     for j in 0..n {
         for l in 0..n {
+            // The centre's pair is mode j's too: its eigenvalue lies in no
+            // other mode's range.
             if j != l
-                && !(apart(right[j].value, right[l].value) && apart(left[j].value, right[l].value))
+                && !(apart(right[j].value, right[l].value)
+                    && apart(left[j].value, right[l].value)
+                    && apart(at_centre[j].value, right[l].value)
+                    && apart(at_centre_left[j].value, right[l].value))
             {
                 return None;
             }
