@@ -210,9 +210,12 @@ impl Tape {
         };
         (0..m)
             .map(|o| {
-                let lo = self.run(&ends(o, true), d)?[o].lo();
-                let hi = self.run(&ends(o, false), d)?[o].hi();
+                // A face on which some slot cannot be evaluated (a slot this
+                // output does not use may divide by zero there) keeps the plain
+                // bound, which holds anyway.
                 let v = values[o];
+                let lo = self.run(&ends(o, true), d).map_or(v.lo(), |x| x[o].lo());
+                let hi = self.run(&ends(o, false), d).map_or(v.hi(), |x| x[o].hi());
                 Interval::new(lo.max(v.lo()), hi.min(v.hi()))
             })
             .collect()
@@ -699,6 +702,13 @@ mod tests {
         assert!(plain.contains(1.0 / 6.0) && plain.contains(0.5));
         assert!(tight.contains(0.2) && tight.contains(0.4));
         assert!(tight.lo() >= 0.2 - 1e-16 && tight.hi() <= 0.4 + 1e-16);
+        // An output whose face evaluation fails elsewhere in the tape (0 * (1 / p)
+        // at p = 0, a slot of another output) keeps its plain bound.
+        let ops = vec![Param(0), Const(Interval::ONE), Div(1, 0), Add(0, 1)];
+        let t = Tape::new(1, ops, vec![3, 2]).unwrap();
+        let wide = t.monotone(&[iv(0.0, 1.0)]);
+        assert!(wide.is_ok(), "{wide:?}");
+        assert_eq!(wide.unwrap()[0], iv(1.0, 2.0));
         // A non-monotone output keeps its plain enclosure.
         let t = tape();
         let domain = [iv(2.5, 3.5), iv(1.5, 2.5)];

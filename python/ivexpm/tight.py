@@ -1255,7 +1255,8 @@ def tape_family(tape: _core.Tape, n: int, plo: FloatArray, phi: FloatArray) -> P
         except ValueError as exc:
             raise ValueError(
                 f"f could not be evaluated {where} ({exc}): f must be defined on the whole"
-                " box, and is singular there (a division by an interval that contains zero)"
+                " box, and is singular there or outside its domain (a division by an interval"
+                " that contains zero, or the square root of a negative number)"
             ) from exc
 
     # Each entry over the box, tightened by monotonicity where its partial
@@ -1340,7 +1341,8 @@ def _cells(
         # singular at this point of the box.
         raise ValueError(
             f"f could not be evaluated {where} ({exc}): f must be defined on the whole"
-            " box, and is singular there (a division by an interval that contains zero)"
+            " box, and is singular there or outside its domain (a division by an interval"
+            " that contains zero, or the square root of a negative number)"
         ) from exc
     try:
         rows = [list(row) for row in out]
