@@ -1274,8 +1274,7 @@ def tape_family(tape: _core.Tape, n: int, plo: FloatArray, phi: FloatArray) -> P
         )
     # Derivatives over the box: hyper-dual numbers on the tape.
     _, (glo, ghi), (hlo, hhi) = evaluate(lambda: tape.hyperduals(plo, phi), "on the box")
-    derivatives = slopes(glo[None], ghi[None])
-    derivatives = [m[0] for m in derivatives]
+    derivatives = [m[0] for m in slopes(glo[None], ghi[None])]
     second = {
         (j, k): matrices(hlo[:, p], hhi[:, p])[0]
         for p, (j, k) in enumerate((j, k) for j in range(d) for k in range(j, d))
