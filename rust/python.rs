@@ -1089,6 +1089,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(block_basis, m)?)?;
     m.add_function(wrap_pyfunction!(python_engine::mode_models, m)?)?;
+    m.add_function(wrap_pyfunction!(python_engine::modal_envelope, m)?)?;
     m.add_function(wrap_pyfunction!(enter_nearest_rounding, m)?)?;
     m.add_function(wrap_pyfunction!(restore_rounding, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;

@@ -1,21 +1,16 @@
 //! The Python face of the modal engine ([`crate::engine`]), for its tests and
 //! for the Python layer while the engine is built.
 
-use super::{in_core_quick, Interval};
+use super::in_core_quick;
+use super::python_tape::PyTape;
+use crate::engine::affine::Af;
 use crate::engine::complex::CInterval;
 use crate::engine::eigen::mode_models as models;
-use numpy::{
-    PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyUntypedArrayMethods,
-};
+use crate::engine::envelope::modal_envelope as envelope;
+use crate::engine::envelope::piece_form;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-
-/// Column-major intervals of a row-major (n, n) pair of bound arrays.
-fn matrix(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<Interval>> {
-    let v = super::intervals(lo, hi, what)?;
-    Ok((0..n * n).map(|k| v[(k % n) * n + k / n]).collect())
-}
 
 /// The four bounds (re lo, re hi, im lo, im hi) of each complex interval.
 fn parts(z: impl Iterator<Item = CInterval>) -> Vec<f64> {
@@ -24,82 +19,101 @@ fn parts(z: impl Iterator<Item = CInterval>) -> Vec<f64> {
 }
 
 type Arrays<'py> = Vec<Bound<'py, PyArrayDyn<f64>>>;
+type Bounds<'py> = (Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>);
 
-/// First-order models of a family's modes over a piece: from the bounds of A
-/// at the centre, (n, n), of the d derivatives over the piece, (d, n, n), the
-/// piece's radii, (d,), and the start x0, (n,). Returns ``None`` where a pair
-/// does not verify or eigenvalues may meet, else four arrays whose last axis
-/// holds (re lo, re hi, im lo, im hi): the eigenvalues at the centre (n, 4)
-/// and their gradients over the piece (n, d, 4), and the coefficients
-/// c[j, i] of mode j in state i at the centre (n, n, 4) and their gradients
+/// Models of a family's modes over the piece `[lo, hi]`, for the family whose
+/// n x n entries, row by row, are `tape`'s outputs, and the start `x0`.
+/// Returns ``None`` where a pair does not verify or eigenvalues may meet,
+/// else four arrays whose last axis holds (re lo, re hi, im lo, im hi): the
+/// eigenvalues' first-order models, a centre (n, 4) that holds the rest and
+/// coefficients (n, d, 4) of the offsets from the piece's centre, and the
+/// same for the coefficients c[j, i] of mode j in state i, (n, n, 4) and
 /// (n, n, d, 4).
 #[pyfunction]
-#[allow(clippy::too_many_arguments)]
 pub(super) fn mode_models<'py>(
     py: Python<'py>,
-    c_lo: PyReadonlyArray2<'py, f64>,
-    c_hi: PyReadonlyArray2<'py, f64>,
-    s_lo: PyReadonlyArray3<'py, f64>,
-    s_hi: PyReadonlyArray3<'py, f64>,
-    radii: PyReadonlyArray1<'py, f64>,
+    tape: &PyTape,
+    n: usize,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
     x0_lo: PyReadonlyArray1<'py, f64>,
     x0_hi: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Option<Arrays<'py>>> {
-    let n = c_lo.shape()[0];
-    let d = s_lo.shape()[0];
-    let read2 = |a: &PyReadonlyArray2<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
-    let read3 = |a: &PyReadonlyArray3<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
-    let read1 = |a: &PyReadonlyArray1<'py, f64>| a.as_array().iter().copied().collect::<Vec<f64>>();
-    if c_lo.shape() != [n, n]
-        || c_hi.shape() != [n, n]
-        || s_lo.shape() != [d, n, n]
-        || s_hi.shape() != [d, n, n]
-        || radii.len() != d
-        || x0_lo.len() != n
-        || x0_hi.len() != n
-    {
-        return Err(PyValueError::new_err(
-            "mode_models: A must be (n, n), its slopes (d, n, n), the radii (d,) and x0 (n,)",
-        ));
+    let (lo, hi) = (super::read(&lo, "lo")?, super::read(&hi, "hi")?);
+    let x0 = super::intervals(
+        super::read(&x0_lo, "x0_lo")?,
+        super::read(&x0_hi, "x0_hi")?,
+        "x0",
+    )?;
+    let tape = &tape.inner;
+    let d = tape.params();
+    if tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "mode_models: a tape of {} outputs for n = {n}; lo and hi need {d} entries, x0 {n}",
+            tape.outputs()
+        )));
     }
-    let centre = matrix(&read2(&c_lo), &read2(&c_hi), n, "centre")?;
-    let (sl, sh) = (read3(&s_lo), read3(&s_hi));
-    let slopes = (0..d)
-        .map(|k| {
-            matrix(
-                &sl[k * n * n..][..n * n],
-                &sh[k * n * n..][..n * n],
-                n,
-                "slopes",
-            )
-        })
-        .collect::<PyResult<Vec<_>>>()?;
-    let radii = read1(&radii);
-    let x0 = super::intervals(&read1(&x0_lo), &read1(&x0_hi), "x0")?;
     // Round-to-nearest, which the core's error-free transformations assume,
     // whatever the caller's mode; off the GIL.
     let found = in_core_quick(py, || {
-        Ok::<_, PyErr>(models(&centre, &slopes, &radii, &x0, n))
+        Ok::<_, PyErr>(piece_form(tape, n, lo, hi).and_then(|f| Some((models(&f, &x0)?, f.piece))))
     })?;
-    let Some(found) = found else { return Ok(None) };
+    let Some((found, piece)) = found else {
+        return Ok(None);
+    };
+    let centre = |f: &Af| f.c + f.second(&piece) + f.e;
     let array = |v: Vec<f64>, shape: &[usize]| PyArray1::from_vec(py, v).reshape(shape);
     Ok(Some(vec![
-        array(parts(found.iter().map(|m| m.lambda.centre)), &[n, 4])?,
+        array(parts(found.iter().map(|m| centre(&m.lambda))), &[n, 4])?,
         array(
-            parts(found.iter().flat_map(|m| m.lambda.grad.iter().copied())),
+            parts(found.iter().flat_map(|m| m.lambda.g.iter().copied())),
             &[n, d, 4],
         )?,
         array(
-            parts(found.iter().flat_map(|m| m.coeff.iter().map(|a| a.centre))),
+            parts(found.iter().flat_map(|m| m.coeff.iter().map(centre))),
             &[n, n, 4],
         )?,
         array(
             parts(
                 found
                     .iter()
-                    .flat_map(|m| m.coeff.iter().flat_map(|a| a.grad.iter().copied())),
+                    .flat_map(|m| m.coeff.iter().flat_map(|a| a.g.iter().copied())),
             ),
             &[n, n, d, 4],
         )?,
     ]))
+}
+
+/// The modal-exponent envelope of `e^(A(p) t) x0` over the box `[lo, hi]`
+/// for the family whose n x n entries, row by row, are `tape`'s outputs: at
+/// each of `times`, bounds `(lo, hi)` of shape (k, n), unbounded where no
+/// piece's modes verified. `levels` halvings of the box (2^levels pieces).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn modal_envelope<'py>(
+    py: Python<'py>,
+    tape: &PyTape,
+    n: usize,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
+    x0_lo: PyReadonlyArray1<'py, f64>,
+    x0_hi: PyReadonlyArray1<'py, f64>,
+    times: PyReadonlyArray1<'py, f64>,
+    levels: usize,
+) -> PyResult<Bounds<'py>> {
+    let (lo, hi) = (super::read(&lo, "lo")?, super::read(&hi, "hi")?);
+    let x0 = super::intervals(
+        super::read(&x0_lo, "x0_lo")?,
+        super::read(&x0_hi, "x0_hi")?,
+        "x0",
+    )?;
+    let times = super::read(&times, "times")?;
+    let tape = &tape.inner;
+    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, levels))?;
+    let k = times.len();
+    let (l, h): (Vec<f64>, Vec<f64>) = out.iter().map(|x| (x.lo(), x.hi())).unzip();
+    Ok((
+        PyArray1::from_vec(py, l).reshape(&[k, n][..])?,
+        PyArray1::from_vec(py, h).reshape(&[k, n][..])?,
+    ))
 }

@@ -90,7 +90,7 @@ fn bounds<'py>(py: Python<'py>, v: &[Interval], shape: &[usize]) -> PyResult<Bou
 /// by the core on points, boxes, duals and hyper-duals.
 #[pyclass(name = "Tape", module = "ivexpm._core", frozen)]
 pub struct PyTape {
-    inner: Tape,
+    pub(super) inner: Tape,
 }
 
 impl PyTape {

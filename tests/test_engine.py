@@ -1,5 +1,6 @@
-"""The modal engine's eigenvalue models over pieces of a box, against 40-digit
-eigenvalues (mpmath) of sampled point matrices."""
+"""The modal engine against 50-digit mpmath: its eigenvalue and coefficient
+models over pieces of a box hold the exact eigenvalues and coefficients of
+sampled point matrices, and its envelope holds their exact solutions."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import pytest
 import ivexpm
 from ivexpm import _core
 from ivexpm.models import _A_LAYOUT, PHYSICAL, _entries
+from ivexpm.sampling import sample
 from ivexpm.simulation import _model_family
 from ivexpm.tight import ParametricMatrix, function_family
 
@@ -20,19 +22,11 @@ mpmath.mp.dps = 50
 
 
 def models(fam: ParametricMatrix, x0: Any = None) -> Any:
-    centre = fam.at(np.zeros((1, np.size(fam.radius))))[0]
-    slopes = fam.derivatives
-    n = centre.shape[0]
+    assert fam.tape is not None and fam.ends is not None
+    lo, _, hi = fam.ends
+    n = int(round(np.sqrt(fam.tape.outputs)))
     start = np.eye(n)[0] if x0 is None else np.asarray(x0, dtype=np.float64)
-    return _core.mode_models(
-        centre.lo,
-        centre.hi,
-        np.stack([s.lo for s in slopes]),
-        np.stack([s.hi for s in slopes]),
-        np.atleast_1d(fam.radius).astype(np.float64),
-        start,
-        start,
-    )
+    return _core.mode_models(fam.tape, n, lo, hi, start, start)
 
 
 def model_value(c: Any, g: Any, dp: list[Any]) -> tuple[tuple[Any, Any], tuple[Any, Any]]:
@@ -143,3 +137,98 @@ def test_meeting_eigenvalues_give_no_model() -> None:
     # A critically damped oscillator: the pair meets on the real axis in the box.
     fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -2.0]], [0.9], [1.1])
     assert models(fam) is None
+
+
+def exact_solution(matrix: Any, p: Any, x0: Any, t: float) -> list[Any]:
+    A = mpmath.matrix(matrix([mpmath.mpf(float(v)) for v in p]))
+    x = mpmath.expm(A * mpmath.mpf(t)) * mpmath.matrix([mpmath.mpf(float(v)) for v in x0])
+    return [x[i] for i in range(len(x0))]
+
+
+def envelope_holds(
+    fam: ParametricMatrix, matrix: Any, x0: Any, times: Any, levels: int, random: int
+) -> tuple[int, Any, Any]:
+    assert fam.tape is not None and fam.ends is not None
+    lo, _, hi = fam.ends
+    n = len(x0)
+    start = np.asarray(x0, dtype=np.float64)
+    elo, ehi = _core.modal_envelope(fam.tape, n, lo, hi, start, start, times, levels)
+    rng = np.random.default_rng(5)
+    corners = [np.array(c) for c in itertools.product(*zip(lo, hi))]
+    checked = 0
+    for p in corners + [rng.uniform(lo, hi) for _ in range(random)]:
+        for k, t in enumerate(times):
+            x = exact_solution(matrix, p, x0, float(t))
+            for i in range(n):
+                assert elo[k, i] <= x[i] <= ehi[k, i], (p, t, i, x[i], elo[k, i], ehi[k, i])
+                checked += 1
+    return checked, elo, ehi
+
+
+@pytest.mark.parametrize("rel, levels", [(0.02, 0), (0.1, 2)])
+def test_the_modal_envelope_of_a_two_mass_chain_holds_exact_solutions(
+    rel: float, levels: int
+) -> None:
+    nominal = np.array([40.0, 15.0, 0.6, 0.3])
+    fam = function_family(oscillators, nominal * (1 - rel), nominal * (1 + rel))
+    times = np.array([0.0, 0.05, 0.7, 3.0, 12.0])
+    checked, lo, hi = envelope_holds(fam, oscillators, [0.1, 0.0, -0.05, 0.2], times, levels, 6)
+    assert checked == (16 + 6) * 5 * 4
+    assert np.isfinite(lo).all() and np.isfinite(hi).all()
+
+
+def test_the_modal_envelope_of_an_overdamped_network_holds_exact_solutions() -> None:
+    # Three thermal nodes (real, distinct eigenvalues) with uncertain
+    # conductances and capacities, d = 4.
+    def network(p: Any) -> list[list[Any]]:
+        g1, g2, c1, c2 = p
+        return [
+            [-(g1 + g2) / c1, g2 / c1, 0.0],
+            [g2 / c2, -(2.0 * g2) / c2, g2 / c2],
+            [0.0, g2 / 3.0, -(g2 + 0.5) / 3.0],
+        ]
+
+    nominal = np.array([0.5, 1.0, 2.0, 1.0])
+    fam = function_family(network, nominal * 0.95, nominal * 1.05)
+    times = np.array([0.1, 1.0, 10.0])
+    checked, lo, hi = envelope_holds(fam, network, [1.0, 0.0, -0.5], times, 1, 6)
+    assert checked == (16 + 6) * 3 * 3
+    assert np.isfinite(lo).all()
+
+
+def test_where_eigenvalues_meet_the_modal_envelope_is_unbounded() -> None:
+    # Critically damped inside the box: no piece of the rescue verifies near
+    # the meeting point, and the envelope says so instead of guessing.
+    fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -2.0]], [0.9], [1.1])
+    assert fam.tape is not None
+    lo, hi = _core.modal_envelope(
+        fam.tape, 2, np.array([0.9]), np.array([1.1]), np.ones(2), np.ones(2), np.ones(3), 0
+    )
+    assert not np.isfinite(lo).all()
+
+
+def test_the_modal_envelope_refuses_bad_shapes() -> None:
+    fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -0.5]], [3.9], [4.1])
+    assert fam.tape is not None
+    one = np.ones(1)
+    with pytest.raises(ValueError, match="modal_envelope"):
+        _core.modal_envelope(fam.tape, 3, one * 3.9, one * 4.1, np.ones(2), np.ones(2), one, 0)
+    with pytest.raises(ValueError, match="levels"):
+        _core.modal_envelope(fam.tape, 2, one * 3.9, one * 4.1, np.ones(2), np.ones(2), one, 99)
+
+
+def test_simulate_keeps_the_modal_bounds_where_they_are_tighter() -> None:
+    # The suspension at +-10 % in all five parameters, a snap: the tight
+    # method's polynomials in p lose the body mode's phase by a few seconds,
+    # the modal engine does not.
+    base = ivexpm.MacPherson.paper()
+    names = ("ks", "kt", "ms", "mu", "cp")
+    model = base.replace(**{n: (0.9 * base.parameters[n], 1.1 * base.parameters[n]) for n in names})
+    t = np.linspace(0.0, 6.0, 31)
+    snap = [0.1, 0.0, 0.0, 0.0]
+    on = ivexpm.simulate(model, t, x0=snap, max_pieces=1, inner=False)
+    off = ivexpm.simulate(model, t, x0=snap, max_pieces=1, inner=False, modal=False)
+    assert (on.lo >= off.lo).all() and (on.hi <= off.hi).all()
+    late = t > 2.0
+    assert on.width[late].sum() < 0.5 * off.width[late].sum()
+    assert on.contains(sample(model, t, x0=snap, n_random=60).trajectories)

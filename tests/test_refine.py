@@ -32,8 +32,9 @@ def exact_states(k: float, c: float, t: float) -> list[mpmath.mpf]:
 def test_refinement_reaches_tol_and_encloses_40_digit_solutions() -> None:
     t = np.linspace(0.0, 8.0, 21)
     x0 = np.array([1.0, 0.0])
-    coarse = simulate(oscillator(), t, x0=x0, max_pieces=1)
-    env = simulate(oscillator(), t, x0=x0, tol=0.01, max_pieces=4096)
+    # Without the modal engine's bounds, which leave the refinement less to do.
+    coarse = simulate(oscillator(), t, x0=x0, max_pieces=1, modal=False)
+    env = simulate(oscillator(), t, x0=x0, tol=0.01, max_pieces=4096, modal=False)
     assert coarse.inner_lo is not None and env.inner_lo is not None
     assert (env.lo >= coarse.lo).all() and (env.hi <= coarse.hi).all()
     peak = np.maximum(np.abs(env.inner_lo), np.abs(env.inner_hi)).max(axis=0)
@@ -80,8 +81,8 @@ def wide(rel: float) -> MacPherson:
 def test_wide_suspension_box_is_refined_and_still_encloses_the_samples() -> None:
     m = wide(0.1)
     t = np.linspace(0.0, 2.0, 21)
-    coarse = simulate(m, t, x0=SNAP, max_pieces=1)
-    env = simulate(m, t, x0=SNAP, max_pieces=12)
+    coarse = simulate(m, t, x0=SNAP, max_pieces=1, modal=False)
+    env = simulate(m, t, x0=SNAP, max_pieces=12, modal=False)
     assert (env.lo >= coarse.lo).all() and (env.hi <= coarse.hi).all()
     assert env.width.sum() < 0.9 * coarse.width.sum()
     s = sample(m, t, x0=SNAP, n_random=100)

@@ -429,8 +429,9 @@ def test_bad_inputs() -> None:
 def test_second_order_tight_envelope_contains_samples_and_is_tighter() -> None:
     m = MacPherson.paper_uncertain()
     t = np.linspace(0.0, 10.0, 41)
-    first = simulate(m, t, x0=SNAP, second_order=False)
-    second = simulate(m, t, x0=SNAP)  # on by default for d <= 12
+    # The modal engine's bounds, the same for both, are left out.
+    first = simulate(m, t, x0=SNAP, second_order=False, modal=False)
+    second = simulate(m, t, x0=SNAP, modal=False)  # on by default for d <= 12
     smp = sample(m, t, x0=SNAP, n_random=100)
     assert first.contains(smp.trajectories) and second.contains(smp.trajectories)
     assert second.width[1:].sum() < 0.8 * first.width[1:].sum()

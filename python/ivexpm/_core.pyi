@@ -21,6 +21,7 @@ __all__ = [
     "face_bounds",
     "matmul",
     "midrad",
+    "modal_envelope",
     "mode_models",
     "restore_rounding",
     "taylor_response",
@@ -216,17 +217,30 @@ def block_basis(
     """(T, T^-1 lo, T^-1 hi, cluster sizes, pair starts, condition), flat row-major, or None."""
 
 def mode_models(
-    c_lo: _F64,
-    c_hi: _F64,
-    s_lo: _F64,
-    s_hi: _F64,
-    radii: _F64,
+    tape: Tape,
+    n: int,
+    lo: _F64,
+    hi: _F64,
     x0_lo: _F64,
     x0_hi: _F64,
 ) -> list[_F64] | None:
-    """First-order models of a family's modes over a piece (the modal engine's
-    first part): eigenvalues and coefficients at the centre and their gradients
-    over the piece, each last axis (re lo, re hi, im lo, im hi)."""
+    """Models of a tape family's modes over the piece [lo, hi]: eigenvalues and
+    coefficients, a centre holding all but the first-order terms and the
+    first-order coefficients, each last axis (re lo, re hi, im lo, im hi); None
+    where a pair does not verify or eigenvalues may meet."""
+
+def modal_envelope(
+    tape: Tape,
+    n: int,
+    lo: _F64,
+    hi: _F64,
+    x0_lo: _F64,
+    x0_hi: _F64,
+    times: _F64,
+    levels: int,
+) -> tuple[_F64, _F64]:
+    """Bounds (k, n) of exp(A(p) t) x0 over the box [lo, hi] at each time, from the
+    modal engine over at most 2**levels pieces; infinite where no piece verified."""
 
 def enter_nearest_rounding() -> int | None:
     """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""

@@ -153,6 +153,7 @@ def simulate(
     max_pieces: int | None = None,
     outputs: Any = None,
     progress: bool = False,
+    modal: bool = True,
 ) -> Envelope:
     """Encloses the response of ``system`` at ``times`` for every parameter in its box.
 
@@ -237,6 +238,12 @@ def simulate(
         ... Each output keeps its dependency on the parameters (see
         :mod:`ivexpm.outputs`), which bounding C times the state box would lose.
         At most :data:`ivexpm.outputs.MAX_OUTPUTS` outputs.
+    modal : bool
+        For ``method="tight"`` and a family with an expression tape (a
+        MacPherson model, :func:`ivexpm.tight.function_family`): also bound
+        each mode's term over pieces of the box with the core's modal engine
+        (:func:`ivexpm.tight.modal_bounds`) and keep the tighter bound per
+        entry. Default on; states only, not yet outputs.
     progress : bool
         Show a progress bar (when ``tqdm`` is installed).
 
@@ -274,6 +281,7 @@ def simulate(
     if second_order is not None:
         second_order = flag(second_order, "second_order")
     tube = flag(tube, "tube")
+    modal = flag(modal, "modal")
     if inner is not None:
         inner = flag(inner, "inner")
     progress = flag(progress, "progress")
@@ -360,6 +368,12 @@ def simulate(
         else:
             X = response(A_aug, t[sl], method)
             lo[sl], hi[sl] = X.lo, X.hi
+    if modal and family is not None and gmap is None:
+        # The modal engine's bounds hold too; where they are tighter (wide
+        # boxes at late times, where polynomials in p lose the phase) they win.
+        by_modes = tight.modal_bounds(family, t, x_aug)
+        if by_modes is not None:
+            lo, hi = np.maximum(lo, by_modes[0]), np.minimum(hi, by_modes[1])
     if still is not None and still.any():
         # Δ' = 0 for these outputs: Δ = 0 exactly, below any enclosure's floor.
         cols = plant + np.flatnonzero(still)

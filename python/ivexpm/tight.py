@@ -110,6 +110,9 @@ class ParametricMatrix:
     # The same in floating point, (P, N, N), where that is much cheaper
     # (optional): the inner bounds' search only ranks points with it.
     float_points: Callable[[FloatArray], FloatArray] | None = None
+    # The expression tape whose outputs are A's entries, row by row, over the
+    # box ``ends`` gives (optional): the core's modal engine works on it.
+    tape: _core.Tape | None = None
 
     # cached_property writes the instance's __dict__ directly, which a frozen
     # dataclass allows.
@@ -1198,6 +1201,34 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
     )
 
 
+# The modal engine halves the box while a term's exponent spreads over more
+# than a radian across a piece (the core's SPREAD), at most this many times
+# along any path: up to 2^MODAL_LEVELS pieces.
+MODAL_LEVELS = 4
+
+
+def modal_bounds(
+    family: ParametricMatrix, times: FloatArray, x0: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """Bounds (lo, hi) of exp(A(p) t) x0 for all p in the box, (k, N), from the
+    core's modal engine (:func:`ivexpm._core.modal_envelope`: each mode's term
+    bounded over pieces of the box with no time stepping), or None for a
+    family without a tape. Entries are infinite where no piece's modes verified
+    (eigenvalues that may meet); intersect them with another enclosure.
+
+    >>> fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -0.4]], [3.8], [4.2])
+    >>> lo, hi = modal_bounds(fam, np.array([0.0, 5.0]), np.array([1.0, 0.0]))
+    >>> bool(lo[0, 0] <= 1.0 <= hi[0, 0] and hi[1, 0] - lo[1, 0] < 0.5)
+    True
+    """
+    if family.tape is None or family.ends is None:
+        return None
+    lo, _, hi = family.ends
+    x = np.ascontiguousarray(x0, dtype=np.float64)
+    t = np.ascontiguousarray(times, dtype=np.float64)
+    return _core.modal_envelope(family.tape, x.size, lo, hi, x, x, t, MODAL_LEVELS)
+
+
 @nearest_rounding
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
@@ -1317,6 +1348,7 @@ def tape_family(tape: _core.Tape, n: int, plo: FloatArray, phi: FloatArray) -> P
         (plo, centre, phi),
         at_values,
         floats_at,
+        tape,
     )
 
 

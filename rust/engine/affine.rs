@@ -1,0 +1,611 @@
+//! First-order forms over a piece, and the eigenpairs and coefficients of a
+//! family in them.
+//!
+//! **Forms.** An [`Af`] is `c + sum_k g_k delta_k + e` for every `delta_k` in
+//! `[-r_k, r_k]`: a centre, one coefficient per parameter and an error box,
+//! all complex intervals. Sums are exact in this form; a product keeps the
+//! first-order terms and puts the product of the two spreads (second order)
+//! into the error; a reciprocal is `1/c - D/c^2 + D^2/(c^2 (c + D))` for the
+//! spread `D`. The coefficients stay nearly thin, so a quantity's first-order
+//! variation over the piece is not multiplied by the interval overestimation
+//! of its factors: that goes into the error, at second order.
+//!
+//! **Eigenpairs.** For the family `A(p) = A_c + sum_k D_k delta_k + E` over a
+//! piece (`D_k` the midpoints of the slopes over the piece, and `E` their
+//! rest times the radii, by the mean value theorem), the float eigenpair
+//! `(l, v)` of `A_c` and its float derivatives (`S x'_k = -D_k v`, `S` the
+//! slope matrix of [`super::eigen`]) give a guess `x~(delta)` affine in
+//! `delta`. A Krawczyk step around that moving guess,
+//! `K = -R F(x~(delta)) + (I - R S(X)) Y`, with the residual's range over the
+//! piece (second order, by construction) proves for every `p` exactly one
+//! eigenpair in `x~(delta) + Y` once `K` lies inside `Y`. The pair is then an
+//! `Af` whose coefficients are floats.
+
+use super::complex::CInterval;
+use crate::hyperdual::{pair_index, HyperDual};
+use crate::interval::Interval;
+use nalgebra::{Complex, DMatrix};
+
+/// Attempts of a Krawczyk iteration before giving up.
+const ATTEMPTS: usize = 10;
+
+/// The ranges a piece gives its terms: `delta_k` in `[-r_k, r_k]`, and per
+/// pair `k <= m` the range of `delta_k delta_m` (`[0, r_k^2]` on the
+/// diagonal).
+#[derive(Clone, Debug)]
+pub struct Piece {
+    pub deltas: Vec<Interval>,
+    pub pairs: Vec<Interval>,
+}
+
+impl Piece {
+    pub fn new(radii: &[f64]) -> Piece {
+        let d = radii.len();
+        let deltas: Vec<Interval> = radii
+            .iter()
+            .map(|&r| Interval::from_bounds(-r, r))
+            .collect();
+        let mut pairs = vec![Interval::ZERO; d * (d + 1) / 2];
+        for k in 0..d {
+            for m in k..d {
+                pairs[pair_index(k, m, d)] = if k == m {
+                    deltas[k].sqr()
+                } else {
+                    deltas[k] * deltas[m]
+                };
+            }
+        }
+        Piece { deltas, pairs }
+    }
+
+    pub fn d(&self) -> usize {
+        self.deltas.len()
+    }
+}
+
+/// `c + sum_k g_k delta_k + sum_{k <= m} h_km delta_k delta_m + e` over a
+/// piece (see the module's notes).
+#[derive(Clone, Debug)]
+pub struct Af {
+    pub c: CInterval,
+    pub g: Vec<CInterval>,
+    pub h: Vec<CInterval>,
+    pub e: CInterval,
+}
+
+impl Af {
+    pub fn constant(c: CInterval, d: usize) -> Af {
+        Af {
+            c,
+            g: vec![CInterval::ZERO; d],
+            h: vec![CInterval::ZERO; d * (d + 1) / 2],
+            e: CInterval::ZERO,
+        }
+    }
+
+    /// The first-order part's range.
+    pub fn first(&self, p: &Piece) -> CInterval {
+        self.g
+            .iter()
+            .zip(&p.deltas)
+            .fold(CInterval::ZERO, |s, (&g, &dk)| s + g.scale(dk))
+    }
+
+    /// The second-order part's range.
+    pub fn second(&self, p: &Piece) -> CInterval {
+        self.h
+            .iter()
+            .zip(&p.pairs)
+            .fold(CInterval::ZERO, |s, (&h, &q)| s + h.scale(q))
+    }
+
+    /// Every value the form takes over the piece.
+    pub fn range(&self, p: &Piece) -> CInterval {
+        self.c + self.first(p) + self.second(p) + self.e
+    }
+
+    fn zip(&self, o: &Af, f: impl Fn(CInterval, CInterval) -> CInterval) -> Af {
+        Af {
+            c: f(self.c, o.c),
+            g: self.g.iter().zip(&o.g).map(|(&a, &b)| f(a, b)).collect(),
+            h: self.h.iter().zip(&o.h).map(|(&a, &b)| f(a, b)).collect(),
+            e: f(self.e, o.e),
+        }
+    }
+
+    pub fn add(&self, o: &Af) -> Af {
+        self.zip(o, |a, b| a + b)
+    }
+
+    pub fn sub(&self, o: &Af) -> Af {
+        self.zip(o, |a, b| a - b)
+    }
+
+    pub fn times(&self, s: CInterval) -> Af {
+        Af {
+            c: self.c * s,
+            g: self.g.iter().map(|&a| a * s).collect(),
+            h: self.h.iter().map(|&a| a * s).collect(),
+            e: self.e * s,
+        }
+    }
+
+    /// The second-order terms of `L_a L_b` for the first-order parts.
+    fn outer(a: &[CInterval], b: &[CInterval]) -> Vec<CInterval> {
+        let d = a.len();
+        let mut h = vec![CInterval::ZERO; d * (d + 1) / 2];
+        for k in 0..d {
+            for m in k..d {
+                h[pair_index(k, m, d)] = if k == m {
+                    a[k] * b[k]
+                } else {
+                    a[k] * b[m] + a[m] * b[k]
+                };
+            }
+        }
+        h
+    }
+
+    pub fn mul(&self, o: &Af, p: &Piece) -> Af {
+        let (la, qa, lb, qb) = (self.first(p), self.second(p), o.first(p), o.second(p));
+        let lg = Af::outer(&self.g, &o.g);
+        // Past second order: c_a e_b + c_b e_a + L_a Q_b + Q_a (L_b + Q_b)
+        //   + (L_a + Q_a) e_b + e_a (L_b + Q_b + e_b).
+        let e = self.c * o.e
+            + o.c * self.e
+            + la * qb
+            + qa * (lb + qb)
+            + (la + qa) * o.e
+            + self.e * (lb + qb + o.e);
+        Af {
+            c: self.c * o.c,
+            g: self
+                .g
+                .iter()
+                .zip(&o.g)
+                .map(|(&g1, &g2)| self.c * g2 + o.c * g1)
+                .collect(),
+            h: self
+                .h
+                .iter()
+                .zip(&o.h)
+                .zip(lg)
+                .map(|((&h1, &h2), x)| self.c * h2 + o.c * h1 + x)
+                .collect(),
+            e,
+        }
+    }
+
+    /// `1 / self`, or `None` where the form may vanish on the piece:
+    /// `1/(c + D) = 1/c - D/c^2 + D^2/c^3 - D^3/(c^3 (c + D))`, `D = L + Q + e`.
+    pub fn recip(&self, p: &Piece) -> Option<Af> {
+        let c = self.c;
+        let (l, q) = (self.first(p), self.second(p));
+        let dr = l + q + self.e;
+        let inv = CInterval::ONE.checked_div(c).ok()?;
+        let (inv2, inv3) = (inv * inv, inv * inv * inv);
+        let qe = q + self.e;
+        let cube = (dr * dr * dr).checked_div(c * c * c * (c + dr)).ok()?;
+        let ll = Af::outer(&self.g, &self.g);
+        Some(Af {
+            c: inv,
+            g: self.g.iter().map(|&g| -(g * inv2)).collect(),
+            h: self
+                .h
+                .iter()
+                .zip(ll)
+                .map(|(&h, x)| x * inv3 - h * inv2)
+                .collect(),
+            e: (CInterval::real(Interval::from_bounds(2.0, 2.0)) * l * qe + qe * qe) * inv3
+                - self.e * inv2
+                - cube,
+        })
+    }
+
+    pub fn div(&self, o: &Af, p: &Piece) -> Option<Af> {
+        Some(self.mul(&o.recip(p)?, p))
+    }
+}
+
+fn pt(z: Complex<f64>) -> CInterval {
+    CInterval::new(
+        Interval::from_bounds(z.re, z.re),
+        Interval::from_bounds(z.im, z.im),
+    )
+}
+
+fn real(x: f64) -> CInterval {
+    CInterval::real(Interval::from_bounds(x, x))
+}
+
+/// The family over a piece as second-order forms, entry by entry
+/// (column-major): `A(c) + sum_k A_k delta_k + sum_{k <= m} A_km delta_k
+/// delta_m + E`, with float `A_k` and `A_km` (the midpoints of the
+/// derivatives at the centre and of the Hessian over the piece), and `E`
+/// the rest by Taylor's theorem with the Lagrange remainder; and its range.
+pub struct PieceForm {
+    pub n: usize,
+    pub piece: Piece,
+    pub entries: Vec<Af>,
+    pub range: Vec<Interval>,
+}
+
+impl PieceForm {
+    /// From the hyper-duals of the entries (row by row) at the centre (thin)
+    /// and over the piece, its radii and its plain enclosure `boxed`.
+    pub fn new(
+        at: &[HyperDual],
+        over: &[HyperDual],
+        boxed: &[Interval],
+        radii: &[f64],
+        n: usize,
+    ) -> Option<PieceForm> {
+        let d = radii.len();
+        let piece = Piece::new(radii);
+        let mut entries = Vec::with_capacity(n * n);
+        let mut range = Vec::with_capacity(n * n);
+        for idx in 0..n * n {
+            let o = (idx % n) * n + idx / n; // row-major output of (i, j)
+            let (a, w) = (&at[o], &over[o]);
+            let mut e = Interval::ZERO;
+            let mut g = Vec::with_capacity(d);
+            for k in 0..d {
+                let gk = a.grad[k].mid();
+                e = e + (a.grad[k] - Interval::from_bounds(gk, gk)) * piece.deltas[k];
+                g.push(real(gk));
+            }
+            let mut h = vec![CInterval::ZERO; d * (d + 1) / 2];
+            for k in 0..d {
+                for m in k..d {
+                    let pi = pair_index(k, m, d);
+                    // 1/2 sum_{k,m} H_km delta_k delta_m: H_kk / 2 on the
+                    // diagonal, H_km once for each pair k < m.
+                    let hk = if k == m {
+                        w.hess[pi].scale(0.5)
+                    } else {
+                        w.hess[pi]
+                    };
+                    let hm = hk.mid();
+                    if !hm.is_finite() {
+                        return None;
+                    }
+                    e = e + (hk - Interval::from_bounds(hm, hm)) * piece.pairs[pi];
+                    h[pi] = real(hm);
+                }
+            }
+            let form = Af {
+                c: CInterval::real(a.value),
+                g,
+                h,
+                e: CInterval::real(e),
+            };
+            let r = form.range(&piece).re;
+            range.push(r.intersection(boxed[o]).unwrap_or(r));
+            entries.push(form);
+        }
+        if !range.iter().all(|x| x.is_bounded()) {
+            return None;
+        }
+        Some(PieceForm {
+            n,
+            piece,
+            entries,
+            range,
+        })
+    }
+
+    /// The same family, transposed (for left eigenvectors).
+    pub fn transpose(&self) -> PieceForm {
+        let n = self.n;
+        let t = |i: usize| i / n + (i % n) * n;
+        PieceForm {
+            n,
+            piece: self.piece.clone(),
+            entries: (0..n * n).map(|i| self.entries[t(i)].clone()).collect(),
+            range: (0..n * n).map(|i| self.range[t(i)]).collect(),
+        }
+    }
+
+    /// A basis change `B = T^-1 A T` applied to every part of every entry
+    /// (a linear map), with `T^-1` in `ti` and `T` in `t` (interval
+    /// matrices, column-major); the range is the range of the new forms.
+    pub fn similar(&self, t: &[Interval], ti: &[Interval]) -> Option<PieceForm> {
+        let n = self.n;
+        let d = self.piece.d();
+        let apply = |part: &dyn Fn(&Af) -> CInterval| -> Vec<CInterval> {
+            // (T^-1 X T)_ij = sum_ab ti_ia X_ab t_bj.
+            let x: Vec<CInterval> = self.entries.iter().map(part).collect();
+            let mut xt = vec![CInterval::ZERO; n * n];
+            for j in 0..n {
+                for a in 0..n {
+                    xt[a + j * n] =
+                        (0..n).fold(CInterval::ZERO, |s, b| s + x[a + b * n].scale(t[b + j * n]));
+                }
+            }
+            let mut out = vec![CInterval::ZERO; n * n];
+            for j in 0..n {
+                for i in 0..n {
+                    out[i + j * n] = (0..n).fold(CInterval::ZERO, |s, a| {
+                        s + xt[a + j * n].scale(ti[i + a * n])
+                    });
+                }
+            }
+            out
+        };
+        let c = apply(&|f: &Af| f.c);
+        let e = apply(&|f: &Af| f.e);
+        let g: Vec<Vec<CInterval>> = (0..d).map(|k| apply(&|f: &Af| f.g[k])).collect();
+        let h: Vec<Vec<CInterval>> = (0..d * (d + 1) / 2)
+            .map(|k| apply(&|f: &Af| f.h[k]))
+            .collect();
+        // Float first- and second-order parts again: their widths go to E.
+        let mut entries = Vec::with_capacity(n * n);
+        let mut range = Vec::with_capacity(n * n);
+        for idx in 0..n * n {
+            let mut err = e[idx];
+            let mut thin = |x: CInterval, q: Interval| -> Option<CInterval> {
+                let m = x.mid();
+                if !(m.re.is_finite() && m.im.is_finite()) {
+                    return None;
+                }
+                err = err + (x - pt(m)).scale(q);
+                Some(pt(m))
+            };
+            let gs = (0..d)
+                .map(|k| thin(g[k][idx], self.piece.deltas[k]))
+                .collect::<Option<Vec<_>>>()?;
+            let hs = (0..h.len())
+                .map(|k| thin(h[k][idx], self.piece.pairs[k]))
+                .collect::<Option<Vec<_>>>()?;
+            let form = Af {
+                c: c[idx],
+                g: gs,
+                h: hs,
+                e: err,
+            };
+            range.push(form.range(&self.piece).re);
+            entries.push(form);
+        }
+        if !range.iter().all(|x| x.is_bounded()) {
+            return None;
+        }
+        Some(PieceForm {
+            n,
+            piece: self.piece.clone(),
+            entries,
+            range,
+        })
+    }
+}
+
+/// An eigenvalue and its eigenvector over a piece, as forms: for every `p`
+/// the matrix `A(p)` has exactly one eigenpair in them (`v_k = 1` at the
+/// vector's largest entry).
+pub struct FormPair {
+    pub value: Af,
+    pub vector: Vec<Af>,
+}
+
+/// `sum_j a_j b_j` over complex intervals.
+fn cdot(a: impl Iterator<Item = CInterval>, b: impl Iterator<Item = CInterval>) -> CInterval {
+    a.zip(b).fold(CInterval::ZERO, |s, (x, y)| s + x * y)
+}
+
+fn finite(x: &[Complex<f64>]) -> bool {
+    x.iter().all(|z| z.re.is_finite() && z.im.is_finite())
+}
+
+/// The eigenpair of the piece's matrices near the float pair `(l, v)` of the
+/// centre's midpoint, or `None` where it does not verify.
+///
+/// The guess is the pair's Taylor polynomial of degree 2 in floats: with
+/// `x = (lambda, v_i for i != k)` and the slope matrix `S` (columns of
+/// `A - l I` for `i != k`, `-v` for `lambda`), `S x_k = -A_k v` and
+/// `S x_km = -(A_k v_m + A_m v_k + A_km v - lambda_k v_m - lambda_m v_k)`
+/// (halved terms on the diagonal). Its residual over the piece is then of
+/// third order, and so is the Krawczyk box around it.
+pub fn form_pair(m: &PieceForm, l: Complex<f64>, v: &[Complex<f64>]) -> Option<FormPair> {
+    let n = m.n;
+    let piece = &m.piece;
+    let d = piece.d();
+    let k = (0..n).max_by(|&a, &b| v[a].norm().total_cmp(&v[b].norm()))?;
+    if v[k].norm() == 0.0 {
+        return None;
+    }
+    let vt: Vec<Complex<f64>> = v.iter().map(|z| z / v[k]).collect();
+    let entry = |i: usize, j: usize| &m.entries[i + j * n];
+    let s_float = DMatrix::from_fn(n, n, |i, j| {
+        if j == k {
+            -vt[i]
+        } else {
+            let shift = if i == j { l } else { Complex::new(0.0, 0.0) };
+            Complex::new(entry(i, j).c.re.mid(), 0.0) - shift
+        }
+    });
+    let r = s_float.try_inverse()?;
+    if !finite(r.as_slice()) {
+        return None;
+    }
+    let solve = |b: &[Complex<f64>]| -> Vec<Complex<f64>> {
+        (0..n)
+            .map(|i| -(0..n).map(|j| r[(i, j)] * b[j]).sum::<Complex<f64>>())
+            .collect()
+    };
+    let float_of = |x: CInterval| x.mid();
+    let a_times = |part: &dyn Fn(&Af) -> CInterval, x: &[Complex<f64>]| -> Vec<Complex<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| float_of(part(entry(i, j))) * x[j]).sum())
+            .collect()
+    };
+    // Splits x into (lambda part, vector with v_k = 0).
+    let split = |x: Vec<Complex<f64>>| -> (Complex<f64>, Vec<Complex<f64>>) {
+        let lam = x[k];
+        let mut w = x;
+        w[k] = Complex::new(0.0, 0.0);
+        (lam, w)
+    };
+    let mut dl = Vec::with_capacity(d);
+    let mut dv = Vec::with_capacity(d);
+    for q in 0..d {
+        let (lq, vq) = split(solve(&a_times(&|f: &Af| f.g[q], &vt)));
+        dl.push(lq);
+        dv.push(vq);
+    }
+    let mut hl = vec![Complex::new(0.0, 0.0); d * (d + 1) / 2];
+    let mut hv = vec![vec![Complex::new(0.0, 0.0); n]; d * (d + 1) / 2];
+    for a in 0..d {
+        for b in a..d {
+            let pi = pair_index(a, b, d);
+            let ab = a_times(&|f: &Af| f.g[a], &dv[b]);
+            let ba = a_times(&|f: &Af| f.g[b], &dv[a]);
+            let hh = a_times(&|f: &Af| f.h[pi], &vt);
+            let rhs: Vec<Complex<f64>> = (0..n)
+                .map(|i| {
+                    let cross = if a == b {
+                        ab[i] - dl[a] * dv[a][i]
+                    } else {
+                        ab[i] + ba[i] - dl[a] * dv[b][i] - dl[b] * dv[a][i]
+                    };
+                    cross + hh[i]
+                })
+                .collect();
+            let (lh, vh) = split(solve(&rhs));
+            hl[pi] = lh;
+            hv[pi] = vh;
+        }
+    }
+    if !(finite(&dl) && finite(&hl) && dv.iter().chain(&hv).all(|x| finite(x))) {
+        return None;
+    }
+    let value = Af {
+        c: pt(l),
+        g: dl.iter().map(|&z| pt(z)).collect(),
+        h: hl.iter().map(|&z| pt(z)).collect(),
+        e: CInterval::ZERO,
+    };
+    let vector: Vec<Af> = (0..n)
+        .map(|i| Af {
+            c: pt(vt[i]),
+            g: dv.iter().map(|x| pt(x[i])).collect(),
+            h: hv.iter().map(|x| pt(x[i])).collect(),
+            e: CInterval::ZERO,
+        })
+        .collect();
+    // The residual A(p) v~ - l~ v~ over the piece.
+    let minus_l = value.times(real(-1.0));
+    let residual: Vec<CInterval> = (0..n)
+        .map(|i| {
+            let mut f = vector[i].mul(&minus_l, piece);
+            for (j, vj) in vector.iter().enumerate() {
+                f = f.add(&entry(i, j).mul(vj, piece));
+            }
+            f.range(piece)
+        })
+        .collect();
+    let rc: Vec<CInterval> = r.iter().map(|&z| pt(z)).collect();
+    let r_times = |x: &[CInterval]| -> Vec<CInterval> {
+        (0..n)
+            .map(|i| cdot((0..n).map(|j| rc[i + j * n]), x.iter().copied()))
+            .collect()
+    };
+    let z: Vec<CInterval> = r_times(&residual).into_iter().map(|x| -x).collect();
+    let l_range = value.range(piece);
+    let v_range: Vec<CInterval> = vector.iter().map(|x| x.range(piece)).collect();
+    let mut fixed = vec![CInterval::ZERO; n * n]; // I - R S over the columns j != k
+    for j in (0..n).filter(|&j| j != k) {
+        let col: Vec<CInterval> = (0..n)
+            .map(|i| {
+                let shift = if i == j { l_range } else { CInterval::ZERO };
+                CInterval::real(m.range[i + j * n]) - shift
+            })
+            .collect();
+        let rs = r_times(&col);
+        for i in 0..n {
+            let one = if i == j {
+                CInterval::ONE
+            } else {
+                CInterval::ZERO
+            };
+            fixed[i + j * n] = one - rs[i];
+        }
+    }
+    let mut y: Vec<CInterval> = z.iter().map(|&zi| inflate(zi)).collect();
+    for _ in 0..ATTEMPTS {
+        // Column k of I - R S(X) is e_k + R v over X.
+        let vx: Vec<CInterval> = (0..n)
+            .map(|i| {
+                if i == k {
+                    CInterval::ONE
+                } else {
+                    v_range[i] + y[i]
+                }
+            })
+            .collect();
+        let rv = r_times(&vx);
+        let kx: Vec<CInterval> = (0..n)
+            .map(|i| {
+                let col_k = if i == k {
+                    CInterval::ONE
+                } else {
+                    CInterval::ZERO
+                } + rv[i];
+                let rest = cdot(
+                    (0..n).filter(|&j| j != k).map(|j| fixed[i + j * n]),
+                    (0..n).filter(|&j| j != k).map(|j| y[j]),
+                );
+                z[i] + col_k * y[k] + rest
+            })
+            .collect();
+        if !kx.iter().all(|x| x.is_bounded()) {
+            return None;
+        }
+        if kx.iter().zip(&y).all(|(a, b)| a.inside(*b)) {
+            let mut value = value;
+            value.e = kx[k];
+            let mut vector = vector;
+            for (i, x) in vector.iter_mut().enumerate() {
+                if i != k {
+                    x.e = kx[i];
+                }
+            }
+            return Some(FormPair { value, vector });
+        }
+        y = kx.iter().map(|&a| inflate(a)).collect();
+    }
+    None
+}
+
+/// `x` widened by a tenth of its magnitude and a little more.
+fn inflate(x: CInterval) -> CInterval {
+    let grow = |v: Interval| {
+        let r = 0.1 * v.mag() + 1e-300;
+        v + Interval::from_bounds(-r, r)
+    };
+    CInterval::new(grow(x.re), grow(x.im))
+}
+
+/// The coefficients `c_j = v_j (u_j^T y0) / (u_j^T v_j)` of every mode in
+/// every state (`[j][i]`), as forms, from right and left pairs.
+pub fn coefficients(
+    right: &[FormPair],
+    left: &[FormPair],
+    y0: &[CInterval],
+    piece: &Piece,
+) -> Option<Vec<Vec<Af>>> {
+    let d = piece.d();
+    right
+        .iter()
+        .zip(left)
+        .map(|(r, l)| {
+            let (u, v) = (&l.vector, &r.vector);
+            let mut uy = Af::constant(CInterval::ZERO, d);
+            let mut uv = Af::constant(CInterval::ZERO, d);
+            for i in 0..u.len() {
+                uy = uy.add(&u[i].times(y0[i]));
+                uv = uv.add(&u[i].mul(&v[i], piece));
+            }
+            let s = uy.div(&uv, piece)?;
+            Some(v.iter().map(|vi| vi.mul(&s, piece)).collect())
+        })
+        .collect()
+}

@@ -1,0 +1,207 @@
+//! Rigorous `exp`, `sin` and `cos` of narrow intervals, about thirty times
+//! faster than the general ones of [`crate::expm::modal`], which the
+//! modal-exponent bounds call millions of times.
+//!
+//! Each reduces its argument as the general ones do (`x = k ln 2 + r`, `y =
+//! k pi/2 + r`, the constants in two parts), evaluates the Taylor polynomial
+//! at the reduced interval's midpoint in floating point, and widens the value
+//! by a bound of its rounding errors: Horner's scheme of degree `N` on floats
+//! errs by at most `gamma_2N` times the polynomial of the coefficients'
+//! magnitudes at `|r|` (Higham, *Accuracy and Stability of Numerical
+//! Algorithms*, §5.1), and each stored coefficient `1/j!` by half an ulp
+//! more. The truncated tail is bounded like the exponential's series tail.
+//! The distance to the interval's ends is added by the functions' Lipschitz
+//! bounds (1 for `sin` and `cos`; `e^s` for `exp`).
+
+use crate::expm::modal::{exp_interval, half_pi_low, ln2_low, sin_cos};
+use crate::interval::Interval;
+use crate::round;
+
+/// Above this width the general routines are used.
+const NARROW: f64 = 1e-3;
+
+/// `1/j!` for `j = 0..=18`.
+const INV_FACT: [f64; 19] = {
+    let mut c = [1.0f64; 19];
+    let mut j = 1;
+    while j < 19 {
+        c[j] = c[j - 1] / j as f64;
+        j += 1;
+    }
+    c
+};
+
+/// `x - k (c + low)` as in `crate::expm::modal`.
+fn reduce(x: Interval, k: f64, c: f64, low: Interval) -> Interval {
+    let p = k * c;
+    let e = k.mul_add(c, -p);
+    let pt = |v: f64| Interval::from_bounds(v, v);
+    (x - pt(p)) - pt(e) - pt(k) * low
+}
+
+/// `sum_{j in terms} s_j x^j / j!` at a float `x`, with `s_j = sign(j)`, as
+/// a rigorous interval: Horner's value widened by its error bound.
+fn series(x: f64, degree: usize, sign: impl Fn(usize) -> f64) -> Interval {
+    let (mut v, mut m) = (0.0f64, 0.0f64);
+    let ax = x.abs();
+    for j in (0..=degree).rev() {
+        let c = sign(j) * INV_FACT[j];
+        // Separate products and sums (two roundings a step, as the bound
+        // counts): a software fma would cost more than the whole series.
+        v = v * x + c;
+        m = m * ax + c.abs();
+    }
+    // gamma_2N for the recurrence, half an ulp per coefficient, and 1 % on
+    // the magnitude's own rounding.
+    let u = f64::EPSILON * 0.5;
+    let err = round::mul_up(round::mul_up((2 * degree + 4) as f64, u), m * 1.01);
+    Interval::from_bounds(round::sub_down(v, err), round::add_up(v, err))
+}
+
+/// The series tail `2 |r|^(N+1) / (N+1)!` for `|r| <= 1`, rounded up: the
+/// float power's relative error, below `(N + 2) u`, is far inside the 1 %
+/// added (and the stored `1/j!` may sit an ulp low).
+fn tail(r: f64, degree: usize) -> f64 {
+    2.02 * INV_FACT[(degree + 1).min(18)] * r.powi(degree as i32 + 1)
+}
+
+/// Half the width of `r` about its midpoint, rounded up, and the midpoint.
+fn centred(r: Interval) -> (f64, f64) {
+    let m = r.mid();
+    (m, round::sub_up(r.hi(), m).max(round::sub_up(m, r.lo())))
+}
+
+/// An enclosure of `e^x` for every `x` in `x`, or `None` where it may
+/// overflow.
+pub fn exp(x: Interval) -> Option<Interval> {
+    if !x.is_bounded() || x.hi() > 700.0 || x.lo() < -700.0 {
+        return exp_interval(x);
+    }
+    if x.wid() > NARROW {
+        // Increasing: its ends' values, each a narrow evaluation.
+        let at = |v: f64| exp(Interval::from_bounds(v, v));
+        return Some(Interval::from_bounds(at(x.lo())?.lo(), at(x.hi())?.hi()));
+    }
+    let k = (x.mid() / std::f64::consts::LN_2).round();
+    let r = reduce(x, k, std::f64::consts::LN_2, ln2_low());
+    let (m, rad) = centred(r);
+    let degree = 15;
+    let err = tail(r.mag(), degree);
+    let v = series(m, degree, |_| 1.0);
+    let v = Interval::from_bounds(
+        round::sub_down(v.lo(), err).max(0.0),
+        round::add_up(v.hi(), err),
+    );
+    // e^(m + s) = e^m e^s with |s| <= rad <= 1e-3: e^s in [1 - rad, 1 + 1.001 rad].
+    let spread = Interval::from_bounds(
+        round::sub_down(1.0, rad),
+        round::add_up(1.0, round::mul_up(1.001, rad)),
+    );
+    let v = v * spread;
+    let k = k as i32;
+    let (k1, k2) = (k / 2, k - k / 2);
+    let v = v.scale(round::exp2i(k1)).scale(round::exp2i(k2));
+    let v = Interval::from_bounds(v.lo().max(0.0), v.hi());
+    v.is_bounded().then_some(v)
+}
+
+/// Enclosures of `(sin y, cos y)` for every `y` in `y`.
+pub fn sin_cos_narrow(y: Interval) -> (Interval, Interval) {
+    if !y.is_bounded() || y.wid() > NARROW || y.mag() > 1e9 {
+        return sin_cos(y);
+    }
+    let k = (y.mid() / std::f64::consts::FRAC_PI_2).round();
+    let r = reduce(y, k, std::f64::consts::FRAC_PI_2, half_pi_low());
+    if r.mag() > 1.0 {
+        return sin_cos(y);
+    }
+    let (m, rad) = centred(r);
+    let degree = 18;
+    // Both are 1-Lipschitz: the midpoint's value, widened by the tail and
+    // by the distance to the ends.
+    let err = round::add_up(tail(r.mag(), degree), rad);
+    let widen = |v: Interval| {
+        Interval::from_bounds(round::sub_down(v.lo(), err), round::add_up(v.hi(), err))
+    };
+    let sin_r = widen(series(m, degree, |j| match j % 4 {
+        1 => 1.0,
+        3 => -1.0,
+        _ => 0.0,
+    }));
+    let cos_r = widen(series(m, degree, |j| match j % 4 {
+        0 => 1.0,
+        2 => -1.0,
+        _ => 0.0,
+    }));
+    let (sin, cos) = match (k.rem_euclid(4.0)) as u8 {
+        0 => (sin_r, cos_r),
+        1 => (cos_r, -sin_r),
+        2 => (-sin_r, -cos_r),
+        _ => (-cos_r, sin_r),
+    };
+    let clip = |v: Interval| Interval::from_bounds(v.lo().max(-1.0), v.hi().min(1.0));
+    (clip(sin), clip(cos))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Against the general routines (rigorous themselves): every narrow
+    /// enclosure overlaps theirs, and holds f64's own value to a few ulps.
+    #[test]
+    fn narrow_values_agree_with_the_general_ones() {
+        let mut x = -40.0f64;
+        while x < 40.0 {
+            for w in [0.0, 1e-12, 1e-6] {
+                let v = Interval::new(x, x + w).unwrap();
+                let (a, b) = (exp(v).unwrap(), exp_interval(v).unwrap());
+                assert!(
+                    a.lo() <= b.hi() && b.lo() <= a.hi(),
+                    "exp {v:?}: {a:?} {b:?}"
+                );
+                assert!(
+                    a.wid() <= 1.01 * b.wid() + 1e-13 * b.mag(),
+                    "exp {v:?}: {a:?} {b:?}"
+                );
+                assert!(a.contains(x.exp()) || (a.mid() - x.exp()).abs() < 4e-16 * x.exp());
+                let ((s1, c1), (s2, c2)) = (sin_cos_narrow(v), sin_cos(v));
+                assert!(
+                    s1.lo() <= s2.hi() && s2.lo() <= s1.hi(),
+                    "sin {v:?}: {s1:?} {s2:?}"
+                );
+                assert!(
+                    c1.lo() <= c2.hi() && c2.lo() <= c1.hi(),
+                    "cos {v:?}: {c1:?} {c2:?}"
+                );
+                assert!(s1.wid() < 1e-13 + 2.0 * w && c1.wid() < 1e-13 + 2.0 * w);
+            }
+            x += 0.0137;
+        }
+    }
+}
+#[cfg(test)]
+mod timing {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn time_narrow() {
+        let pt = |x: f64| Interval::from_bounds(x, x);
+        let start = std::time::Instant::now();
+        let mut acc = 0.0;
+        for i in 0..100000 {
+            acc += exp(pt(-1.0 + i as f64 * 1e-6)).unwrap().hi();
+        }
+        eprintln!("{:?} per exp ({acc})", start.elapsed() / 100000);
+        let start = std::time::Instant::now();
+        for i in 0..100000 {
+            acc += sin_cos_narrow(pt(i as f64 * 1e-4)).1.hi();
+        }
+        eprintln!("{:?} per sin_cos ({acc})", start.elapsed() / 100000);
+        let start = std::time::Instant::now();
+        for i in 0..100000 {
+            acc += round::mul_up(acc, 1.0 + i as f64 * 1e-9);
+        }
+        eprintln!("{:?} per mul_up ({acc})", start.elapsed() / 100000);
+    }
+}
