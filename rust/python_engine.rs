@@ -25,8 +25,9 @@ type Bounds<'py> = (Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>);
 /// n x n entries, row by row, are `tape`'s outputs, and the start `x0`.
 /// Returns ``None`` where a pair does not verify or eigenvalues may meet,
 /// else four arrays whose last axis holds (re lo, re hi, im lo, im hi): the
-/// eigenvalues' first-order models, a centre (n, 4) that holds the rest and
-/// coefficients (n, d, 4) of the offsets from the piece's centre, and the
+/// eigenvalues' second-order forms as a centre (n, 4) that holds all but the
+/// first-order terms and the coefficients (n, d, 4) of the offsets from the
+/// piece's centre, and the
 /// same for the coefficients c[j, i] of mode j in state i, (n, n, 4) and
 /// (n, n, d, 4).
 #[pyfunction]
@@ -47,9 +48,9 @@ pub(super) fn mode_models<'py>(
     )?;
     let tape = &tape.inner;
     let d = tape.params();
-    if tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
+    if n == 0 || tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
         return Err(PyValueError::new_err(format!(
-            "mode_models: a tape of {} outputs for n = {n}; lo and hi need {d} entries, x0 {n}",
+            "mode_models: a tape of {} outputs for n = {n} (n >= 1); lo and hi need {d} entries, x0 {n}",
             tape.outputs()
         )));
     }

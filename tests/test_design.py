@@ -181,7 +181,9 @@ def test_dask_gives_the_same_paving(grid_paving: object) -> None:
 # Without the Taylor models (both tiers the cheap one), one envelope over a
 # load of 400-700 kg is hundreds of times wider than the response after 2 s,
 # and over each half of it within 1.6 times.
-CHEAP = {"taylor_levels": 0, "taylor_pieces": 1}
+# The tight method at its cheapest, without the modal engine: the tests below
+# need a first envelope that leaves a verdict open.
+CHEAP = {"taylor_levels": 0, "taylor_pieces": 1, "modal": False}
 WIDE_LOAD = {"ms": (400.0, 700.0)}
 CP_BOX = np.array([[3000.0, 3020.0]])
 

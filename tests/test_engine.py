@@ -38,7 +38,10 @@ def model_value(c: Any, g: Any, dp: list[Any]) -> tuple[tuple[Any, Any], tuple[A
 
 def holds(bounds: tuple[tuple[Any, Any], tuple[Any, Any]], z: Any) -> bool:
     (a, b), (c, d) = bounds
-    return bool(a <= mpmath.re(z) <= b and c <= mpmath.im(z) <= d)
+    # mpmath leaves imaginary noise (~1e-45) on real eigenvalues and their
+    # coefficients, which are real.
+    im = mpmath.im(z) if abs(mpmath.im(z)) > mpmath.mpf("1e-30") * (1 + abs(z)) else 0
+    return bool(a <= mpmath.re(z) <= b and c <= im <= d)
 
 
 def interval_sum(lo: Any, hi: Any, glo: Any, ghi: Any, dp: list[Any]) -> tuple[Any, Any]:
@@ -232,3 +235,16 @@ def test_simulate_keeps_the_modal_bounds_where_they_are_tighter() -> None:
     late = t > 2.0
     assert on.width[late].sum() < 0.5 * off.width[late].sum()
     assert on.contains(sample(model, t, x0=snap, n_random=60).trajectories)
+
+
+def test_the_modal_envelope_of_a_point_family_that_does_not_verify_is_unbounded() -> None:
+    # -I: no parameter to split along, and a repeated eigenvalue.
+    code = np.array([[0, 0, 0], [0, 1, 0]], dtype=np.int64)
+    tape = _core.Tape(0, code, np.array([-1.0, 0.0]), np.array([-1.0, 0.0]), np.array([0, 1, 1, 0]))
+    empty = np.zeros(0)
+    lo, hi = _core.modal_envelope(tape, 2, empty, empty, np.ones(2), np.ones(2), np.ones(1), 2)
+    assert not np.isfinite(lo).any() and not np.isfinite(hi).any()
+    with pytest.raises(ValueError, match="n = 0"):
+        _core.modal_envelope(tape, 0, empty, empty, empty, empty, np.ones(1), 0)
+    with pytest.raises(ValueError, match="n = 0"):
+        _core.mode_models(tape, 0, empty, empty, empty, empty)

@@ -762,6 +762,7 @@ _SIMULATE_KEYWORDS = (
     "tol",
     "budget",
     "max_pieces",
+    "modal",
 )
 
 

@@ -1,25 +1,23 @@
-//! First-order forms over a piece, and the eigenpairs and coefficients of a
+//! Second-order forms over a piece, and the eigenpairs and coefficients of a
 //! family in them.
 //!
-//! **Forms.** An [`Af`] is `c + sum_k g_k delta_k + e` for every `delta_k` in
-//! `[-r_k, r_k]`: a centre, one coefficient per parameter and an error box,
-//! all complex intervals. Sums are exact in this form; a product keeps the
-//! first-order terms and puts the product of the two spreads (second order)
-//! into the error; a reciprocal is `1/c - D/c^2 + D^2/(c^2 (c + D))` for the
-//! spread `D`. The coefficients stay nearly thin, so a quantity's first-order
-//! variation over the piece is not multiplied by the interval overestimation
-//! of its factors: that goes into the error, at second order.
+//! **Forms.** An [`Af`] is `c + sum_k g_k delta_k + sum_{k <= m} h_km delta_k
+//! delta_m + e` for every `delta_k` in `[-r_k, r_k]`: a centre, first- and
+//! second-order coefficients and an error box, all complex intervals. Sums
+//! are exact in this form; a product keeps the terms up to second order and
+//! puts the rest into the error by range products; a reciprocal is
+//! `1/c - D/c^2 + D^2/c^3 - D^3/(c^3 (c + D))` for the spread `D`. The
+//! coefficients stay nearly thin, so the interval overestimation of the
+//! factors reaches only the third-order error.
 //!
-//! **Eigenpairs.** For the family `A(p) = A_c + sum_k D_k delta_k + E` over a
-//! piece (`D_k` the midpoints of the slopes over the piece, and `E` their
-//! rest times the radii, by the mean value theorem), the float eigenpair
-//! `(l, v)` of `A_c` and its float derivatives (`S x'_k = -D_k v`, `S` the
-//! slope matrix of [`super::eigen`]) give a guess `x~(delta)` affine in
-//! `delta`. A Krawczyk step around that moving guess,
+//! **Eigenpairs.** From the family's second-order forms over a piece
+//! ([`PieceForm`]), the float eigenpair `(l, v)` of the centre's midpoint
+//! and its float derivatives of first and second order give a guess
+//! `x~(delta)` of degree 2. A Krawczyk step around that moving guess,
 //! `K = -R F(x~(delta)) + (I - R S(X)) Y`, with the residual's range over the
-//! piece (second order, by construction) proves for every `p` exactly one
-//! eigenpair in `x~(delta) + Y` once `K` lies inside `Y`. The pair is then an
-//! `Af` whose coefficients are floats.
+//! piece (third order, by construction), proves for every `p` exactly one
+//! eigenpair in `x~(delta) + Y` once `K` lies inside `Y`. The pair is then a
+//! form whose coefficients are floats and whose error is `Y`.
 
 use super::complex::CInterval;
 use crate::hyperdual::{pair_index, HyperDual};

@@ -1,4 +1,4 @@
-//! First-order models of a family's eigenvalues and of its response's
+//! Second-order models of a family's eigenvalues and of its response's
 //! coefficients over a piece of its parameter box.
 //!
 //! In the centre's real modal basis (where the matrices are nearly block

@@ -29,7 +29,8 @@ pub const MAX_LEVELS: usize = 12;
 /// tape's hyper-duals at the centre and over the piece.
 pub(crate) fn piece_form(tape: &Tape, n: usize, lo: &[f64], hi: &[f64]) -> Option<PieceForm> {
     let d = lo.len();
-    let centre: Vec<f64> = lo.iter().zip(hi).map(|(a, b)| 0.5 * (a + b)).collect();
+    // Halves first: the sum of two large ends could overflow.
+    let centre: Vec<f64> = lo.iter().zip(hi).map(|(a, b)| 0.5 * a + 0.5 * b).collect();
     let radii: Vec<f64> = (0..d)
         .map(|k| round::sub_up(hi[k], centre[k]).max(round::sub_up(centre[k], lo[k])))
         .collect();
@@ -92,14 +93,13 @@ fn spread(models: &[ModeModel], piece: &Piece, t_max: f64) -> (f64, usize) {
     (total, k)
 }
 
-/// The widest parameter of a piece, relative to the box's.
-fn widest(lo: &[f64], hi: &[f64], whole: &[f64]) -> usize {
-    (0..lo.len())
-        .max_by(|&a, &b| {
-            let w = |k: usize| (hi[k] - lo[k]) / whole[k].max(f64::MIN_POSITIVE);
-            w(a).total_cmp(&w(b))
-        })
-        .unwrap_or(0)
+/// The widest parameter of a piece, relative to the box's (none without
+/// parameters).
+fn widest(lo: &[f64], hi: &[f64], whole: &[f64]) -> Option<usize> {
+    (0..lo.len()).max_by(|&a, &b| {
+        let w = |k: usize| (hi[k] - lo[k]) / whole[k].max(f64::MIN_POSITIVE);
+        w(a).total_cmp(&w(b))
+    })
 }
 
 struct Job<'a> {
@@ -130,11 +130,14 @@ impl Job<'_> {
                 (total > SPREAD).then_some((k, levels - 1, rescue))
             }
             Some(_) => None,
-            None if rescue > 0 => Some((widest(lo, hi, &self.whole), levels, rescue - 1)),
+            None if rescue > 0 => match widest(lo, hi, &self.whole) {
+                Some(k) => Some((k, levels, rescue - 1)),
+                None => return self.unbounded(),
+            },
             None => return self.unbounded(),
         };
         if let Some((k, levels, rescue)) = split {
-            let mid = 0.5 * (lo[k] + hi[k]);
+            let mid = 0.5 * lo[k] + 0.5 * hi[k];
             if !(lo[k] < mid && mid < hi[k]) {
                 // Not halvable: this piece as it is, if its modes verified.
                 return match &models {
@@ -171,7 +174,7 @@ pub fn modal_envelope(
     levels: usize,
 ) -> Result<Vec<Interval>, Error> {
     let d = tape.params();
-    if tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
+    if n == 0 || tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
         return Err(Error::Shape {
             what: format!(
                 "modal_envelope: a tape of {} outputs for n = {n}, {} and {} bounds for {d} \

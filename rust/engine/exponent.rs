@@ -2,10 +2,10 @@
 //! with no time stepping.
 //!
 //! Write the term as `e^a cos b` with `a + i b = log c(p) + lambda(p) t`.
-//! From first-order models of `lambda` and `c` over the piece, `a + i b`
+//! From second-order forms of `lambda` and `c` over the piece, `a + i b`
 //! lies in a zonogon: the centre's value plus one segment per parameter
 //! (`(d log c / d p_k + t d lambda / d p_k) [-r_k, r_k]`, their midpoints), plus
-//! an axis-aligned box for the models' widths. `e^a cos b` has no critical
+//! an axis-aligned box for the second-order terms' range and the errors. `e^a cos b` has no critical
 //! point in the plane (its gradient `e^a (cos b, -sin b)` never vanishes),
 //! so its extremes over the zonogon lie on its boundary: 2 m edges for m
 //! generators. Along an edge with direction `(alpha, beta)` its critical
@@ -126,6 +126,11 @@ fn edge_range(
     let b_lo = v.im.lo().min(w.im.lo());
     let b_hi = v.im.hi().max(w.im.hi());
     let pi_f = std::f64::consts::PI;
+    // Past 2^50 the float count of half-turns below may be off by more than
+    // the one it allows for: the plain bound takes over.
+    if b_lo.abs().max(b_hi.abs()) > 1e15 {
+        return None;
+    }
     let first = ((b_lo - phase.mid()) / pi_f).ceil();
     let last = ((b_hi - phase.mid()) / pi_f).floor();
     if !(first.is_finite() && last.is_finite()) || last - first > 1e12 {
@@ -183,7 +188,8 @@ pub fn zonogon_range(z0: CInterval, gens: &[Complex<f64>]) -> Option<Interval> {
             let xc = CInterval::point(*x)?;
             let mu = (x.re * z.re + x.im * z.im) / (x.re * x.re + x.im * x.im);
             let nu = CInterval::point(z)? - xc.scale(pt(mu));
-            let kappa = 1.0 + mu.abs();
+            // kappa >= 1 + |mu| exactly: the merged segment must cover both.
+            let kappa = round::add_up(1.0, mu.abs());
             let merged = *x * kappa;
             let err = xc.scale(pt(kappa)) - CInterval::point(merged)?;
             let m = |v: Interval| Interval::from_bounds(-v.mag(), v.mag());
@@ -226,6 +232,15 @@ pub fn zonogon_range(z0: CInterval, gens: &[Complex<f64>]) -> Option<Interval> {
     }
     if g.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
         return None;
+    }
+    // The vertical generator joined after the merges: should rounding leave
+    // any pair's order open (an underflowing product), give the bound up.
+    for a in 0..g.len() {
+        for b in (a + 1)..g.len() {
+            if cross(g[a], g[b]).contains(0.0) {
+                return None;
+            }
+        }
     }
     // Every pair's order is now certain, and consistent (it is that of the
     // angles in [0, pi)).

@@ -8,8 +8,9 @@
 //! by a bound of its rounding errors: Horner's scheme of degree `N` on floats
 //! errs by at most `gamma_2N` times the polynomial of the coefficients'
 //! magnitudes at `|r|` (Higham, *Accuracy and Stability of Numerical
-//! Algorithms*, §5.1), and each stored coefficient `1/j!` by half an ulp
-//! more. The truncated tail is bounded like the exponential's series tail.
+//! Algorithms*, §5.1), and each stored coefficient `1/j!` (built by
+//! repeated division) by a little over an ulp more. The truncated tail is
+//! bounded like the exponential's series tail.
 //! The distance to the interval's ends is added by the functions' Lipschitz
 //! bounds (1 for `sin` and `cos`; `e^s` for `exp`).
 
@@ -51,8 +52,8 @@ fn series(x: f64, degree: usize, sign: impl Fn(usize) -> f64) -> Interval {
         v = v * x + c;
         m = m * ax + c.abs();
     }
-    // gamma_2N for the recurrence, half an ulp per coefficient, and 1 % on
-    // the magnitude's own rounding.
+    // gamma_2N for the recurrence, about an ulp per stored coefficient (in
+    // the +4), and 1 % on the magnitude's own rounding.
     let u = f64::EPSILON * 0.5;
     let err = round::mul_up(round::mul_up((2 * degree + 4) as f64, u), m * 1.01);
     Interval::from_bounds(round::sub_down(v, err), round::add_up(v, err))
