@@ -80,8 +80,8 @@ def figures(lo: np.ndarray, hi: np.ndarray, ref: np.ndarray, t: np.ndarray) -> s
     miss = int(((hl < lo - 1e-9 * np.abs(lo)) | (hh > hi + 1e-9 * np.abs(hi))).sum())
     late = ratio[t > 1.0]
     return (
-        f"{np.nanmax(ratio):8.3g} {np.nanmedian(ratio):7.3g} {np.nanmax(late):8.3g} "
-        f"{np.nanmedian(late):7.3g} {miss:6d}"
+        f"{np.nanmax(ratio):8.4g} {np.nanmedian(ratio):7.4g} {np.nanmax(late):8.4g} "
+        f"{np.nanmedian(late):7.4g} {miss:6d}"
     )
 
 

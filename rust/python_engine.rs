@@ -18,6 +18,21 @@ fn parts(z: impl Iterator<Item = CInterval>) -> Vec<f64> {
         .collect()
 }
 
+/// A box's bounds and a start's intervals, checked.
+fn piece_args<'a>(
+    lo: &'a PyReadonlyArray1<'_, f64>,
+    hi: &'a PyReadonlyArray1<'_, f64>,
+    x0_lo: &PyReadonlyArray1<'_, f64>,
+    x0_hi: &PyReadonlyArray1<'_, f64>,
+) -> PyResult<(&'a [f64], &'a [f64], Vec<crate::interval::Interval>)> {
+    let x0 = super::intervals(
+        super::read(x0_lo, "x0_lo")?,
+        super::read(x0_hi, "x0_hi")?,
+        "x0",
+    )?;
+    Ok((super::read(lo, "lo")?, super::read(hi, "hi")?, x0))
+}
+
 type Arrays<'py> = Vec<Bound<'py, PyArrayDyn<f64>>>;
 type Bounds<'py> = (Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>);
 
@@ -40,12 +55,7 @@ pub(super) fn mode_models<'py>(
     x0_lo: PyReadonlyArray1<'py, f64>,
     x0_hi: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Option<Arrays<'py>>> {
-    let (lo, hi) = (super::read(&lo, "lo")?, super::read(&hi, "hi")?);
-    let x0 = super::intervals(
-        super::read(&x0_lo, "x0_lo")?,
-        super::read(&x0_hi, "x0_hi")?,
-        "x0",
-    )?;
+    let (lo, hi, x0) = piece_args(&lo, &hi, &x0_lo, &x0_hi)?;
     let tape = &tape.inner;
     let d = tape.params();
     if n == 0 || tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
@@ -102,12 +112,7 @@ pub(super) fn modal_envelope<'py>(
     times: PyReadonlyArray1<'py, f64>,
     levels: usize,
 ) -> PyResult<Bounds<'py>> {
-    let (lo, hi) = (super::read(&lo, "lo")?, super::read(&hi, "hi")?);
-    let x0 = super::intervals(
-        super::read(&x0_lo, "x0_lo")?,
-        super::read(&x0_hi, "x0_hi")?,
-        "x0",
-    )?;
+    let (lo, hi, x0) = piece_args(&lo, &hi, &x0_lo, &x0_hi)?;
     let times = super::read(&times, "times")?;
     let tape = &tape.inner;
     let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, levels))?;

@@ -14,7 +14,7 @@
 //! The distance to the interval's ends is added by the functions' Lipschitz
 //! bounds (1 for `sin` and `cos`; `e^s` for `exp`).
 
-use crate::expm::modal::{exp_interval, half_pi_low, ln2_low, sin_cos};
+use crate::expm::modal::{exp_interval, half_pi_low, ln2_low, quadrant, reduce, sin_cos};
 use crate::interval::Interval;
 use crate::round;
 
@@ -31,14 +31,6 @@ const INV_FACT: [f64; 19] = {
     }
     c
 };
-
-/// `x - k (c + low)` as in `crate::expm::modal`.
-fn reduce(x: Interval, k: f64, c: f64, low: Interval) -> Interval {
-    let p = k * c;
-    let e = k.mul_add(c, -p);
-    let pt = |v: f64| Interval::from_bounds(v, v);
-    (x - pt(p)) - pt(e) - pt(k) * low
-}
 
 /// `sum_{j in terms} s_j x^j / j!` at a float `x`, with `s_j = sign(j)`, as
 /// a rigorous interval: Horner's value widened by its error bound.
@@ -134,14 +126,7 @@ pub fn sin_cos_narrow(y: Interval) -> (Interval, Interval) {
         2 => -1.0,
         _ => 0.0,
     }));
-    let (sin, cos) = match (k.rem_euclid(4.0)) as u8 {
-        0 => (sin_r, cos_r),
-        1 => (cos_r, -sin_r),
-        2 => (-sin_r, -cos_r),
-        _ => (-cos_r, sin_r),
-    };
-    let clip = |v: Interval| Interval::from_bounds(v.lo().max(-1.0), v.hi().min(1.0));
-    (clip(sin), clip(cos))
+    quadrant(k, sin_r, cos_r)
 }
 
 #[cfg(test)]

@@ -644,7 +644,7 @@ pub(crate) fn half_pi_low() -> Interval {
 /// `x - k (c + low)` for an integer `k`: `k c = p + e` exactly (an fma), so
 /// `x - p` is exact where it matters (Sterbenz) and the width of the result
 /// is that of `x` plus about `|k|` ulps of `low`, not an ulp of `k c`.
-fn reduce(x: Interval, k: f64, c: f64, low: Interval) -> Interval {
+pub(crate) fn reduce(x: Interval, k: f64, c: f64, low: Interval) -> Interval {
     let p = k * c;
     let e = k.mul_add(c, -p);
     (x - point(p)) - point(e) - point(k) * low
@@ -716,6 +716,11 @@ pub(crate) fn sin_cos(y: Interval) -> (Interval, Interval) {
     };
     let sin_r = r * s + Interval::from_bounds(-rs, rs);
     let cos_r = c + Interval::from_bounds(-rc, rc);
+    quadrant(k, sin_r, cos_r)
+}
+
+/// `(sin y, cos y)` from those of `r = y - k pi/2`, clipped to [-1, 1].
+pub(crate) fn quadrant(k: f64, sin_r: Interval, cos_r: Interval) -> (Interval, Interval) {
     let (sin, cos) = match (k.rem_euclid(4.0)) as u8 {
         0 => (sin_r, cos_r),
         1 => (cos_r, -sin_r),
