@@ -110,5 +110,56 @@ fn exponentials(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, intervals, products, exponentials);
+/// The modal engine's elementary kernels: the narrow sin/cos against the
+/// general routine it falls back to (the same call on a wide argument), the
+/// narrow exp, and one zonogon range of 7 generators (14 edges).
+fn modal(c: &mut Criterion) {
+    use ivexpm::engine::complex::CInterval;
+    use ivexpm::engine::exponent::zonogon_range;
+    use ivexpm::engine::narrow::{exp, sin_cos_narrow};
+    use nalgebra::Complex;
+    let pts: Vec<Interval> = (0..256)
+        .map(|i| Interval::point(0.37 * i as f64 - 40.0).unwrap())
+        .collect();
+    let wide: Vec<Interval> = pts
+        .iter()
+        .map(|x| Interval::new(x.lo(), x.lo() + 0.01).unwrap())
+        .collect();
+    let mut g = c.benchmark_group("modal");
+    g.throughput(Throughput::Elements(256));
+    g.bench_function("narrow sin_cos x256", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|&x| sin_cos_narrow(black_box(x)).1.hi())
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("general sin_cos (wide) x256", |b| {
+        b.iter(|| {
+            wide.iter()
+                .map(|&x| sin_cos_narrow(black_box(x)).1.hi())
+                .sum::<f64>()
+        })
+    });
+    g.bench_function("narrow exp x256", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|&x| exp(black_box(x)).map_or(0.0, |v| v.hi()))
+                .sum::<f64>()
+        })
+    });
+    g.finish();
+    let gens: Vec<Complex<f64>> = (0..6)
+        .map(|k| Complex::new(0.01 * (k as f64 + 1.0), 0.3 * (k as f64 - 2.5)))
+        .collect();
+    let z0 = CInterval::new(
+        Interval::new(-1.0, -0.99).unwrap(),
+        Interval::new(3.0, 3.01).unwrap(),
+    );
+    c.bench_function("modal/zonogon range, 7 generators", |b| {
+        b.iter(|| zonogon_range(black_box(z0), black_box(&gens)))
+    });
+}
+
+criterion_group!(benches, intervals, products, exponentials, modal);
 criterion_main!(benches);

@@ -571,31 +571,3 @@ mod tests {
         }
     }
 }
-#[cfg(test)]
-mod timing {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn time_zonogon() {
-        let gens: Vec<Complex<f64>> = (0..6)
-            .map(|k| Complex::new(0.01 * (k as f64 + 1.0), 0.3 * (k as f64 - 2.5)))
-            .collect();
-        let z0 = CInterval::new(
-            Interval::from_bounds(-1.0, -0.99),
-            Interval::from_bounds(3.0, 3.01),
-        );
-        let start = std::time::Instant::now();
-        let mut acc = 0.0;
-        for i in 0..10000 {
-            let z = CInterval::new(z0.re, z0.im + pt(i as f64 * 1e-4));
-            acc += zonogon_range(z, &gens).unwrap().hi();
-        }
-        eprintln!("{:?} per call ({acc})", start.elapsed() / 10000);
-        let start = std::time::Instant::now();
-        for i in 0..10000 {
-            acc += exp_interval(pt(-1.0 + i as f64 * 1e-6)).unwrap().hi()
-                + sin_cos(pt(i as f64 * 1e-4)).1.hi();
-        }
-        eprintln!("{:?} per exp+cos ({acc})", start.elapsed() / 10000);
-    }
-}

@@ -166,28 +166,3 @@ mod tests {
         }
     }
 }
-#[cfg(test)]
-mod timing {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn time_narrow() {
-        let pt = |x: f64| Interval::from_bounds(x, x);
-        let start = std::time::Instant::now();
-        let mut acc = 0.0;
-        for i in 0..100000 {
-            acc += exp(pt(-1.0 + i as f64 * 1e-6)).unwrap().hi();
-        }
-        eprintln!("{:?} per exp ({acc})", start.elapsed() / 100000);
-        let start = std::time::Instant::now();
-        for i in 0..100000 {
-            acc += sin_cos_narrow(pt(i as f64 * 1e-4)).1.hi();
-        }
-        eprintln!("{:?} per sin_cos ({acc})", start.elapsed() / 100000);
-        let start = std::time::Instant::now();
-        for i in 0..100000 {
-            acc += round::mul_up(acc, 1.0 + i as f64 * 1e-9);
-        }
-        eprintln!("{:?} per mul_up ({acc})", start.elapsed() / 100000);
-    }
-}
