@@ -98,8 +98,11 @@ pub(super) fn mode_models<'py>(
 /// The modal-exponent envelope of `e^(A(p) t) x0` over the box `[lo, hi]`
 /// for the family whose n x n entries, row by row, are `tape`'s outputs: at
 /// each of `times`, bounds `(lo, hi)` of shape (k, n), unbounded where no
-/// piece's modes verified. `levels` halvings of the box (2^levels pieces).
+/// piece's modes verified. `levels` halvings of the box by phase spread
+/// (2^levels pieces at most), then up to `splits` halvings per time and state
+/// where its bound's ends are.
 #[pyfunction]
+#[pyo3(signature = (tape, n, lo, hi, x0_lo, x0_hi, times, levels, splits = 0))]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn modal_envelope<'py>(
     py: Python<'py>,
@@ -111,11 +114,12 @@ pub(super) fn modal_envelope<'py>(
     x0_hi: PyReadonlyArray1<'py, f64>,
     times: PyReadonlyArray1<'py, f64>,
     levels: usize,
+    splits: usize,
 ) -> PyResult<Bounds<'py>> {
     let (lo, hi, x0) = piece_args(&lo, &hi, &x0_lo, &x0_hi)?;
     let times = super::read(&times, "times")?;
     let tape = &tape.inner;
-    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, levels))?;
+    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, levels, splits))?;
     let k = times.len();
     let (l, h): (Vec<f64>, Vec<f64>) = out.iter().map(|x| (x.lo(), x.hi())).unzip();
     Ok((

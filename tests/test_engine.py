@@ -149,13 +149,19 @@ def exact_solution(matrix: Any, p: Any, x0: Any, t: float) -> list[Any]:
 
 
 def envelope_holds(
-    fam: ParametricMatrix, matrix: Any, x0: Any, times: Any, levels: int, random: int
+    fam: ParametricMatrix,
+    matrix: Any,
+    x0: Any,
+    times: Any,
+    levels: int,
+    random: int,
+    splits: int = 0,
 ) -> tuple[int, Any, Any]:
     assert fam.tape is not None and fam.ends is not None
     lo, _, hi = fam.ends
     n = len(x0)
     start = np.asarray(x0, dtype=np.float64)
-    elo, ehi = _core.modal_envelope(fam.tape, n, lo, hi, start, start, times, levels)
+    elo, ehi = _core.modal_envelope(fam.tape, n, lo, hi, start, start, times, levels, splits)
     rng = np.random.default_rng(5)
     corners = [np.array(c) for c in itertools.product(*zip(lo, hi))]
     checked = 0
@@ -178,6 +184,22 @@ def test_the_modal_envelope_of_a_two_mass_chain_holds_exact_solutions(
     checked, lo, hi = envelope_holds(fam, oscillators, [0.1, 0.0, -0.05, 0.2], times, levels, 6)
     assert checked == (16 + 6) * 5 * 4
     assert np.isfinite(lo).all() and np.isfinite(hi).all()
+
+
+def test_refining_each_time_and_state_holds_exact_solutions_and_narrows() -> None:
+    # The two-mass chain at +-10 %, from one piece: each (time, state) then
+    # halves up to 12 pieces where its bound's ends lie, with models of their
+    # own one level down and moved ones below.
+    nominal = np.array([40.0, 15.0, 0.6, 0.3])
+    fam = function_family(oscillators, nominal * 0.9, nominal * 1.1)
+    times = np.array([0.3, 2.0, 6.0])
+    x0 = [0.1, 0.0, -0.05, 0.2]
+    _, lo0, hi0 = envelope_holds(fam, oscillators, x0, times, 0, 0)
+    checked, lo, hi = envelope_holds(fam, oscillators, x0, times, 0, 6, splits=12)
+    assert checked == (16 + 6) * 3 * 4
+    assert np.all(lo >= lo0) and np.all(hi <= hi0)
+    assert np.all(np.isfinite(hi))
+    assert np.median((hi - lo) / (hi0 - lo0)) < 0.9
 
 
 def test_the_modal_envelope_of_an_overdamped_network_holds_exact_solutions() -> None:

@@ -238,9 +238,12 @@ def modal_envelope(
     x0_hi: _F64,
     times: _F64,
     levels: int,
+    splits: int = 0,
 ) -> tuple[_F64, _F64]:
     """Bounds (k, n) of exp(A(p) t) x0 over the box [lo, hi] at each time, from the
-    modal engine over at most 2**levels pieces; infinite where no piece verified."""
+    modal engine over at most 2**levels pieces, each (time, state) then halving up
+    to ``splits`` of them where its bound's ends lie; infinite where no piece
+    verified."""
 
 def enter_nearest_rounding() -> int | None:
     """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""

@@ -1205,6 +1205,8 @@ def entry_family(M: IntervalMatrix) -> ParametricMatrix:
 # than a radian across a piece (the core's SPREAD), at most this many times
 # along any path: up to 2^MODAL_LEVELS pieces.
 MODAL_LEVELS = 4
+# How many pieces each (time, state) may halve where its bound's ends lie.
+MODAL_SPLITS = 16
 
 
 def modal_bounds(
@@ -1226,7 +1228,7 @@ def modal_bounds(
     lo, _, hi = family.ends
     x = np.ascontiguousarray(x0, dtype=np.float64)
     t = np.ascontiguousarray(times, dtype=np.float64)
-    return _core.modal_envelope(family.tape, x.size, lo, hi, x, x, t, MODAL_LEVELS)
+    return _core.modal_envelope(family.tape, x.size, lo, hi, x, x, t, MODAL_LEVELS, MODAL_SPLITS)
 
 
 @nearest_rounding

@@ -203,6 +203,90 @@ impl Af {
     pub fn div(&self, o: &Af, p: &Piece) -> Option<Af> {
         Some(self.mul(&o.recip(p)?, p))
     }
+
+    /// The same form around a moved centre: with `delta = shift + delta'`,
+    /// the terms in `delta'` (the second-order ones and the error stay; the
+    /// first-order ones gain `2 h_kk shift_k + sum_m h_km shift_m`). Valid on
+    /// any piece inside the one the form was made for.
+    pub fn shifted(&self, shift: &[Interval]) -> Af {
+        let d = self.g.len();
+        let mut c = self.c;
+        let mut g = self.g.clone();
+        for k in 0..d {
+            c = c + self.g[k].scale(shift[k]);
+            for m in k..d {
+                let h = self.h[pair_index(k, m, d)];
+                if k == m {
+                    c = c + h.scale(shift[k].sqr());
+                    g[k] = g[k] + h.scale(shift[k].scale(2.0));
+                } else {
+                    c = c + h.scale(shift[k] * shift[m]);
+                    g[k] = g[k] + h.scale(shift[m]);
+                    g[m] = g[m] + h.scale(shift[k]);
+                }
+            }
+        }
+        Af {
+            c,
+            g,
+            h: self.h.clone(),
+            e: self.e,
+        }
+    }
+}
+
+/// The range over the piece of `sum_i a_i b_i`, a sum of products of
+/// second-order forms, with the products' third-order terms gathered by
+/// monomial before they are bounded: where the sum's own third-order part
+/// is small (a residual that vanishes to second order) its terms cancel,
+/// which a product's range bound alone cannot see. Fourth-order terms and
+/// the errors are bounded by ranges.
+pub fn sum_of_products_range(terms: &[(&Af, &Af)], piece: &Piece) -> CInterval {
+    let d = piece.d();
+    let Some(&(first, _)) = terms.first() else {
+        return CInterval::ZERO;
+    };
+    let mut acc = Af::constant(CInterval::ZERO, first.g.len());
+    let mut cubic = vec![CInterval::ZERO; d * d * d];
+    let mut rest = CInterval::ZERO;
+    let slot = |i: usize, j: usize, l: usize| {
+        let mut t = [i, j, l];
+        t.sort_unstable();
+        (t[0] * d + t[1]) * d + t[2]
+    };
+    for &(a, b) in terms {
+        acc.c = acc.c + a.c * b.c;
+        for k in 0..d {
+            acc.g[k] = acc.g[k] + a.c * b.g[k] + b.c * a.g[k];
+        }
+        let gg = Af::outer(&a.g, &b.g);
+        for (pi, x) in gg.into_iter().enumerate() {
+            acc.h[pi] = acc.h[pi] + a.c * b.h[pi] + b.c * a.h[pi] + x;
+        }
+        for k in 0..d {
+            for m in 0..d {
+                for q in m..d {
+                    let pi = pair_index(m, q, d);
+                    let s = slot(k, m, q);
+                    cubic[s] = cubic[s] + a.g[k] * b.h[pi] + b.g[k] * a.h[pi];
+                }
+            }
+        }
+        let (qa, qb) = (a.second(piece), b.second(piece));
+        let (la, lb) = (a.first(piece), b.first(piece));
+        rest = rest + qa * qb + a.c * b.e + a.e * (b.c + lb + qb + b.e) + (la + qa) * b.e;
+    }
+    let mut range = acc.range(piece) + rest;
+    for i in 0..d {
+        for j in i..d {
+            for l in j..d {
+                let c = cubic[(i * d + j) * d + l];
+                let m = piece.pairs[pair_index(i, j, d)] * piece.deltas[l];
+                range = range + c.scale(m);
+            }
+        }
+    }
+    range
 }
 
 fn pt(z: Complex<f64>) -> CInterval {
@@ -493,11 +577,9 @@ pub fn form_pair(m: &PieceForm, l: Complex<f64>, v: &[Complex<f64>]) -> Option<F
     let minus_l = value.times(real(-1.0));
     let residual: Vec<CInterval> = (0..n)
         .map(|i| {
-            let mut f = vector[i].mul(&minus_l, piece);
-            for (j, vj) in vector.iter().enumerate() {
-                f = f.add(&entry(i, j).mul(vj, piece));
-            }
-            f.range(piece)
+            let mut products: Vec<(&Af, &Af)> = vec![(&vector[i], &minus_l)];
+            products.extend(vector.iter().enumerate().map(|(j, vj)| (entry(i, j), vj)));
+            sum_of_products_range(&products, piece)
         })
         .collect();
     let rc: Vec<CInterval> = r.iter().map(|&z| pt(z)).collect();
@@ -606,4 +688,93 @@ pub fn coefficients(
             Some(v.iter().map(|vi| vi.mul(&s, piece)).collect())
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn form(d: usize, seed: u64) -> Af {
+        // A deterministic spread of complex coefficients.
+        let mut x = seed;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut z = || pt(Complex::new(next(), next()));
+        Af {
+            c: z(),
+            g: (0..d).map(|_| z()).collect(),
+            h: (0..d * (d + 1) / 2).map(|_| z()).collect(),
+            e: CInterval::ZERO,
+        }
+    }
+
+    /// The form's value at one offset, in intervals.
+    fn at(f: &Af, delta: &[f64]) -> CInterval {
+        let d = delta.len();
+        let x: Vec<Interval> = delta.iter().map(|&v| Interval::from_bounds(v, v)).collect();
+        let mut s = f.c + f.e;
+        for k in 0..d {
+            s = s + f.g[k].scale(x[k]);
+            for m in k..d {
+                s = s + f.h[pair_index(k, m, d)].scale(x[k] * x[m]);
+            }
+        }
+        s
+    }
+
+    fn meets(a: CInterval, b: CInterval) -> bool {
+        a.re.lo() <= b.re.hi()
+            && b.re.lo() <= a.re.hi()
+            && a.im.lo() <= b.im.hi()
+            && b.im.lo() <= a.im.hi()
+    }
+
+    #[test]
+    fn a_shifted_form_takes_the_same_values() {
+        let d = 3;
+        let f = form(d, 7);
+        let shift = [0.25, -0.125, 0.375];
+        let si: Vec<Interval> = shift.iter().map(|&v| Interval::from_bounds(v, v)).collect();
+        let g = f.shifted(&si);
+        for k in 0..20 {
+            let u = [
+                0.1 * k as f64 - 1.0,
+                0.05 * k as f64 - 0.5,
+                0.3 - 0.02 * k as f64,
+            ];
+            let moved: Vec<f64> = (0..d).map(|m| u[m] - shift[m]).collect();
+            assert!(meets(at(&f, &u), at(&g, &moved)), "{k}");
+        }
+    }
+
+    #[test]
+    fn sums_of_products_hold_sampled_values_and_see_cancellation() {
+        let d = 3;
+        let piece = Piece::new(&[0.2, 0.1, 0.3]);
+        let (a, b, c) = (form(d, 1), form(d, 2), form(d, 3));
+        let minus_a = a.times(real(-1.0));
+        let range = sum_of_products_range(&[(&a, &b), (&c, &b)], &piece);
+        for k in 0..27 {
+            let u = [
+                0.2 * ((k % 3) as f64 - 1.0),
+                0.1 * ((k / 3 % 3) as f64 - 1.0),
+                0.3 * ((k / 9) as f64 - 1.0),
+            ];
+            let v = at(&a, &u) * at(&b, &u) + at(&c, &u) * at(&b, &u);
+            assert!(meets(range, v), "{k}: {v:?} outside {range:?}");
+        }
+        // a b - a b: its third-order terms cancel (what is left is the
+        // fourth-order ones' bound), where the product bounds keep each
+        // product's.
+        let zero = sum_of_products_range(&[(&a, &b), (&minus_a, &b)], &piece);
+        let products = a.mul(&b, &piece).sub(&a.mul(&b, &piece)).range(&piece);
+        assert!(
+            zero.mag() < 0.25 * products.mag(),
+            "{zero:?} vs {products:?}"
+        );
+    }
 }

@@ -3,21 +3,30 @@
 //!
 //! The box is cut into pieces; on each, the modes' second-order models
 //! ([`super::eigen::mode_models`]) give every term's range at every time
-//! ([`super::exponent::response`]), and the envelope is the hull over the
+//! ([`super::exponent::Terms`]), and the envelope is the hull over the
 //! pieces. While a term's exponent spreads over more than [`SPREAD`] across a
 //! piece, the piece is halved along the parameter that moves it most (see
 //! [`spread`]), `levels` times at most; a piece whose modes do not verify
 //! (eigenvalues that may meet, a pair Krawczyk cannot enclose) is halved along
-//! its widest parameter instead, up to [`RESCUE_LEVELS`] more times, and is
-//! unbounded past them.
+//! its widest parameter instead, up to [`RESCUE_LEVELS`] more times.
+//!
+//! Those pieces are the roots of a tree that each (time, state) refines on
+//! its own, best first: while the bound's upper (lower) end is more than
+//! [`GAP`] of the state's spread above the largest value the response
+//! surely takes there (below the smallest), the piece that holds that end
+//! is halved, `splits` times at most, [`DEEPER`] levels below its root at
+//! most. A piece's halves are built once and shared by every time that
+//! asks for them, so neighbouring times, whose extremes lie in the same
+//! pieces, pay for them once.
 
 use super::affine::{Piece, PieceForm};
 use super::eigen::{mode_models, ModeModel};
-use super::exponent::response;
+use super::exponent::Terms;
 use crate::error::Error;
 use crate::interval::Interval;
 use crate::round;
 use crate::tape::Tape;
+use std::sync::OnceLock;
 
 /// How many more halvings a piece whose modes do not verify gets.
 pub const RESCUE_LEVELS: usize = 4;
@@ -102,61 +111,237 @@ fn widest(lo: &[f64], hi: &[f64], whole: &[f64]) -> Option<usize> {
     })
 }
 
+/// How many levels below its root a piece may be halved by the refinement.
+pub const DEEPER: usize = 4;
+
+/// How many of those levels get models of their own (a new eigen-enclosure,
+/// about as costly as a root's). Below them a half takes its parent's models
+/// moved to its centre ([`super::affine::Af::shifted`]): nearly free, and
+/// tighter only in the terms the halving shrinks, since the models' error
+/// boxes stay the parent's.
+const FRESH_LEVELS: usize = 1;
+
+/// The refinement of a (time, state) stops once both ends of its bound are
+/// within this share of the state's spread (over the pieces' centres) of a
+/// value the response surely takes.
+const GAP: f64 = 0.01;
+
+/// A piece of the box: its terms (`None` where its modes did not verify),
+/// the parameter it is halved along, and its halves, built on first use.
+struct Node {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    terms: Option<Terms>,
+    dim: Option<usize>,
+    deeper: usize,
+    halves: OnceLock<Option<Box<[Node; 2]>>>,
+}
+
+impl Node {
+    /// State `i`'s bound over the piece at `t`, and an enclosure of its
+    /// value at the piece's centre.
+    fn eval(&self, i: usize, t: f64) -> (Interval, Interval) {
+        match &self.terms {
+            Some(terms) => (terms.state(i, t), terms.at_centre(i, t)),
+            None => (Interval::ENTIRE, Interval::ENTIRE),
+        }
+    }
+}
+
 struct Job<'a> {
     tape: &'a Tape,
     n: usize,
     x0: &'a [Interval],
-    times: &'a [f64],
     t_max: f64,
     whole: Vec<f64>,
+    splits: usize,
+}
+
+/// Where a piece is halved: at the middle of `dim`, if that is strictly
+/// inside it.
+fn halves(lo: &[f64], hi: &[f64], k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let mid = 0.5 * lo[k] + 0.5 * hi[k];
+    if !(lo[k] < mid && mid < hi[k]) {
+        return None;
+    }
+    let (mut left_hi, mut right_lo) = (hi.to_vec(), lo.to_vec());
+    left_hi[k] = mid;
+    right_lo[k] = mid;
+    Some((left_hi, right_lo))
 }
 
 impl Job<'_> {
-    fn unbounded(&self) -> Vec<Interval> {
-        vec![Interval::ENTIRE; self.times.len() * self.n]
-    }
-
-    /// The envelope over the piece `[lo, hi]`, `levels` halvings (and
-    /// `rescue` rescue halvings) left.
-    fn piece(&self, lo: &[f64], hi: &[f64], levels: usize, rescue: usize) -> Vec<Interval> {
-        if crate::interrupt::requested() {
-            return self.unbounded();
-        }
+    /// The piece `[lo, hi]` with its terms, and the parameter that moves
+    /// them most (the widest where they did not verify).
+    fn node(&self, lo: &[f64], hi: &[f64], deeper: usize) -> (Node, f64) {
         let models = piece_form(self.tape, self.n, lo, hi)
             .and_then(|f| Some((mode_models(&f, self.x0)?, f.piece)));
-        let split = match &models {
-            Some((m, r)) if levels > 0 => {
-                let (total, k) = spread(m, r, self.t_max);
-                (total > SPREAD).then_some((k, levels - 1, rescue))
+        let (terms, dim, total) = match models {
+            Some((m, r)) => {
+                let (total, k) = spread(&m, &r, self.t_max);
+                (Some(Terms::new(m, r)), Some(k), total)
             }
-            Some(_) => None,
-            None if rescue > 0 => match widest(lo, hi, &self.whole) {
-                Some(k) => Some((k, levels, rescue - 1)),
-                None => return self.unbounded(),
-            },
-            None => return self.unbounded(),
+            None => (None, widest(lo, hi, &self.whole), f64::INFINITY),
         };
-        if let Some((k, levels, rescue)) = split {
-            let mid = 0.5 * lo[k] + 0.5 * hi[k];
-            if !(lo[k] < mid && mid < hi[k]) {
-                // Not halvable: this piece as it is, if its modes verified.
-                return match &models {
-                    Some((m, r)) => response(m, r, self.times),
-                    None => self.unbounded(),
-                };
-            }
-            let (mut left_hi, mut right_lo) = (hi.to_vec(), lo.to_vec());
-            left_hi[k] = mid;
-            right_lo[k] = mid;
-            let token = crate::interrupt::current();
-            let (a, b) = rayon::join(
-                || token.scope(|| self.piece(lo, &left_hi, levels, rescue)),
-                || token.scope(|| self.piece(&right_lo, hi, levels, rescue)),
-            );
-            return a.into_iter().zip(b).map(|(x, y)| x.hull(y)).collect();
+        let node = Node {
+            lo: lo.to_vec(),
+            hi: hi.to_vec(),
+            terms,
+            dim,
+            deeper,
+            halves: OnceLock::new(),
+        };
+        (node, total)
+    }
+
+    /// The roots over `[lo, hi]`: pieces halved by spread, `levels` (and
+    /// `rescue` rescue) halvings left.
+    fn roots(&self, lo: &[f64], hi: &[f64], levels: usize, rescue: usize) -> Vec<Node> {
+        if crate::interrupt::requested() {
+            return Vec::new();
         }
-        let (m, r) = models.expect("verified above");
-        response(&m, &r, self.times)
+        let (node, total) = self.node(lo, hi, DEEPER);
+        let next = match (&node.terms, node.dim) {
+            (Some(_), Some(k)) if levels > 0 && total > SPREAD => Some((k, levels - 1, rescue)),
+            (None, Some(k)) if rescue > 0 => Some((k, levels, rescue - 1)),
+            _ => None,
+        };
+        let Some((k, levels, rescue)) = next else {
+            return vec![node];
+        };
+        let Some((left_hi, right_lo)) = halves(lo, hi, k) else {
+            return vec![node];
+        };
+        let token = crate::interrupt::current();
+        let (mut a, b) = rayon::join(
+            || token.scope(|| self.roots(lo, &left_hi, levels, rescue)),
+            || token.scope(|| self.roots(&right_lo, hi, levels, rescue)),
+        );
+        a.extend(b);
+        a
+    }
+
+    /// A half `[lo, hi]` of a verified piece, from the piece's own models
+    /// moved to the half's centre: no new eigen-enclosure, and the models'
+    /// error boxes stay the piece's.
+    fn half(&self, parent: &Node, terms: &Terms, lo: &[f64], hi: &[f64]) -> Node {
+        let d = lo.len();
+        let centre: Vec<f64> = (0..d).map(|k| 0.5 * lo[k] + 0.5 * hi[k]).collect();
+        let parent_centre = (0..d).map(|k| 0.5 * parent.lo[k] + 0.5 * parent.hi[k]);
+        let shift: Vec<Interval> = centre
+            .iter()
+            .zip(parent_centre)
+            .map(|(&c, p)| Interval::from_bounds(c, c) - Interval::from_bounds(p, p))
+            .collect();
+        let radii: Vec<f64> = (0..d)
+            .map(|k| round::sub_up(hi[k], centre[k]).max(round::sub_up(centre[k], lo[k])))
+            .collect();
+        let models: Vec<ModeModel> = terms
+            .models()
+            .iter()
+            .map(|m| ModeModel {
+                lambda: m.lambda.shifted(&shift),
+                coeff: m.coeff.iter().map(|c| c.shifted(&shift)).collect(),
+            })
+            .collect();
+        let piece = Piece::new(&radii);
+        let (_, k) = spread(&models, &piece, self.t_max);
+        Node {
+            lo: lo.to_vec(),
+            hi: hi.to_vec(),
+            terms: Some(Terms::new(models, piece)),
+            dim: Some(k),
+            deeper: parent.deeper - 1,
+            halves: OnceLock::new(),
+        }
+    }
+
+    /// The halves of a piece, built once; `None` when it may not or cannot
+    /// be halved.
+    fn halves_of<'n>(&self, node: &'n Node) -> Option<&'n [Node; 2]> {
+        node.halves
+            .get_or_init(|| {
+                let k = node.dim.filter(|_| node.deeper > 0)?;
+                let (left_hi, right_lo) = halves(&node.lo, &node.hi, k)?;
+                let pair = match &node.terms {
+                    Some(terms) if node.deeper + FRESH_LEVELS <= DEEPER => [
+                        self.half(node, terms, &node.lo, &left_hi),
+                        self.half(node, terms, &right_lo, &node.hi),
+                    ],
+                    _ => [
+                        self.node(&node.lo, &left_hi, node.deeper - 1).0,
+                        self.node(&right_lo, &node.hi, node.deeper - 1).0,
+                    ],
+                };
+                Some(Box::new(pair))
+            })
+            .as_deref()
+    }
+
+    /// State `i`'s bound at `t` over the roots, refined best first (see the
+    /// module's notes).
+    fn refine(&self, roots: &[Node], i: usize, t: f64) -> Interval {
+        // (piece, bound, centre's value, may it be halved)
+        let mut leaves: Vec<(&Node, Interval, Interval, bool)> = roots
+            .iter()
+            .map(|r| {
+                let (b, c) = r.eval(i, t);
+                (r, b, c, true)
+            })
+            .collect();
+        for _ in 0..self.splits {
+            // The largest value surely taken is at least every centre's lower
+            // end; the smallest at most every centre's upper end.
+            let taken_hi = leaves
+                .iter()
+                .fold(f64::NEG_INFINITY, |m, x| m.max(x.2.lo()));
+            let taken_lo = leaves.iter().fold(f64::INFINITY, |m, x| m.min(x.2.hi()));
+            let scale = (taken_hi - taken_lo).max(0.0);
+            let top =
+                (0..leaves.len()).max_by(|&a, &b| leaves[a].1.hi().total_cmp(&leaves[b].1.hi()));
+            let bottom =
+                (0..leaves.len()).min_by(|&a, &b| leaves[a].1.lo().total_cmp(&leaves[b].1.lo()));
+            let (Some(top), Some(bottom)) = (top, bottom) else {
+                break;
+            };
+            let gap_hi = leaves[top].1.hi() - taken_hi;
+            let gap_lo = taken_lo - leaves[bottom].1.lo();
+            // A side whose extreme cannot be halved is as good as it gets.
+            let gap_hi = if leaves[top].3 { gap_hi } else { 0.0 };
+            let gap_lo = if leaves[bottom].3 { gap_lo } else { 0.0 };
+            let want = GAP * scale;
+            let gap_hi = if gap_hi.is_nan() {
+                f64::INFINITY
+            } else {
+                gap_hi
+            };
+            let gap_lo = if gap_lo.is_nan() {
+                f64::INFINITY
+            } else {
+                gap_lo
+            };
+            if gap_hi.max(gap_lo) <= want {
+                break;
+            }
+            let at = if gap_hi >= gap_lo { top } else { bottom };
+            match self.halves_of(leaves[at].0) {
+                None => leaves[at].3 = false,
+                Some(two) => {
+                    // The parent's bound holds on each half too.
+                    let parent = leaves[at].1;
+                    let keep = |b: Interval| b.intersection(parent).unwrap_or(parent);
+                    let (b0, c0) = two[0].eval(i, t);
+                    let (b1, c1) = two[1].eval(i, t);
+                    leaves[at] = (&two[0], keep(b0), c0, true);
+                    leaves.push((&two[1], keep(b1), c1, true));
+                }
+            }
+        }
+        leaves
+            .iter()
+            .map(|x| x.1)
+            .reduce(Interval::hull)
+            .unwrap_or(Interval::ENTIRE)
     }
 }
 
@@ -172,6 +357,7 @@ pub fn modal_envelope(
     x0: &[Interval],
     times: &[f64],
     levels: usize,
+    splits: usize,
 ) -> Result<Vec<Interval>, Error> {
     let d = tape.params();
     if n == 0 || tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
@@ -206,12 +392,27 @@ pub fn modal_envelope(
         tape,
         n,
         x0,
-        times,
         t_max: times.iter().fold(0.0f64, |m, t| m.max(t.abs())),
         whole: lo.iter().zip(hi).map(|(a, b)| b - a).collect(),
+        splits,
     };
-    let out = job.piece(lo, hi, levels, RESCUE_LEVELS);
-    if crate::interrupt::requested() {
+    let roots = job.roots(lo, hi, levels, RESCUE_LEVELS);
+    let token = crate::interrupt::current();
+    let mut out = vec![Interval::ENTIRE; times.len() * n];
+    {
+        use rayon::prelude::*;
+        out.par_chunks_mut(n)
+            .zip(times.par_iter())
+            .for_each(|(row, &t)| {
+                if token.is_requested() {
+                    return;
+                }
+                for (i, x) in row.iter_mut().enumerate() {
+                    *x = token.scope(|| job.refine(&roots, i, t));
+                }
+            });
+    }
+    if crate::interrupt::requested() || token.is_requested() {
         return Err(Error::Interrupted);
     }
     Ok(out)

@@ -377,53 +377,124 @@ fn multiplicities(lams: &[CInterval]) -> Vec<f64> {
     count
 }
 
+/// One piece's terms, with what their bounds need at every time computed
+/// once: the log models of the coefficients, the ranges of the eigenvalues
+/// and coefficients, and how many times each mode counts.
+pub struct Terms {
+    models: Vec<ModeModel>,
+    piece: Piece,
+    logs: Vec<Vec<Option<LogModel>>>,
+    ranges: Vec<(CInterval, Vec<CInterval>)>,
+    centres: Vec<(CInterval, Vec<CInterval>)>,
+    count: Vec<f64>,
+}
+
+impl Terms {
+    pub fn new(models: Vec<ModeModel>, piece: Piece) -> Terms {
+        let logs = models
+            .iter()
+            .map(|m| m.coeff.iter().map(|c| log_model(c, &piece)).collect())
+            .collect();
+        let ranges: Vec<(CInterval, Vec<CInterval>)> = models
+            .iter()
+            .map(|m| {
+                (
+                    m.lambda.range(&piece),
+                    m.coeff.iter().map(|c| c.range(&piece)).collect(),
+                )
+            })
+            .collect();
+        // At the piece's centre (every offset 0) a form is its centre plus
+        // its error box.
+        let centres = models
+            .iter()
+            .map(|m| {
+                (
+                    m.lambda.c + m.lambda.e,
+                    m.coeff.iter().map(|c| c.c + c.e).collect(),
+                )
+            })
+            .collect();
+        let count = multiplicities(&ranges.iter().map(|r| r.0).collect::<Vec<_>>());
+        Terms {
+            models,
+            piece,
+            logs,
+            ranges,
+            centres,
+            count,
+        }
+    }
+
+    /// The number of states.
+    pub fn n(&self) -> usize {
+        self.models.len()
+    }
+
+    /// The models, in the piece's offsets.
+    pub fn models(&self) -> &[ModeModel] {
+        &self.models
+    }
+
+    /// An enclosure of state `i` at time `t` over the whole piece.
+    pub fn state(&self, i: usize, t: f64) -> Interval {
+        let n = self.n();
+        let plain: Vec<Interval> = (0..n)
+            .map(|j| plain_term(self.ranges[j].1[i], self.ranges[j].0, t))
+            .collect();
+        let size: f64 = plain
+            .iter()
+            .zip(&self.count)
+            .map(|(p, c)| p.mag() * c)
+            .sum();
+        let mut sum = Interval::ZERO;
+        for (j, mode) in self.models.iter().enumerate() {
+            if self.count[j] == 0.0 {
+                continue;
+            }
+            let mut term = plain[j];
+            let negligible = term.mag() < NEGLIGIBLE * size;
+            if let (false, Some(log)) = (negligible, &self.logs[j][i]) {
+                if let Some(z) = zonogon_term(log, &mode.lambda, &self.piece, t) {
+                    term = term.intersection(z).unwrap_or(term);
+                }
+            }
+            sum = sum + term.scale(self.count[j]);
+        }
+        sum
+    }
+
+    /// An enclosure of state `i` at time `t` at the piece's centre alone:
+    /// every value in it is within its width of one the response takes.
+    pub fn at_centre(&self, i: usize, t: f64) -> Interval {
+        self.centres
+            .iter()
+            .zip(&self.count)
+            .filter(|(_, &c)| c > 0.0)
+            .fold(Interval::ZERO, |s, ((lam, c), &k)| {
+                s + plain_term(c[i], *lam, t).scale(k)
+            })
+    }
+}
+
 /// Enclosures of the response `x_i(t) = sum_j Re(c_ij e^(lambda_j t))` of one
 /// piece at each of `times`, `times.len() x n` values (row-major), from the
 /// piece's mode models; the times in parallel.
 pub fn response(models: &[ModeModel], piece: &Piece, times: &[f64]) -> Vec<Interval> {
     use rayon::prelude::*;
-    let n = models.len();
-    let logs: Vec<Vec<Option<LogModel>>> = models
-        .iter()
-        .map(|m| m.coeff.iter().map(|c| log_model(c, piece)).collect())
-        .collect();
-    let ranges: Vec<(CInterval, Vec<CInterval>)> = models
-        .iter()
-        .map(|m| {
-            (
-                m.lambda.range(piece),
-                m.coeff.iter().map(|c| c.range(piece)).collect(),
-            )
-        })
-        .collect();
-    let count = multiplicities(&ranges.iter().map(|r| r.0).collect::<Vec<_>>());
+    let terms = Terms::new(models.to_vec(), piece.clone());
+    let n = terms.n();
     let token = crate::interrupt::current();
     let mut out = vec![Interval::ZERO; times.len() * n];
-    out.par_chunks_mut(n)
+    out.par_chunks_mut(n.max(1))
         .zip(times.par_iter())
         .for_each(|(row, &t)| {
             if token.is_requested() {
                 row.fill(Interval::ENTIRE);
                 return;
             }
-            for i in 0..n {
-                let plain: Vec<Interval> = (0..n)
-                    .map(|j| plain_term(ranges[j].1[i], ranges[j].0, t))
-                    .collect();
-                let size: f64 = plain.iter().zip(&count).map(|(p, c)| p.mag() * c).sum();
-                for (j, mode) in models.iter().enumerate() {
-                    if count[j] == 0.0 {
-                        continue;
-                    }
-                    let mut term = plain[j];
-                    let negligible = term.mag() < NEGLIGIBLE * size;
-                    if let (false, Some(log)) = (negligible, &logs[j][i]) {
-                        if let Some(z) = zonogon_term(log, &mode.lambda, piece, t) {
-                            term = term.intersection(z).unwrap_or(term);
-                        }
-                    }
-                    row[i] = row[i] + term.scale(count[j]);
-                }
+            for (i, x) in row.iter_mut().enumerate() {
+                *x = terms.state(i, t);
             }
         });
     out
