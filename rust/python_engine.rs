@@ -6,8 +6,8 @@ use super::python_tape::PyTape;
 use crate::engine::affine::Af;
 use crate::engine::complex::CInterval;
 use crate::engine::eigen::mode_models as models;
-use crate::engine::envelope::modal_envelope as envelope;
 use crate::engine::envelope::piece_form;
+use crate::engine::envelope::{modal_envelope as envelope, Resolution};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -119,7 +119,8 @@ pub(super) fn modal_envelope<'py>(
     let (lo, hi, x0) = piece_args(&lo, &hi, &x0_lo, &x0_hi)?;
     let times = super::read(&times, "times")?;
     let tape = &tape.inner;
-    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, levels, splits))?;
+    let resolution = Resolution { levels, splits };
+    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, resolution))?;
     let k = times.len();
     let (l, h): (Vec<f64>, Vec<f64>) = out.iter().map(|x| (x.lo(), x.hi())).unzip();
     Ok((

@@ -345,6 +345,14 @@ impl Job<'_> {
     }
 }
 
+/// How finely [`modal_envelope`] cuts the box: up to `levels` halvings by
+/// phase spread for every time, then up to `splits` more per (time, state).
+#[derive(Clone, Copy, Debug)]
+pub struct Resolution {
+    pub levels: usize,
+    pub splits: usize,
+}
+
 /// Enclosures of `e^(A(p) t) x0` for every `p` in `[lo, hi]` at each of
 /// `times`, `times.len() x n` (row-major), for the family whose `n x n`
 /// matrix's entries, row by row, are `tape`'s outputs. Entries are unbounded
@@ -356,9 +364,9 @@ pub fn modal_envelope(
     hi: &[f64],
     x0: &[Interval],
     times: &[f64],
-    levels: usize,
-    splits: usize,
+    resolution: Resolution,
 ) -> Result<Vec<Interval>, Error> {
+    let Resolution { levels, splits } = resolution;
     let d = tape.params();
     if n == 0 || tape.outputs() != n * n || lo.len() != d || hi.len() != d || x0.len() != n {
         return Err(Error::Shape {
