@@ -81,6 +81,25 @@ impl Af {
         }
     }
 
+    /// The form's values at the offsets `delta` (each a thin interval, or
+    /// any interval inside the piece's range).
+    pub fn at(&self, delta: &[Interval]) -> CInterval {
+        let d = delta.len();
+        let mut s = self.c + self.e;
+        for k in 0..d {
+            s = s + self.g[k].scale(delta[k]);
+            for m in k..d {
+                let q = if k == m {
+                    delta[k].sqr()
+                } else {
+                    delta[k] * delta[m]
+                };
+                s = s + self.h[pair_index(k, m, d)].scale(q);
+            }
+        }
+        s
+    }
+
     /// The first-order part's range.
     pub fn first(&self, p: &Piece) -> CInterval {
         self.g

@@ -138,11 +138,16 @@ struct Node {
 }
 
 impl Node {
-    /// State `i`'s bound over the piece at `t`, and an enclosure of its
-    /// value at the piece's centre.
+    /// State `i`'s bound over the piece at `t`, and values it surely takes
+    /// there: `[a, b]` with the piece's largest value at least `b` and its
+    /// smallest at most `a`.
     fn eval(&self, i: usize, t: f64) -> (Interval, Interval) {
         match &self.terms {
-            Some(terms) => (terms.state(i, t), terms.at_centre(i, t)),
+            Some(terms) => {
+                let (high, low) = terms.at_corners(i, t);
+                let (a, b) = (low.hi(), high.lo());
+                (terms.state(i, t), Interval::from_bounds(a.min(b), a.max(b)))
+            }
             None => (Interval::ENTIRE, Interval::ENTIRE),
         }
     }
@@ -290,12 +295,12 @@ impl Job<'_> {
             })
             .collect();
         for _ in 0..self.splits {
-            // The largest value surely taken is at least every centre's lower
-            // end; the smallest at most every centre's upper end.
+            // The largest value is at least every leaf's taken high, the
+            // smallest at most every leaf's taken low.
             let taken_hi = leaves
                 .iter()
-                .fold(f64::NEG_INFINITY, |m, x| m.max(x.2.lo()));
-            let taken_lo = leaves.iter().fold(f64::INFINITY, |m, x| m.min(x.2.hi()));
+                .fold(f64::NEG_INFINITY, |m, x| m.max(x.2.hi()));
+            let taken_lo = leaves.iter().fold(f64::INFINITY, |m, x| m.min(x.2.lo()));
             let scale = (taken_hi - taken_lo).max(0.0);
             let top =
                 (0..leaves.len()).max_by(|&a, &b| leaves[a].1.hi().total_cmp(&leaves[b].1.hi()));

@@ -385,7 +385,6 @@ pub struct Terms {
     piece: Piece,
     logs: Vec<Vec<Option<LogModel>>>,
     ranges: Vec<(CInterval, Vec<CInterval>)>,
-    centres: Vec<(CInterval, Vec<CInterval>)>,
     count: Vec<f64>,
 }
 
@@ -404,24 +403,12 @@ impl Terms {
                 )
             })
             .collect();
-        // At the piece's centre (every offset 0) a form is its centre plus
-        // its error box.
-        let centres = models
-            .iter()
-            .map(|m| {
-                (
-                    m.lambda.c + m.lambda.e,
-                    m.coeff.iter().map(|c| c.c + c.e).collect(),
-                )
-            })
-            .collect();
         let count = multiplicities(&ranges.iter().map(|r| r.0).collect::<Vec<_>>());
         Terms {
             models,
             piece,
             logs,
             ranges,
-            centres,
             count,
         }
     }
@@ -464,16 +451,47 @@ impl Terms {
         sum
     }
 
-    /// An enclosure of state `i` at time `t` at the piece's centre alone:
-    /// every value in it is within its width of one the response takes.
-    pub fn at_centre(&self, i: usize, t: f64) -> Interval {
-        self.centres
-            .iter()
-            .zip(&self.count)
-            .filter(|(_, &c)| c > 0.0)
-            .fold(Interval::ZERO, |s, ((lam, c), &k)| {
-                s + plain_term(c[i], *lam, t).scale(k)
-            })
+    /// Enclosures of state `i` at time `t` at two points of the piece, each
+    /// a value the response takes there: the corner where its first-order
+    /// part is largest, and the opposite one (where it is smallest). The
+    /// largest value over the piece is at least the first's lower end, the
+    /// smallest at most the second's upper end.
+    pub fn at_corners(&self, i: usize, t: f64) -> (Interval, Interval) {
+        let d = self.piece.d();
+        // The first-order slope of the state at the centre, in floats (a
+        // choice of corner, not a bound).
+        let mut slope = vec![0.0f64; d];
+        for (j, mode) in self.models.iter().enumerate() {
+            if self.count[j] == 0.0 {
+                continue;
+            }
+            let (c, l) = (&mode.coeff[i], &mode.lambda);
+            let e = Complex::new(l.c.re.mid() * t, l.c.im.mid() * t).exp();
+            let c0 = c.c.mid();
+            for (k, s) in slope.iter_mut().enumerate() {
+                *s += self.count[j] * ((c.g[k].mid() + c0 * l.g[k].mid() * t) * e).re;
+            }
+        }
+        let corner = |sign: f64| -> Vec<Interval> {
+            (0..d)
+                .map(|k| {
+                    let r = self.piece.deltas[k].hi();
+                    let x = if slope[k] * sign >= 0.0 { r } else { -r };
+                    Interval::from_bounds(x, x)
+                })
+                .collect()
+        };
+        let value = |delta: &[Interval]| -> Interval {
+            self.models
+                .iter()
+                .zip(&self.count)
+                .filter(|(_, &k)| k > 0.0)
+                .fold(Interval::ZERO, |s, (m, &k)| {
+                    let term = plain_term(m.coeff[i].at(delta), m.lambda.at(delta), t);
+                    s + term.scale(k)
+                })
+        };
+        (value(&corner(1.0)), value(&corner(-1.0)))
     }
 }
 
