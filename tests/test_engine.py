@@ -109,8 +109,9 @@ def test_eigenvalue_models_of_a_two_mass_chain_hold_the_exact_eigenvalues(rel: f
     assert check(fam, oscillators, lo, hi, random=12, x0=[0.1, 0.0, -0.05, 0.2]) == 4 * (16 + 12)
 
 
-@pytest.mark.parametrize("rel", [0.01, 0.05])
-def test_eigenvalue_models_of_the_suspension_hold_the_exact_eigenvalues(rel: float) -> None:
+def suspension(rel: float) -> tuple[ParametricMatrix, Any, list[float], list[float]]:
+    """The suspension with all five physical parameters +-rel: its family, an
+    exact (mpmath) matrix of the parameters, and the box."""
     base = ivexpm.MacPherson.paper()
     names = ("ks", "kt", "ms", "mu", "cp")
     model = base.replace(
@@ -133,7 +134,25 @@ def test_eigenvalue_models_of_the_suspension_hold_the_exact_eigenvalues(rel: flo
 
     lo = [model.uncertain[n][0] for n in model.uncertain]
     hi = [model.uncertain[n][1] for n in model.uncertain]
+    return fam, matrix, lo, hi
+
+
+@pytest.mark.parametrize("rel", [0.01, 0.05, 0.1])
+def test_eigenvalue_models_of_the_suspension_hold_the_exact_eigenvalues(rel: float) -> None:
+    # At +-10 % one piece verifies: the Krawczyk step's preconditioner moves
+    # with the parameters (first order), so I - R S is of second order.
+    fam, matrix, lo, hi = suspension(rel)
     assert check(fam, matrix, lo, hi, random=8, x0=[0.0, 0.0, 0.1, 0.0]) == 4 * (32 + 8)
+
+
+def test_the_suspension_at_twenty_percent_has_a_bounded_modal_envelope_that_holds() -> None:
+    # +-20 % in all five: no single piece verifies; the rescue halves along
+    # the parameter that moves the eigenvalues most until every piece does.
+    fam, matrix, _, _ = suspension(0.2)
+    times = np.array([0.02, 0.4, 3.0])
+    checked, lo, hi = envelope_holds(fam, matrix, [0.0, 0.0, 0.1, 0.0], times, 2, 4)
+    assert checked == (32 + 4) * 3 * 4
+    assert np.isfinite(lo).all() and np.isfinite(hi).all()
 
 
 def test_meeting_eigenvalues_give_no_model() -> None:

@@ -601,53 +601,97 @@ pub fn form_pair(m: &PieceForm, l: Complex<f64>, v: &[Complex<f64>]) -> Option<F
             sum_of_products_range(&products, piece)
         })
         .collect();
-    let rc: Vec<CInterval> = r.iter().map(|&z| pt(z)).collect();
+    // The preconditioner moves with the piece: R(delta) = R - sum_k R S_k R
+    // delta_k, the first-order inverse of S(delta) = S0 + sum_k S_k delta_k
+    // + ..., so that I - R(delta) S(delta) is of second order in delta where
+    // a fixed R leaves it first order, and the step contracts on pieces
+    // several times wider. Any R(delta) is a valid preconditioner at each p;
+    // these forms define it exactly (float coefficients, no error box).
+    let slope = |q: usize| -> DMatrix<Complex<f64>> {
+        DMatrix::from_fn(n, n, |i, j| {
+            if j == k {
+                -dv[q][i]
+            } else {
+                let shift = if i == j {
+                    dl[q]
+                } else {
+                    Complex::new(0.0, 0.0)
+                };
+                float_of(entry(i, j).g[q]) - shift
+            }
+        })
+    };
+    let moves: Vec<DMatrix<Complex<f64>>> = (0..d).map(|q| -(&r * slope(q) * &r)).collect();
+    if !moves.iter().all(|x| finite(x.as_slice())) {
+        return None;
+    }
+    let pre: Vec<Af> = (0..n * n)
+        .map(|ij| {
+            let (i, j) = (ij % n, ij / n);
+            let mut f = Af::constant(pt(r[(i, j)]), d);
+            for (q, mq) in moves.iter().enumerate() {
+                f.g[q] = pt(mq[(i, j)]);
+            }
+            f
+        })
+        .collect();
+    let pre_at = |i: usize, j: usize| &pre[i + j * n];
+    let pre_range: Vec<CInterval> = pre.iter().map(|f| f.range(piece)).collect();
     let r_times = |x: &[CInterval]| -> Vec<CInterval> {
         (0..n)
-            .map(|i| cdot((0..n).map(|j| rc[i + j * n]), x.iter().copied()))
+            .map(|i| cdot((0..n).map(|j| pre_range[i + j * n]), x.iter().copied()))
             .collect()
     };
     let z: Vec<CInterval> = r_times(&residual).into_iter().map(|x| -x).collect();
-    let l_range = value.range(piece);
-    let v_range: Vec<CInterval> = vector.iter().map(|x| x.range(piece)).collect();
+    // S's columns j != k as forms: A(p) - lambda~ on the diagonal.
+    let columns: Vec<Af> = (0..n * n)
+        .map(|ij| {
+            let (i, j) = (ij % n, ij / n);
+            if j == k {
+                Af::constant(CInterval::ZERO, d)
+            } else if i == j {
+                entry(i, j).sub(&value)
+            } else {
+                entry(i, j).clone()
+            }
+        })
+        .collect();
     let mut fixed = vec![CInterval::ZERO; n * n]; // I - R S over the columns j != k
     for j in (0..n).filter(|&j| j != k) {
-        let col: Vec<CInterval> = (0..n)
-            .map(|i| {
-                let shift = if i == j { l_range } else { CInterval::ZERO };
-                CInterval::real(m.range[i + j * n]) - shift
-            })
-            .collect();
-        let rs = r_times(&col);
         for i in 0..n {
+            let products: Vec<(&Af, &Af)> = (0..n)
+                .map(|l| (pre_at(i, l), &columns[l + j * n]))
+                .collect();
             let one = if i == j {
                 CInterval::ONE
             } else {
                 CInterval::ZERO
             };
-            fixed[i + j * n] = one - rs[i];
+            fixed[i + j * n] = one - sum_of_products_range(&products, piece);
         }
     }
+    // Column k of I - R S(X) is e_k + R (v~ + y) over X, with v_k = 1: its
+    // part e_k + R(delta) v~(delta) is of second order.
+    let column_k: Vec<CInterval> = (0..n)
+        .map(|i| {
+            let products: Vec<(&Af, &Af)> = (0..n).map(|l| (pre_at(i, l), &vector[l])).collect();
+            let one = if i == k {
+                CInterval::ONE
+            } else {
+                CInterval::ZERO
+            };
+            one + sum_of_products_range(&products, piece)
+        })
+        .collect();
     let mut y: Vec<CInterval> = z.iter().map(|&zi| inflate(zi)).collect();
     for _ in 0..ATTEMPTS {
-        // Column k of I - R S(X) is e_k + R v over X.
-        let vx: Vec<CInterval> = (0..n)
-            .map(|i| {
-                if i == k {
-                    CInterval::ONE
-                } else {
-                    v_range[i] + y[i]
-                }
-            })
+        let yv: Vec<CInterval> = (0..n)
+            .map(|i| if i == k { CInterval::ZERO } else { y[i] })
             .collect();
-        let rv = r_times(&vx);
+        let ry = r_times(&yv);
         let kx: Vec<CInterval> = (0..n)
             .map(|i| {
-                let col_k = if i == k {
-                    CInterval::ONE
-                } else {
-                    CInterval::ZERO
-                } + rv[i];
+                let col_k = column_k[i] + ry[i];
                 let rest = cdot(
                     (0..n).filter(|&j| j != k).map(|j| fixed[i + j * n]),
                     (0..n).filter(|&j| j != k).map(|j| y[j]),

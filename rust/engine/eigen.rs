@@ -163,6 +163,55 @@ fn models_in_basis(form: &PieceForm, x0: &[CInterval]) -> Option<Vec<ModeModel>>
     )
 }
 
+/// The parameter that moves the centre's eigenvalues most for their
+/// distance to the nearest other one, by first-order perturbation in floats:
+/// the largest `r_k |u_j^T A_k v_j| / (|u_j^T v_j| gap_j)` over the modes
+/// `j`, with `A_k` the entries' first-order parts. A piece whose pairs do not
+/// verify is halved along it: the Krawczyk step fails where a pair's
+/// higher-order motion is large against its separation, and halving the
+/// parameter behind that motion shrinks it most (a choice, not a bound).
+pub fn most_moving(form: &PieceForm) -> Option<usize> {
+    let (n, d) = (form.n, form.piece.d());
+    let mid = DMatrix::from_fn(n, n, |i, j| form.entries[i + j * n].c.re.mid());
+    if mid.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let eig = real_schur(mid.clone())?.complex_eigenvalues();
+    let scale = mid.amax().max(f64::MIN_POSITIVE);
+    let complex = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
+    let (mc, mtc) = (complex(&mid), complex(&mid.transpose()));
+    let slopes: Vec<DMatrix<Complex<f64>>> = (0..d)
+        .map(|k| {
+            DMatrix::from_fn(n, n, |i, j| {
+                let g = form.entries[i + j * n].g[k];
+                Complex::new(g.re.mid(), g.im.mid())
+            })
+        })
+        .collect();
+    let mut score = vec![0.0f64; d];
+    for (j, &l) in eig.iter().enumerate() {
+        let v = eigenvector(&mc, l, scale)?;
+        let u = eigenvector(&mtc, l, scale)?;
+        let uv = u.dot(&v).norm();
+        let gap = eig
+            .iter()
+            .enumerate()
+            .filter(|&(m, _)| m != j)
+            .map(|(_, &o)| (o - l).norm())
+            .fold(f64::INFINITY, f64::min)
+            .max(f64::MIN_POSITIVE * scale);
+        for (k, a_k) in slopes.iter().enumerate() {
+            let moved = u.dot(&(a_k * &v)).norm() / uv * form.piece.deltas[k].hi() / gap;
+            if moved.is_finite() {
+                score[k] = score[k].max(moved);
+            }
+        }
+    }
+    (0..d)
+        .filter(|&k| score[k] > 0.0)
+        .max_by(|&a, &b| score[a].total_cmp(&score[b]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,7 +20,7 @@
 //! pieces, pay for them once.
 
 use super::affine::{Piece, PieceForm};
-use super::eigen::{mode_models, ModeModel};
+use super::eigen::{mode_models, most_moving, ModeModel};
 use super::exponent::Terms;
 use crate::error::Error;
 use crate::interval::Interval;
@@ -122,8 +122,8 @@ pub const DEEPER: usize = 4;
 const FRESH_LEVELS: usize = 1;
 
 /// The refinement of a (time, state) stops once both ends of its bound are
-/// within this share of the state's spread (over the pieces' centres) of a
-/// value the response surely takes.
+/// within this share of the values it surely takes (their spread over the
+/// pieces' corners, see [`Terms::at_corners`]) of one of them.
 const GAP: f64 = 0.01;
 
 /// A piece of the box: its terms (`None` where its modes did not verify),
@@ -177,16 +177,23 @@ fn halves(lo: &[f64], hi: &[f64], k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
 
 impl Job<'_> {
     /// The piece `[lo, hi]` with its terms, and the parameter that moves
-    /// them most (the widest where they did not verify).
+    /// them most (where they did not verify, the one that moves the
+    /// eigenvalues most, see [`most_moving`]).
     fn node(&self, lo: &[f64], hi: &[f64], deeper: usize) -> (Node, f64) {
-        let models = piece_form(self.tape, self.n, lo, hi)
-            .and_then(|f| Some((mode_models(&f, self.x0)?, f.piece)));
+        let form = piece_form(self.tape, self.n, lo, hi);
+        let models = form
+            .as_ref()
+            .and_then(|f| Some((mode_models(f, self.x0)?, f.piece.clone())));
         let (terms, dim, total) = match models {
             Some((m, r)) => {
                 let (total, k) = spread(&m, &r, self.t_max);
                 (Some(Terms::new(m, r)), Some(k), total)
             }
-            None => (None, widest(lo, hi, &self.whole), f64::INFINITY),
+            None => {
+                let k = form.as_ref().and_then(most_moving);
+                let k = k.or_else(|| widest(lo, hi, &self.whole));
+                (None, k, f64::INFINITY)
+            }
         };
         let node = Node {
             lo: lo.to_vec(),
@@ -286,7 +293,7 @@ impl Job<'_> {
     /// State `i`'s bound at `t` over the roots, refined best first (see the
     /// module's notes).
     fn refine(&self, roots: &[Node], i: usize, t: f64) -> Interval {
-        // (piece, bound, centre's value, may it be halved)
+        // (piece, bound, values it surely takes, may it be halved)
         let mut leaves: Vec<(&Node, Interval, Interval, bool)> = roots
             .iter()
             .map(|r| {
