@@ -235,6 +235,28 @@ mod tests {
         (form, 0.5 * (k.0 + k.1))
     }
 
+    /// A(k, c) = [[0, 1], [-k, -c]] over the box `[lo, hi]`.
+    fn damped(lo: [f64; 2], hi: [f64; 2]) -> PieceForm {
+        let ops = vec![
+            Op::Const(Interval::ZERO),
+            Op::Const(Interval::ONE),
+            Op::Param(0),
+            Op::Neg(2),
+            Op::Param(1),
+            Op::Neg(4),
+        ];
+        let tape = Tape::new(2, ops, vec![0, 1, 3, 5]).unwrap();
+        crate::engine::envelope::piece_form(&tape, 2, &lo, &hi).unwrap()
+    }
+
+    #[test]
+    fn the_rescue_halves_the_parameter_that_moves_the_eigenvalues_most() {
+        // lambda = -c/2 +- i sqrt(k - c^2/4): d lambda/dk = i/(2 omega), about
+        // 0.25 i, and d lambda/dc about -1/2; times the radii.
+        assert_eq!(most_moving(&damped([3.9, 0.39], [4.1, 0.41])), Some(0));
+        assert_eq!(most_moving(&damped([3.99, 0.3], [4.01, 0.5])), Some(1));
+    }
+
     #[test]
     fn eigenvalues_of_an_oscillator_lie_in_their_models() {
         let (lo, hi) = (3.8, 4.2);

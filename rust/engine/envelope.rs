@@ -17,7 +17,8 @@
 //! is halved, `splits` times at most, [`DEEPER`] levels below its root at
 //! most. A piece's halves are built once and shared by every time that
 //! asks for them, so neighbouring times, whose extremes lie in the same
-//! pieces, pay for them once.
+//! pieces, pay for them once. A leaf's bound is its terms' plain one until
+//! it holds an end of the hull; only then are its zonogons ranged.
 
 use super::affine::{Piece, PieceForm};
 use super::eigen::{mode_models, most_moving, ModeModel};
@@ -138,17 +139,25 @@ struct Node {
 }
 
 impl Node {
-    /// State `i`'s bound over the piece at `t`, and values it surely takes
-    /// there: `[a, b]` with the piece's largest value at least `b` and its
-    /// smallest at most `a`.
+    /// State `i`'s cheap bound over the piece at `t` ([`Terms::plain`]), and
+    /// values it surely takes there: `[a, b]` with the piece's largest value
+    /// at least `b` and its smallest at most `a`.
     fn eval(&self, i: usize, t: f64) -> (Interval, Interval) {
         match &self.terms {
             Some(terms) => {
                 let (high, low) = terms.at_corners(i, t);
                 let (a, b) = (low.hi(), high.lo());
-                (terms.state(i, t), Interval::from_bounds(a.min(b), a.max(b)))
+                (terms.plain(i, t), Interval::from_bounds(a.min(b), a.max(b)))
             }
             None => (Interval::ENTIRE, Interval::ENTIRE),
+        }
+    }
+
+    /// State `i`'s tight bound over the piece at `t` ([`Terms::state`]).
+    fn tight(&self, i: usize, t: f64) -> Interval {
+        match &self.terms {
+            Some(terms) => terms.state(i, t),
+            None => Interval::ENTIRE,
         }
     }
 }
@@ -293,67 +302,99 @@ impl Job<'_> {
     /// State `i`'s bound at `t` over the roots, refined best first (see the
     /// module's notes).
     fn refine(&self, roots: &[Node], i: usize, t: f64) -> Interval {
-        // (piece, bound, values it surely takes, may it be halved)
-        let mut leaves: Vec<(&Node, Interval, Interval, bool)> = roots
+        // Branch and bound: a leaf starts with its cheap bound and gets its
+        // tight one (the zonogons, most of the cost) only when it holds an
+        // end of the hull; a tight leaf that holds one is halved. Leaves
+        // inside the hull never pay for their zonogons.
+        let mut leaves: Vec<Leaf> = roots
             .iter()
-            .map(|r| {
-                let (b, c) = r.eval(i, t);
-                (r, b, c, true)
-            })
+            .map(|r| Leaf::new(r, i, t, Interval::ENTIRE))
             .collect();
-        for _ in 0..self.splits {
+        let mut splits = 0;
+        loop {
             // The largest value is at least every leaf's taken high, the
             // smallest at most every leaf's taken low.
             let taken_hi = leaves
                 .iter()
-                .fold(f64::NEG_INFINITY, |m, x| m.max(x.2.hi()));
-            let taken_lo = leaves.iter().fold(f64::INFINITY, |m, x| m.min(x.2.lo()));
-            let scale = (taken_hi - taken_lo).max(0.0);
-            let top =
-                (0..leaves.len()).max_by(|&a, &b| leaves[a].1.hi().total_cmp(&leaves[b].1.hi()));
-            let bottom =
-                (0..leaves.len()).min_by(|&a, &b| leaves[a].1.lo().total_cmp(&leaves[b].1.lo()));
+                .fold(f64::NEG_INFINITY, |m, x| m.max(x.taken.hi()));
+            let taken_lo = leaves
+                .iter()
+                .fold(f64::INFINITY, |m, x| m.min(x.taken.lo()));
+            let want = GAP * (taken_hi - taken_lo).max(0.0);
+            let top = (0..leaves.len())
+                .max_by(|&a, &b| leaves[a].bound.hi().total_cmp(&leaves[b].bound.hi()));
+            let bottom = (0..leaves.len())
+                .min_by(|&a, &b| leaves[a].bound.lo().total_cmp(&leaves[b].bound.lo()));
             let (Some(top), Some(bottom)) = (top, bottom) else {
                 break;
             };
-            let gap_hi = leaves[top].1.hi() - taken_hi;
-            let gap_lo = taken_lo - leaves[bottom].1.lo();
-            // A side whose extreme cannot be halved is as good as it gets.
-            let gap_hi = if leaves[top].3 { gap_hi } else { 0.0 };
-            let gap_lo = if leaves[bottom].3 { gap_lo } else { 0.0 };
-            let want = GAP * scale;
-            let gap_hi = if gap_hi.is_nan() {
-                f64::INFINITY
-            } else {
-                gap_hi
+            // How far each end lies beyond the values taken, where it can
+            // still move: a loose leaf can be tightened, a tight one halved
+            // while splits are left.
+            let open = |x: &Leaf| !x.tight || (x.halvable && splits < self.splits);
+            let gap = |g: f64, x: &Leaf| {
+                if !open(x) {
+                    0.0
+                } else if g.is_nan() {
+                    f64::INFINITY
+                } else {
+                    g
+                }
             };
-            let gap_lo = if gap_lo.is_nan() {
-                f64::INFINITY
-            } else {
-                gap_lo
-            };
+            let gap_hi = gap(leaves[top].bound.hi() - taken_hi, &leaves[top]);
+            let gap_lo = gap(taken_lo - leaves[bottom].bound.lo(), &leaves[bottom]);
             if gap_hi.max(gap_lo) <= want {
                 break;
             }
             let at = if gap_hi >= gap_lo { top } else { bottom };
-            match self.halves_of(leaves[at].0) {
-                None => leaves[at].3 = false,
+            if !leaves[at].tight {
+                let leaf = &mut leaves[at];
+                let b = leaf.node.tight(i, t);
+                leaf.bound = b.intersection(leaf.bound).unwrap_or(leaf.bound);
+                leaf.tight = true;
+                continue;
+            }
+            match self.halves_of(leaves[at].node) {
+                None => leaves[at].halvable = false,
                 Some(two) => {
+                    splits += 1;
                     // The parent's bound holds on each half too.
-                    let parent = leaves[at].1;
-                    let keep = |b: Interval| b.intersection(parent).unwrap_or(parent);
-                    let (b0, c0) = two[0].eval(i, t);
-                    let (b1, c1) = two[1].eval(i, t);
-                    leaves[at] = (&two[0], keep(b0), c0, true);
-                    leaves.push((&two[1], keep(b1), c1, true));
+                    let parent = leaves[at].bound;
+                    leaves[at] = Leaf::new(&two[0], i, t, parent);
+                    leaves.push(Leaf::new(&two[1], i, t, parent));
                 }
             }
         }
         leaves
             .iter()
-            .map(|x| x.1)
+            .map(|x| x.bound)
             .reduce(Interval::hull)
             .unwrap_or(Interval::ENTIRE)
+    }
+}
+
+/// A leaf of a (time, state)'s refinement: its piece, its bound (cheap or
+/// tight), values it surely takes, and whether it may still be halved.
+struct Leaf<'n> {
+    node: &'n Node,
+    bound: Interval,
+    taken: Interval,
+    tight: bool,
+    halvable: bool,
+}
+
+impl<'n> Leaf<'n> {
+    /// A loose leaf for `node`, its bound cut to `within` (a bound that
+    /// holds on the whole piece, its parent's).
+    fn new(node: &'n Node, i: usize, t: f64, within: Interval) -> Leaf<'n> {
+        let (bound, taken) = node.eval(i, t);
+        Leaf {
+            node,
+            bound: bound.intersection(within).unwrap_or(within),
+            taken,
+            tight: false,
+            halvable: true,
+        }
     }
 }
 

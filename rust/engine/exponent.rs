@@ -423,6 +423,19 @@ impl Terms {
         &self.models
     }
 
+    /// A cheap enclosure of state `i` at time `t` over the whole piece: each
+    /// term's `Re(C e^(Lambda t))` over the ranges of its coefficient and
+    /// eigenvalue, with no zonogon (wider than [`Terms::state`]).
+    pub fn plain(&self, i: usize, t: f64) -> Interval {
+        self.ranges
+            .iter()
+            .zip(&self.count)
+            .filter(|(_, &c)| c > 0.0)
+            .fold(Interval::ZERO, |s, ((lam, c), &k)| {
+                s + plain_term(c[i], *lam, t).scale(k)
+            })
+    }
+
     /// An enclosure of state `i` at time `t` over the whole piece.
     pub fn state(&self, i: usize, t: f64) -> Interval {
         let n = self.n();

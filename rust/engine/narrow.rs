@@ -100,8 +100,11 @@ pub fn exp(x: Interval) -> Option<Interval> {
 
 /// Enclosures of `(sin y, cos y)` for every `y` in `y`.
 pub fn sin_cos_narrow(y: Interval) -> (Interval, Interval) {
-    if !y.is_bounded() || y.wid() > NARROW || y.mag() > 1e9 {
+    if !y.is_bounded() || y.mag() > 1e9 {
         return sin_cos(y);
+    }
+    if y.wid() > NARROW {
+        return sin_cos_wide(y);
     }
     let k = (y.mid() / std::f64::consts::FRAC_PI_2).round();
     let r = reduce(y, k, std::f64::consts::FRAC_PI_2, half_pi_low());
@@ -127,6 +130,48 @@ pub fn sin_cos_narrow(y: Interval) -> (Interval, Interval) {
         _ => 0.0,
     }));
     quadrant(k, sin_r, cos_r)
+}
+
+/// sin and cos of a bounded interval wider than [`NARROW`] (and of
+/// magnitude at most 1e9): the hull of their values at the two ends (narrow
+/// evaluations), and of every extreme whose point may lie inside (sin is
+/// +-1 at pi/2 + j pi, cos at j pi, each point enclosed in intervals; one
+/// that may lie inside counts). About a fifth of the general routine's cost.
+fn sin_cos_wide(y: Interval) -> (Interval, Interval) {
+    let whole = Interval::from_bounds(-1.0, 1.0);
+    if y.wid() >= 2.0 * std::f64::consts::PI {
+        return (whole, whole);
+    }
+    let (lo, hi) = (y.lo(), y.hi());
+    let (s0, c0) = sin_cos_narrow(Interval::from_bounds(lo, lo));
+    let (s1, c1) = sin_cos_narrow(Interval::from_bounds(hi, hi));
+    let (mut sin, mut cos) = (s0.hull(s1), c0.hull(c1));
+    let half_pi = Interval::from_bounds(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)
+        + half_pi_low();
+    // Every multiple of pi/2 in y has an index within one of these floats'.
+    let first = (lo / std::f64::consts::FRAC_PI_2).floor() - 1.0;
+    let last = (hi / std::f64::consts::FRAC_PI_2).ceil() + 1.0;
+    let mut q = first;
+    while q <= last {
+        // q pi/2 = (q/2) pi: an extreme of cos for even q, of sin for odd q.
+        let at = half_pi.scale(q);
+        if at.hi() >= lo && at.lo() <= hi {
+            let half = q / 2.0;
+            let j = half.floor();
+            let sign = if j.rem_euclid(2.0) == 0.0 { 1.0 } else { -1.0 };
+            let one = Interval::from_bounds(sign, sign);
+            if q.rem_euclid(2.0) == 0.0 {
+                cos = cos.hull(one); // q pi/2 = j pi: cos = (-1)^j
+            } else {
+                sin = sin.hull(one); // pi/2 + j pi: sin = (-1)^j
+            }
+        }
+        q += 1.0;
+    }
+    (
+        sin.intersection(whole).unwrap_or(whole),
+        cos.intersection(whole).unwrap_or(whole),
+    )
 }
 
 #[cfg(test)]
@@ -164,5 +209,37 @@ mod tests {
             }
             x += 0.0137;
         }
+    }
+
+    /// Wide arguments: inside the general routine's bounds up to 1e-14 (they
+    /// widen by a Lipschitz term, mostly looser), and holding every sampled
+    /// point's enclosure, extremes included.
+    #[test]
+    fn wide_values_hold_the_sampled_ones_within_the_general_ones() {
+        let within =
+            |a: Interval, b: Interval| a.lo() >= b.lo() - 1e-14 && a.hi() <= b.hi() + 1e-14;
+        let mut x = -40.0f64;
+        while x < 40.0 {
+            for w in [2e-3, 0.1, 1.0, 1.6, 3.2, 6.0, 6.3, 9.0] {
+                let v = Interval::new(x, x + w).unwrap();
+                let ((s1, c1), (s2, c2)) = (sin_cos_narrow(v), sin_cos(v));
+                assert!(within(s1, s2), "sin {v:?}: {s1:?} {s2:?}");
+                assert!(within(c1, c2), "cos {v:?}: {c1:?} {c2:?}");
+                for k in 0..=64 {
+                    let p = x + w * f64::from(k) / 64.0;
+                    let (sp, cp) = sin_cos_narrow(Interval::from_bounds(p, p));
+                    // The true value lies in both enclosures: they meet.
+                    let meet = |a: Interval, b: Interval| a.lo() <= b.hi() && b.lo() <= a.hi();
+                    assert!(meet(sp, s1) && meet(cp, c1), "{p} in {v:?}");
+                }
+            }
+            x += 0.0371;
+        }
+        // pi inside: cos reaches -1; pi/2 and 3 pi/2 inside: sin both ends.
+        let (s, c) = sin_cos_narrow(Interval::new(3.0, 3.3).unwrap());
+        assert_eq!(c.lo(), -1.0);
+        assert!(s.lo() < 0.0 && s.hi() > 0.0 && s.hi() < 0.2);
+        let (s, _) = sin_cos_narrow(Interval::new(1.5, 4.8).unwrap());
+        assert_eq!((s.lo(), s.hi()), (-1.0, 1.0));
     }
 }
