@@ -8,7 +8,7 @@ use crate::engine::complex::CInterval;
 use crate::engine::eigen::mode_models as models;
 use crate::engine::envelope::piece_form;
 use crate::engine::envelope::{modal_envelope as envelope, Resolution};
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -31,6 +31,12 @@ fn piece_args<'a>(
         "x0",
     )?;
     Ok((super::read(lo, "lo")?, super::read(hi, "hi")?, x0))
+}
+
+/// A C-contiguous 2-D array's values, row by row.
+fn contiguous<'a>(x: &'a PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
+    x.as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be a contiguous float64 array")))
 }
 
 type Arrays<'py> = Vec<Bound<'py, PyArrayDyn<f64>>>;
@@ -100,9 +106,10 @@ pub(super) fn mode_models<'py>(
 /// each of `times`, bounds `(lo, hi)` of shape (k, n), unbounded where no
 /// piece's modes verified. `levels` halvings of the box by phase spread
 /// (2^levels pieces at most), then up to `splits` halvings per time and state
-/// where its bound's ends are.
+/// where its bound's ends are. `known_lo` and `known_hi` (k, n), an enclosure
+/// that holds already, stop the halving of an end it holds as closely.
 #[pyfunction]
-#[pyo3(signature = (tape, n, lo, hi, x0_lo, x0_hi, times, levels, splits = 0))]
+#[pyo3(signature = (tape, n, lo, hi, x0_lo, x0_hi, times, levels, splits = 0, known_lo = None, known_hi = None))]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn modal_envelope<'py>(
     py: Python<'py>,
@@ -115,12 +122,29 @@ pub(super) fn modal_envelope<'py>(
     times: PyReadonlyArray1<'py, f64>,
     levels: usize,
     splits: usize,
+    known_lo: Option<PyReadonlyArray2<'py, f64>>,
+    known_hi: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bounds<'py>> {
     let (lo, hi, x0) = piece_args(&lo, &hi, &x0_lo, &x0_hi)?;
     let times = super::read(&times, "times")?;
     let tape = &tape.inner;
     let resolution = Resolution { levels, splits };
-    let out = super::in_core(py, || envelope(tape, n, lo, hi, &x0, times, resolution))?;
+    let known = match (&known_lo, &known_hi) {
+        (None, None) => Vec::new(),
+        (Some(a), Some(b)) => super::intervals(
+            contiguous(a, "known_lo")?,
+            contiguous(b, "known_hi")?,
+            "known",
+        )?,
+        _ => {
+            return Err(PyValueError::new_err(
+                "modal_envelope: known_lo and known_hi go together",
+            ))
+        }
+    };
+    let out = super::in_core(py, || {
+        envelope(tape, n, lo, hi, &x0, times, resolution, &known)
+    })?;
     let k = times.len();
     let (l, h): (Vec<f64>, Vec<f64>) = out.iter().map(|x| (x.lo(), x.hi())).unzip();
     Ok((

@@ -259,6 +259,40 @@ def test_the_modal_envelope_refuses_bad_shapes() -> None:
         _core.modal_envelope(fam.tape, 3, one * 3.9, one * 4.1, np.ones(2), np.ones(2), one, 0)
     with pytest.raises(ValueError, match="levels"):
         _core.modal_envelope(fam.tape, 2, one * 3.9, one * 4.1, np.ones(2), np.ones(2), one, 99)
+    args = (fam.tape, 2, one * 3.9, one * 4.1, np.ones(2), np.ones(2), one, 0, 4)
+    with pytest.raises(ValueError, match="known has 3 entries"):
+        _core.modal_envelope(*args, np.zeros((1, 3)), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="go together"):
+        _core.modal_envelope(*args, np.zeros((1, 2)), None)
+    with pytest.raises(ValueError, match="known"):
+        _core.modal_envelope(*args, np.ones((1, 2)), np.zeros((1, 2)))
+
+
+def test_a_known_enclosure_stops_the_refinement_and_the_result_still_holds() -> None:
+    # The two-mass chain at +-10 % from one piece, refined with and without a
+    # known enclosure (the refined envelope, widened a little): with it an
+    # end it holds as closely is not refined further, and every exact
+    # solution still lies in the result's intersection with the known one.
+    nominal = np.array([40.0, 15.0, 0.6, 0.3])
+    fam = function_family(oscillators, nominal * 0.9, nominal * 1.1)
+    assert fam.tape is not None and fam.ends is not None
+    lo, _, hi = fam.ends
+    x0 = np.array([0.1, 0.0, -0.05, 0.2])
+    times = np.array([0.3, 2.0, 6.0])
+    refined = _core.modal_envelope(fam.tape, 4, lo, hi, x0, x0, times, 0, 12)
+    known = (refined[0] - 1e-12, refined[1] + 1e-12)
+    cut = _core.modal_envelope(fam.tape, 4, lo, hi, x0, x0, times, 0, 12, *known)
+    # Where the known end is already as close, that end stops early: looser
+    # than the refined one somewhere (and the known bound holds there).
+    assert np.any(cut[1] > refined[1]) or np.any(cut[0] < refined[0])
+    both = (np.maximum(cut[0], known[0]), np.minimum(cut[1], known[1]))
+    rng = np.random.default_rng(3)
+    corners = [np.array(c) for c in itertools.product(*zip(lo, hi))]
+    for p in corners + [rng.uniform(lo, hi) for _ in range(4)]:
+        for k, t in enumerate(times):
+            x = exact_solution(oscillators, p, x0, float(t))
+            for i in range(4):
+                assert both[0][k, i] <= x[i] <= both[1][k, i]
 
 
 def test_simulate_keeps_the_modal_bounds_where_they_are_tighter() -> None:

@@ -239,11 +239,14 @@ def modal_envelope(
     times: _F64,
     levels: int,
     splits: int = 0,
+    known_lo: _F64 | None = None,
+    known_hi: _F64 | None = None,
 ) -> tuple[_F64, _F64]:
     """Bounds (k, n) of exp(A(p) t) x0 over the box [lo, hi] at each time, from the
     modal engine over at most 2**levels pieces, each (time, state) then halving up
     to ``splits`` of them where its bound's ends lie; infinite where no piece
-    verified."""
+    verified. ``known_lo``/``known_hi`` (k, n), an enclosure that holds already,
+    stop the halving of an end that it already holds as closely."""
 
 def enter_nearest_rounding() -> int | None:
     """Sets round-to-nearest on this thread; returns the caller's mode, or None if unchanged."""

@@ -371,7 +371,7 @@ def simulate(
     if modal and family is not None and gmap is None:
         # The modal engine's bounds hold too; where they are tighter (wide
         # boxes at late times, where polynomials in p lose the phase) they win.
-        by_modes = tight.modal_bounds(family, t, x_aug)
+        by_modes = tight.modal_bounds(family, t, x_aug, known=(lo, hi))
         if by_modes is not None:
             lo, hi = np.maximum(lo, by_modes[0]), np.minimum(hi, by_modes[1])
     if still is not None and still.any():

@@ -1210,13 +1210,18 @@ MODAL_SPLITS = 16
 
 
 def modal_bounds(
-    family: ParametricMatrix, times: FloatArray, x0: FloatArray
+    family: ParametricMatrix,
+    times: FloatArray,
+    x0: FloatArray,
+    known: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray] | None:
     """Bounds (lo, hi) of exp(A(p) t) x0 for all p in the box, (k, N), from the
     core's modal engine (:func:`ivexpm._core.modal_envelope`: each mode's term
     bounded over pieces of the box with no time stepping), or None for a
     family without a tape. Entries are infinite where no piece's modes verified
     (eigenvalues that may meet); intersect them with another enclosure.
+    ``known`` (lo, hi), (k, N), is such an enclosure when there is one: the
+    engine then stops refining an end that it already holds as closely.
 
     >>> fam = function_family(lambda p: [[0.0, 1.0], [-p[0], -0.4]], [3.8], [4.2])
     >>> lo, hi = modal_bounds(fam, np.array([0.0, 5.0]), np.array([1.0, 0.0]))
@@ -1228,7 +1233,12 @@ def modal_bounds(
     lo, _, hi = family.ends
     x = np.ascontiguousarray(x0, dtype=np.float64)
     t = np.ascontiguousarray(times, dtype=np.float64)
-    return _core.modal_envelope(family.tape, x.size, lo, hi, x, x, t, MODAL_LEVELS, MODAL_SPLITS)
+    k_lo = k_hi = None
+    if known is not None and not (np.isnan(known[0]).any() or np.isnan(known[1]).any()):
+        k_lo, k_hi = (np.ascontiguousarray(b, dtype=np.float64) for b in known)
+    return _core.modal_envelope(
+        family.tape, x.size, lo, hi, x, x, t, MODAL_LEVELS, MODAL_SPLITS, k_lo, k_hi
+    )
 
 
 @nearest_rounding

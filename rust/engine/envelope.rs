@@ -300,8 +300,9 @@ impl Job<'_> {
     }
 
     /// State `i`'s bound at `t` over the roots, refined best first (see the
-    /// module's notes).
-    fn refine(&self, roots: &[Node], i: usize, t: f64) -> Interval {
+    /// module's notes), where `known` holds already: an end of the bound
+    /// is refined only while the known one's is not yet close.
+    fn refine(&self, roots: &[Node], i: usize, t: f64, known: Interval) -> Interval {
         // Branch and bound: a leaf starts with its cheap bound and gets its
         // tight one (the zonogons, most of the cost) only when it holds an
         // end of the hull; a tight leaf that holds one is halved. Leaves
@@ -341,8 +342,11 @@ impl Job<'_> {
                     g
                 }
             };
-            let gap_hi = gap(leaves[top].bound.hi() - taken_hi, &leaves[top]);
-            let gap_lo = gap(taken_lo - leaves[bottom].bound.lo(), &leaves[bottom]);
+            // An end the known bound already holds that close needs nothing.
+            let end_hi = leaves[top].bound.hi().min(known.hi());
+            let end_lo = leaves[bottom].bound.lo().max(known.lo());
+            let gap_hi = gap(end_hi - taken_hi, &leaves[top]);
+            let gap_lo = gap(taken_lo - end_lo, &leaves[bottom]);
             if gap_hi.max(gap_lo) <= want {
                 break;
             }
@@ -409,7 +413,11 @@ pub struct Resolution {
 /// Enclosures of `e^(A(p) t) x0` for every `p` in `[lo, hi]` at each of
 /// `times`, `times.len() x n` (row-major), for the family whose `n x n`
 /// matrix's entries, row by row, are `tape`'s outputs. Entries are unbounded
-/// where no piece's modes verified; an interrupt is an error.
+/// where no piece's modes verified; an interrupt is an error. `known`
+/// (`times.len() x n`, or empty) is an enclosure that holds already, such as
+/// another method's: where it is as close to the values taken as the
+/// refinement would get, the refinement stops (the result is not cut to it).
+#[allow(clippy::too_many_arguments)]
 pub fn modal_envelope(
     tape: &Tape,
     n: usize,
@@ -418,6 +426,7 @@ pub fn modal_envelope(
     x0: &[Interval],
     times: &[f64],
     resolution: Resolution,
+    known: &[Interval],
 ) -> Result<Vec<Interval>, Error> {
     let Resolution { levels, splits } = resolution;
     let d = tape.params();
@@ -430,6 +439,16 @@ pub fn modal_envelope(
                 lo.len(),
                 hi.len(),
                 x0.len()
+            ),
+        });
+    }
+    if !(known.is_empty() || known.len() == times.len() * n) {
+        return Err(Error::Shape {
+            what: format!(
+                "modal_envelope: known has {} entries, not {} ({} times x n = {n})",
+                known.len(),
+                times.len() * n,
+                times.len()
             ),
         });
     }
@@ -464,12 +483,14 @@ pub fn modal_envelope(
         use rayon::prelude::*;
         out.par_chunks_mut(n)
             .zip(times.par_iter())
-            .for_each(|(row, &t)| {
+            .enumerate()
+            .for_each(|(k, (row, &t))| {
                 if token.is_requested() {
                     return;
                 }
                 for (i, x) in row.iter_mut().enumerate() {
-                    *x = token.scope(|| job.refine(&roots, i, t));
+                    let bound = known.get(k * n + i).copied().unwrap_or(Interval::ENTIRE);
+                    *x = token.scope(|| job.refine(&roots, i, t, bound));
                 }
             });
     }
