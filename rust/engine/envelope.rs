@@ -17,8 +17,9 @@
 //! is halved, `splits` times at most, [`DEEPER`] levels below its root at
 //! most. A piece's halves are built once and shared by every time that
 //! asks for them, so neighbouring times, whose extremes lie in the same
-//! pieces, pay for them once. A leaf's bound is its terms' plain one until
-//! it holds an end of the hull; only then are its zonogons ranged.
+//! pieces, pay for them once. A leaf's bound is its terms' over their
+//! zonogons' bounding boxes until it holds an end of the hull; only then
+//! are the zonogons themselves ranged.
 
 use super::affine::{Piece, PieceForm};
 use super::eigen::{mode_models, most_moving, ModeModel};
@@ -139,7 +140,7 @@ struct Node {
 }
 
 impl Node {
-    /// State `i`'s cheap bound over the piece at `t` ([`Terms::plain`]), and
+    /// State `i`'s cheap bound over the piece at `t` ([`Terms::boxed`]), and
     /// values it surely takes there: `[a, b]` with the piece's largest value
     /// at least `b` and its smallest at most `a`.
     fn eval(&self, i: usize, t: f64) -> (Interval, Interval) {
@@ -147,7 +148,7 @@ impl Node {
             Some(terms) => {
                 let (high, low) = terms.at_corners(i, t);
                 let (a, b) = (low.hi(), high.lo());
-                (terms.plain(i, t), Interval::from_bounds(a.min(b), a.max(b)))
+                (terms.boxed(i, t), Interval::from_bounds(a.min(b), a.max(b)))
             }
             None => (Interval::ENTIRE, Interval::ENTIRE),
         }

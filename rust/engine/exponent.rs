@@ -423,21 +423,23 @@ impl Terms {
         &self.models
     }
 
-    /// A cheap enclosure of state `i` at time `t` over the whole piece: each
-    /// term's `Re(C e^(Lambda t))` over the ranges of its coefficient and
-    /// eigenvalue, with no zonogon (wider than [`Terms::state`]).
-    pub fn plain(&self, i: usize, t: f64) -> Interval {
-        self.ranges
-            .iter()
-            .zip(&self.count)
-            .filter(|(_, &c)| c > 0.0)
-            .fold(Interval::ZERO, |s, ((lam, c), &k)| {
-                s + plain_term(c[i], *lam, t).scale(k)
-            })
-    }
-
     /// An enclosure of state `i` at time `t` over the whole piece.
     pub fn state(&self, i: usize, t: f64) -> Interval {
+        self.bound(i, t, zonogon_term)
+    }
+
+    /// A cheaper, wider enclosure than [`Terms::state`]: each term over its
+    /// zonogon's bounding box, not the zonogon.
+    pub fn boxed(&self, i: usize, t: f64) -> Interval {
+        self.bound(i, t, box_term)
+    }
+
+    fn bound(
+        &self,
+        i: usize,
+        t: f64,
+        term_of: fn(&LogModel, &Af, &Piece, f64) -> Option<Interval>,
+    ) -> Interval {
         let n = self.n();
         let plain: Vec<Interval> = (0..n)
             .map(|j| plain_term(self.ranges[j].1[i], self.ranges[j].0, t))
@@ -455,7 +457,7 @@ impl Terms {
             let mut term = plain[j];
             let negligible = term.mag() < NEGLIGIBLE * size;
             if let (false, Some(log)) = (negligible, &self.logs[j][i]) {
-                if let Some(z) = zonogon_term(log, &mode.lambda, &self.piece, t) {
+                if let Some(z) = term_of(log, &mode.lambda, &self.piece, t) {
                     term = term.intersection(z).unwrap_or(term);
                 }
             }
@@ -531,8 +533,15 @@ pub fn response(models: &[ModeModel], piece: &Piece, times: &[f64]) -> Vec<Inter
     out
 }
 
-/// The zonogon bound of one term at time `t`, or `None` where it fails.
-fn zonogon_term(log: &LogModel, lam: &Af, piece: &Piece, t: f64) -> Option<Interval> {
+/// The exponent `log c + lambda t` of one term over the piece at `t`: a
+/// centre box and the generators (the offsets' radii folded in), or `None`
+/// where it is unbounded.
+fn exponent_zonogon(
+    log: &LogModel,
+    lam: &Af,
+    piece: &Piece,
+    t: f64,
+) -> Option<(CInterval, Vec<Complex<f64>>)> {
     let tt = CInterval::real(pt(t));
     let (mut rho_re, mut rho_im) = (0.0f64, 0.0f64);
     let mut gens = Vec::with_capacity(piece.d());
@@ -560,7 +569,29 @@ fn zonogon_term(log: &LogModel, lam: &Af, piece: &Piece, t: f64) -> Option<Inter
         lam.c.re * tt.re + rest.re + Interval::from_bounds(-rho_re, rho_re),
         log.phase + lam.c.im * tt.re + rest.im + Interval::from_bounds(-rho_im, rho_im),
     );
+    Some((z0, gens))
+}
+
+/// The term's range over the piece at `t`: `|c0|` times the range of
+/// `e^a cos b` over the exponent's zonogon.
+fn zonogon_term(log: &LogModel, lam: &Af, piece: &Piece, t: f64) -> Option<Interval> {
+    let (z0, gens) = exponent_zonogon(log, lam, piece, t)?;
     Some(zonogon_range(z0, &gens)? * log.modulus)
+}
+
+/// A cheaper, wider bound of the same term: `e^a cos b` over the zonogon's
+/// bounding box (one evaluation where the zonogon takes its 2m edges).
+fn box_term(log: &LogModel, lam: &Af, piece: &Piece, t: f64) -> Option<Interval> {
+    let (z0, gens) = exponent_zonogon(log, lam, piece, t)?;
+    let (re, im) = gens.iter().fold((0.0f64, 0.0f64), |(r, i), g| {
+        (round::add_up(r, g.re.abs()), round::add_up(i, g.im.abs()))
+    });
+    if !(re.is_finite() && im.is_finite()) {
+        return None;
+    }
+    let a = z0.re + Interval::from_bounds(-re, re);
+    let b = z0.im + Interval::from_bounds(-im, im);
+    Some(re_exp(a, b)? * log.modulus)
 }
 
 #[cfg(test)]
