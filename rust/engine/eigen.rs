@@ -109,23 +109,53 @@ fn cdot_real(m: &[Interval], x: &[Interval], i: usize, n: usize) -> Interval {
     (0..n).fold(Interval::ZERO, |s, j| s + m[i + j * n] * x[j])
 }
 
+type Vector = DVector<Complex<f64>>;
+
+/// The float eigenvalues of a form's centre matrix, and what its right and
+/// left eigenvectors are computed from.
+struct CentrePairs {
+    eig: Vector,
+    scale: f64,
+    mc: DMatrix<Complex<f64>>,
+    mtc: DMatrix<Complex<f64>>,
+}
+
+impl CentrePairs {
+    fn of(form: &PieceForm) -> Option<CentrePairs> {
+        let n = form.n;
+        let mid = DMatrix::from_fn(n, n, |i, j| form.entries[i + j * n].c.re.mid());
+        if mid.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let eig = real_schur(mid.clone())?.complex_eigenvalues();
+        let scale = mid.amax().max(f64::MIN_POSITIVE);
+        let complex = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
+        Some(CentrePairs {
+            eig,
+            scale,
+            mc: complex(&mid),
+            mtc: complex(&mid.transpose()),
+        })
+    }
+
+    /// The right and left eigenvectors for the eigenvalue `l`.
+    fn vectors(&self, l: Complex<f64>) -> Option<(Vector, Vector)> {
+        Some((
+            eigenvector(&self.mc, l, self.scale)?,
+            eigenvector(&self.mtc, l, self.scale)?,
+        ))
+    }
+}
+
 /// [`mode_models`] in the basis the form (and `x0`) are given in.
 fn models_in_basis(form: &PieceForm, x0: &[CInterval]) -> Option<Vec<ModeModel>> {
     let n = form.n;
     let form_t = form.transpose();
-    let mid = DMatrix::from_fn(n, n, |i, j| form.entries[i + j * n].c.re.mid());
-    if mid.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let eig = real_schur(mid.clone())?.complex_eigenvalues();
-    let scale = mid.amax().max(f64::MIN_POSITIVE);
-    let complex = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
-    let (mc, mtc) = (complex(&mid), complex(&mid.transpose()));
+    let centre = CentrePairs::of(form)?;
     let mut right = Vec::with_capacity(n);
     let mut left = Vec::with_capacity(n);
-    for &l in eig.iter() {
-        let v: DVector<Complex<f64>> = eigenvector(&mc, l, scale)?;
-        let u: DVector<Complex<f64>> = eigenvector(&mtc, l, scale)?;
+    for &l in centre.eig.iter() {
+        let (v, u) = centre.vectors(l)?;
         right.push(form_pair(form, l, v.as_slice())?);
         left.push(form_pair(&form_t, l, u.as_slice())?);
     }
@@ -172,14 +202,8 @@ fn models_in_basis(form: &PieceForm, x0: &[CInterval]) -> Option<Vec<ModeModel>>
 /// parameter behind that motion shrinks it most (a choice, not a bound).
 pub fn most_moving(form: &PieceForm) -> Option<usize> {
     let (n, d) = (form.n, form.piece.d());
-    let mid = DMatrix::from_fn(n, n, |i, j| form.entries[i + j * n].c.re.mid());
-    if mid.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let eig = real_schur(mid.clone())?.complex_eigenvalues();
-    let scale = mid.amax().max(f64::MIN_POSITIVE);
-    let complex = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
-    let (mc, mtc) = (complex(&mid), complex(&mid.transpose()));
+    let centre = CentrePairs::of(form)?;
+    let eig = &centre.eig;
     let slopes: Vec<DMatrix<Complex<f64>>> = (0..d)
         .map(|k| {
             DMatrix::from_fn(n, n, |i, j| {
@@ -190,8 +214,7 @@ pub fn most_moving(form: &PieceForm) -> Option<usize> {
         .collect();
     let mut score = vec![0.0f64; d];
     for (j, &l) in eig.iter().enumerate() {
-        let v = eigenvector(&mc, l, scale)?;
-        let u = eigenvector(&mtc, l, scale)?;
+        let (v, u) = centre.vectors(l)?;
         let uv = u.dot(&v).norm();
         let gap = eig
             .iter()
@@ -199,7 +222,7 @@ pub fn most_moving(form: &PieceForm) -> Option<usize> {
             .filter(|&(m, _)| m != j)
             .map(|(_, &o)| (o - l).norm())
             .fold(f64::INFINITY, f64::min)
-            .max(f64::MIN_POSITIVE * scale);
+            .max(f64::MIN_POSITIVE * centre.scale);
         for (k, a_k) in slopes.iter().enumerate() {
             let moved = u.dot(&(a_k * &v)).norm() / uv * form.piece.deltas[k].hi() / gap;
             if moved.is_finite() {
