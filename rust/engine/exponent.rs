@@ -110,19 +110,22 @@ pub fn argument(c: CInterval) -> Option<Interval> {
 
 /// The range of `e^a cos b` over the segment from `v` to `w = v + g`
 /// (`a` the real parts, `b` the imaginary ones), where `v` and `w` are thin
-/// enclosures of its ends and `fv`, `fw` the function's ranges there.
+/// enclosures of its ends and `fv`, `fw` the function's ranges there, and
+/// `phase` is [`critical_phase`] of `g`'s direction (`None` where `g` is
+/// horizontal).
 fn edge_range(
     v: CInterval,
     w: CInterval,
     g: Complex<f64>,
     fv: Interval,
     fw: Interval,
+    phase: Option<Interval>,
 ) -> Option<Interval> {
     let mut range = fv.hull(fw);
     if g.im == 0.0 {
         return Some(range); // b fixed: monotone in a
     }
-    let phase = critical_phase(g.re, g.im)?;
+    let phase = phase?;
     let b_lo = v.im.lo().min(w.im.lo());
     let b_hi = v.im.hi().max(w.im.hi());
     let pi_f = std::f64::consts::PI;
@@ -262,13 +265,26 @@ pub fn zonogon_range(z0: CInterval, gens: &[Complex<f64>]) -> Option<Interval> {
     // The boundary: from centre - sum g, add 2 g_k in angle order, then
     // subtract them in the same order.
     let mut v = gc.iter().fold(centre, |s, &x| s - x);
+    // The edges along g_k and -g_k share their critical phases (the roots
+    // of alpha cos b - beta sin b do not change with the sign of (alpha,
+    // beta)): one verification per generator.
+    let phases: Vec<Option<Interval>> = g
+        .iter()
+        .map(|z| {
+            if z.im == 0.0 {
+                None
+            } else {
+                critical_phase(z.re, z.im)
+            }
+        })
+        .collect();
     let steps = g.iter().map(|z| z * 2.0).chain(g.iter().map(|z| z * -2.0));
     let mut fv = re_exp(v.re, v.im)?;
     let mut range = fv;
-    for step in steps {
+    for (e, step) in steps.enumerate() {
         let w = v + CInterval::point(step)?;
         let fw = re_exp(w.re, w.im)?;
-        range = range.hull(edge_range(v, w, step, fv, fw)?);
+        range = range.hull(edge_range(v, w, step, fv, fw, phases[e % g.len()])?);
         v = w;
         fv = fw;
     }
