@@ -8,7 +8,8 @@
 //! piece, the piece is halved along the parameter that moves it most (see
 //! [`spread`]), `levels` times at most; a piece whose modes do not verify
 //! (eigenvalues that may meet, a pair Krawczyk cannot enclose) is halved along
-//! its widest parameter instead, up to [`RESCUE_LEVELS`] more times.
+//! the parameter that moves its eigenvalues most instead
+//! ([`super::eigen::most_moving`]), up to [`RESCUE_LEVELS`] more times.
 //!
 //! Those pieces are the roots of a tree that each (time, state) refines on
 //! its own, best first: while the bound's upper (lower) end is more than
@@ -139,28 +140,24 @@ struct Node {
     halves: OnceLock<Option<Box<[Node; 2]>>>,
 }
 
-impl Node {
-    /// State `i`'s cheap bound over the piece at `t` ([`Terms::boxed`]), and
-    /// values it surely takes there: `[a, b]` with the piece's largest value
-    /// at least `b` and its smallest at most `a`.
-    fn eval(&self, i: usize, t: f64) -> (Interval, Interval) {
-        match &self.terms {
-            Some(terms) => {
-                let (high, low) = terms.at_corners(i, t);
-                let (a, b) = (low.hi(), high.lo());
-                (terms.boxed(i, t), Interval::from_bounds(a.min(b), a.max(b)))
-            }
-            None => (Interval::ENTIRE, Interval::ENTIRE),
-        }
-    }
+/// What a piece's response surely reaches at one (time, state): its
+/// smallest value is at most `low`, its largest at least `high` (from two
+/// points' enclosures; `low > high` is possible).
+#[derive(Clone, Copy)]
+struct Reached {
+    low: f64,
+    high: f64,
+}
 
-    /// State `i`'s tight bound over the piece at `t` ([`Terms::state`]).
-    fn tight(&self, i: usize, t: f64) -> Interval {
-        match &self.terms {
-            Some(terms) => terms.state(i, t),
-            None => Interval::ENTIRE,
-        }
-    }
+/// A verified piece's terms at one (time, state): its cheap bound
+/// ([`Terms::boxed`]) and what it surely reaches ([`Terms::at_corners`]).
+fn cheap(terms: &Terms, i: usize, t: f64) -> (Interval, Reached) {
+    let (high, low) = terms.at_corners(i, t);
+    let reached = Reached {
+        low: low.hi().min(high.hi()),
+        high: high.lo().max(low.lo()),
+    };
+    (terms.boxed(i, t), reached)
 }
 
 struct Job<'a> {
@@ -308,20 +305,24 @@ impl Job<'_> {
         // tight one (the zonogons, most of the cost) only when it holds an
         // end of the hull; a tight leaf that holds one is halved. Leaves
         // inside the hull never pay for their zonogons.
-        let mut leaves: Vec<Leaf> = roots
+        // A piece whose modes did not verify is unbounded, and so is the hull.
+        let Some(mut leaves) = roots
             .iter()
             .map(|r| Leaf::new(r, i, t, Interval::ENTIRE))
-            .collect();
+            .collect::<Option<Vec<Leaf>>>()
+        else {
+            return Interval::ENTIRE;
+        };
         let mut splits = 0;
         loop {
-            // The largest value is at least every leaf's taken high, the
-            // smallest at most every leaf's taken low.
+            // The largest value is at least every leaf's reached high, the
+            // smallest at most every leaf's reached low.
             let taken_hi = leaves
                 .iter()
-                .fold(f64::NEG_INFINITY, |m, x| m.max(x.taken.hi()));
+                .fold(f64::NEG_INFINITY, |m, x| m.max(x.reached.high));
             let taken_lo = leaves
                 .iter()
-                .fold(f64::INFINITY, |m, x| m.min(x.taken.lo()));
+                .fold(f64::INFINITY, |m, x| m.min(x.reached.low));
             let want = GAP * (taken_hi - taken_lo).max(0.0);
             let top = (0..leaves.len())
                 .max_by(|&a, &b| leaves[a].bound.hi().total_cmp(&leaves[b].bound.hi()));
@@ -354,7 +355,7 @@ impl Job<'_> {
             let at = if gap_hi >= gap_lo { top } else { bottom };
             if !leaves[at].tight {
                 let leaf = &mut leaves[at];
-                let b = leaf.node.tight(i, t);
+                let b = leaf.terms.state(i, t);
                 leaf.bound = b.intersection(leaf.bound).unwrap_or(leaf.bound);
                 leaf.tight = true;
                 continue;
@@ -365,8 +366,16 @@ impl Job<'_> {
                     splits += 1;
                     // The parent's bound holds on each half too.
                     let parent = leaves[at].bound;
-                    leaves[at] = Leaf::new(&two[0], i, t, parent);
-                    leaves.push(Leaf::new(&two[1], i, t, parent));
+                    let (Some(a), Some(b)) = (
+                        Leaf::new(&two[0], i, t, parent),
+                        Leaf::new(&two[1], i, t, parent),
+                    ) else {
+                        // A fresh half did not verify: keep the parent whole.
+                        leaves[at].halvable = false;
+                        continue;
+                    };
+                    leaves[at] = a;
+                    leaves.push(b);
                 }
             }
         }
@@ -378,28 +387,33 @@ impl Job<'_> {
     }
 }
 
-/// A leaf of a (time, state)'s refinement: its piece, its bound (cheap or
-/// tight), values it surely takes, and whether it may still be halved.
+/// A leaf of a (time, state)'s refinement: its piece and its terms, its
+/// bound (cheap or tight), what it surely reaches, and whether it may still
+/// be halved.
 struct Leaf<'n> {
     node: &'n Node,
+    terms: &'n Terms,
     bound: Interval,
-    taken: Interval,
+    reached: Reached,
     tight: bool,
     halvable: bool,
 }
 
 impl<'n> Leaf<'n> {
     /// A loose leaf for `node`, its bound cut to `within` (a bound that
-    /// holds on the whole piece, its parent's).
-    fn new(node: &'n Node, i: usize, t: f64, within: Interval) -> Leaf<'n> {
-        let (bound, taken) = node.eval(i, t);
-        Leaf {
+    /// holds on the whole piece, its parent's); `None` where the piece's
+    /// modes did not verify.
+    fn new(node: &'n Node, i: usize, t: f64, within: Interval) -> Option<Leaf<'n>> {
+        let terms = node.terms.as_ref()?;
+        let (bound, reached) = cheap(terms, i, t);
+        Some(Leaf {
             node,
+            terms,
             bound: bound.intersection(within).unwrap_or(within),
-            taken,
+            reached,
             tight: false,
             halvable: true,
-        }
+        })
     }
 }
 
