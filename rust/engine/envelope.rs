@@ -169,9 +169,12 @@ struct Job<'a> {
     splits: usize,
 }
 
-/// Where a piece is halved: at the middle of `dim`, if that is strictly
-/// inside it.
+/// Where a piece is halved: at the middle of `dim`, if the piece has that
+/// parameter (a point family has none) and the middle is strictly inside.
 fn halves(lo: &[f64], hi: &[f64], k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    if k >= lo.len() {
+        return None;
+    }
     let mid = 0.5 * lo[k] + 0.5 * hi[k];
     if !(lo[k] < mid && mid < hi[k]) {
         return None;
