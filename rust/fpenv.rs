@@ -15,7 +15,7 @@
 use std::os::raw::c_int;
 
 // C99 <fenv.h>, in the C library's libm, which the standard library links.
-extern "C" {
+unsafe extern "C" {
     fn fegetround() -> c_int;
     fn fesetround(mode: c_int) -> c_int;
 }

@@ -64,10 +64,10 @@ fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
     // A poisoned lock only means that a thread panicked while holding it; the
     // pool it guards is still whole.
     let mut slot = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((owner, pool)) = slot.as_ref() {
-        if *owner == pid {
-            return Ok(Arc::clone(pool));
-        }
+    if let Some((owner, pool)) = slot.as_ref()
+        && *owner == pid
+    {
+        return Ok(Arc::clone(pool));
     }
     if let Some((_, inherited)) = slot.take() {
         // A fork copied the parent's pool but not its threads: dropping it
@@ -184,12 +184,11 @@ fn real_bounds(x: &Bound<'_, PyAny>, what: &str) -> PyResult<Option<(f64, f64)>>
         let f: f64 = x.extract()?;
         return Ok(Some((f, f)));
     }
-    if x.is_instance_of::<PyInt>() {
-        if let Ok(v) = x.extract::<i64>() {
-            if v.unsigned_abs() <= 1 << 53 {
-                return Ok(Some((v as f64, v as f64)));
-            }
-        }
+    if x.is_instance_of::<PyInt>()
+        && let Ok(v) = x.extract::<i64>()
+        && v.unsigned_abs() <= 1 << 53
+    {
+        return Ok(Some((v as f64, v as f64)));
     }
     let found = x
         .py()

@@ -394,7 +394,7 @@ fn a_triangular_matrix_with_a_large_entry_is_balanced() {
 
 #[test]
 fn results_do_not_depend_on_the_rounding_mode_under_the_guard() {
-    extern "C" {
+    unsafe extern "C" {
         fn fesetround(mode: i32) -> i32;
         fn fegetround() -> i32;
     }

@@ -1768,11 +1768,10 @@ proptest! {
                 }
             })?;
             // An interval value of [0, 0] divides to an error; the exact value is then 0 too.
-            if let (None, Some(_)) = (&h, &e) {
-                if !matches!(op, Op::Div(..) | Op::Recip(..)) {
+            if let (None, Some(_)) = (&h, &e)
+                && !matches!(op, Op::Div(..) | Op::Recip(..)) {
                     prop_assert!(false, "{op:?} failed on hyper-duals");
                 }
-            }
             if let (Some(h), Some(e)) = (&h, &e) {
                 prop_assert_eq!(h.grad.len(), d);
                 prop_assert_eq!(h.hess.len(), d * (d + 1) / 2);

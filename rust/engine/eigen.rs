@@ -86,18 +86,18 @@ pub fn mode_models(form: &PieceForm, x0: &[Interval]) -> Option<Vec<ModeModel>> 
                 .collect();
             Some((b, y0))
         })();
-        if let Some((b, y0)) = moved {
-            if let Some(mut models) = models_in_basis(&b, &y0) {
-                // Back to the original states: c^A = T c^B for every part.
-                let tc: Vec<CInterval> = t
-                    .iter()
-                    .map(|&x| CInterval::real(Interval::from_bounds(x, x)))
-                    .collect();
-                for mode in &mut models {
-                    mode.coeff = map_forms(&tc, &mode.coeff, n);
-                }
-                return Some(models);
+        if let Some((b, y0)) = moved
+            && let Some(mut models) = models_in_basis(&b, &y0)
+        {
+            // Back to the original states: c^A = T c^B for every part.
+            let tc: Vec<CInterval> = t
+                .iter()
+                .map(|&x| CInterval::real(Interval::from_bounds(x, x)))
+                .collect();
+            for mode in &mut models {
+                mode.coeff = map_forms(&tc, &mode.coeff, n);
             }
+            return Some(models);
         }
     }
     let x0c: Vec<CInterval> = x0.iter().map(|&x| CInterval::real(x)).collect();

@@ -382,11 +382,11 @@ fn multiplicities(lams: &[CInterval]) -> Vec<f64> {
             let partners: Vec<usize> = (0..n)
                 .filter(|&l| l != j && meets(lams[l], lams[j].conj()))
                 .collect();
-            if let [l] = partners[..] {
-                if count[l] == 1.0 {
-                    count[j] = 2.0;
-                    count[l] = 0.0;
-                }
+            if let [l] = partners[..]
+                && count[l] == 1.0
+            {
+                count[j] = 2.0;
+                count[l] = 0.0;
             }
         }
     }
@@ -472,10 +472,10 @@ impl Terms {
             }
             let mut term = plain[j];
             let negligible = term.mag() < NEGLIGIBLE * size;
-            if let (false, Some(log)) = (negligible, &self.logs[j][i]) {
-                if let Some(z) = term_of(log, &mode.lambda, &self.piece, t) {
-                    term = term.intersection(z).unwrap_or(term);
-                }
+            if let (false, Some(log)) = (negligible, &self.logs[j][i])
+                && let Some(z) = term_of(log, &mode.lambda, &self.piece, t)
+            {
+                term = term.intersection(z).unwrap_or(term);
             }
             sum = sum + term.scale(self.count[j]);
         }
@@ -516,7 +516,7 @@ impl Terms {
             self.models
                 .iter()
                 .zip(&self.count)
-                .filter(|(_, &k)| k > 0.0)
+                .filter(|&(_, &k)| k > 0.0)
                 .fold(Interval::ZERO, |s, (m, &k)| {
                     let term = plain_term(m.coeff[i].at(delta), m.lambda.at(delta), t);
                     s + term.scale(k)

@@ -785,21 +785,21 @@ fn choose(
             ),
         });
     }
-    if let Some(s) = opts.squarings {
-        if s > MAX_SQUARINGS {
-            return Err(Error::InvalidParameter {
-                name: "squarings",
-                message: format!("squarings = {s} exceeds the maximum {MAX_SQUARINGS}"),
-            });
-        }
+    if let Some(s) = opts.squarings
+        && s > MAX_SQUARINGS
+    {
+        return Err(Error::InvalidParameter {
+            name: "squarings",
+            message: format!("squarings = {s} exceeds the maximum {MAX_SQUARINGS}"),
+        });
     }
-    if let Some(k) = opts.order {
-        if k > MAX_ORDER {
-            return Err(Error::InvalidParameter {
-                name: "order",
-                message: format!("order = {k} exceeds the maximum {MAX_ORDER}"),
-            });
-        }
+    if let Some(k) = opts.order
+        && k > MAX_ORDER
+    {
+        return Err(Error::InvalidParameter {
+            name: "order",
+            message: format!("order = {k} exceeds the maximum {MAX_ORDER}"),
+        });
     }
     if !norm.is_finite() {
         return Ok(None);
