@@ -50,7 +50,8 @@ mod suite;
 
 pub use error::Error;
 pub use expm::{
-    expm, expm_batch, expm_batch_into, expm_sensitivities_into, Expm, ExpmParams, Method, Options,
+    expm, expm_batch, expm_batch_into, expm_one_into, expm_sensitivities_into, Expm, ExpmParams,
+    Method, Options,
 };
 pub use interval::Interval;
 pub use matrix::IntervalMatrix;

@@ -15,7 +15,7 @@
 //! small exponential keeps the GIL too ([`in_core_held`]).
 
 use crate::error::{zeroed, Error};
-use crate::expm::{expm_batch_into, expm_sensitivities_into, Method, Options};
+use crate::expm::{expm_batch_into, expm_one_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::interrupt::Interrupt;
 use crate::interval::Interval;
@@ -661,21 +661,32 @@ fn expm_one<'py>(
     // SAFETY: the GIL is held until the bounds are copied (no Python code can
     // write them meanwhile), and the slices do not outlive the copy. This is
     // what the borrow of `PyReadonlyArray` guards, without its bookkeeping.
-    let entries = match unsafe { (lo.as_slice(), hi.as_slice()) } {
-        (Ok(lo), Ok(hi)) => column_major(lo, hi, n, "A")?,
-        _ => return Ok(None),
+    let (Ok(lo), Ok(hi)) = (unsafe { lo.as_slice() }, unsafe { hi.as_slice() }) else {
+        return Ok(None);
     };
     let nn = n * n;
-    let run = || -> PyResult<Vec<Interval>> {
-        let mut out = zeroed(nn, "the exponential")?;
-        expm_batch_into(&entries, n, &[t], method, Options::default(), &mut out)?;
-        Ok(out)
+    let run = |entries: &[Interval], out: &mut [Interval]| -> PyResult<()> {
+        expm_one_into(entries, n, t, method, Options::default(), out)?;
+        Ok(())
     };
-    let out = if n.saturating_mul(nn) < QUICK_WORK {
-        in_core_held(run)?
+    // Up to 8 x 8 (the models' sizes) the matrix and its exponential live on
+    // the stack: two heap buffers fewer.
+    let mut small = [Interval::ZERO; 2 * STACK_ENTRIES];
+    let mut heap: Vec<Interval>;
+    let (entries, out) = if nn <= STACK_ENTRIES {
+        let (entries, out) = small.split_at_mut(STACK_ENTRIES);
+        (&mut entries[..nn], &mut out[..nn])
     } else {
-        in_core(py, run)?
+        heap = zeroed(2 * nn, "the exponential")?;
+        heap.split_at_mut(nn)
     };
+    column_major_into(lo, hi, n, "A", entries)?;
+    let entries = &*entries;
+    if n.saturating_mul(nn) < QUICK_WORK {
+        in_core_held(|| run(entries, &mut *out))?;
+    } else {
+        in_core(py, || run(entries, &mut *out))?;
+    }
     // SAFETY: new arrays, C-contiguous n x n, that nothing else refers to yet;
     // every entry is written below before they are handed out.
     let (out_lo, out_hi) = unsafe {
@@ -768,6 +779,20 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
         )));
     }
     let mut out = zeroed(lo.len(), "the matrices")?;
+    column_major_into(lo, hi, n, what, &mut out)?;
+    Ok(out)
+}
+
+/// [`column_major`] into `out`, whose length is that of `lo` and `hi`, a
+/// multiple of n^2.
+fn column_major_into(
+    lo: &[f64],
+    hi: &[f64],
+    n: usize,
+    what: &str,
+    out: &mut [Interval],
+) -> PyResult<()> {
+    let nn = n * n;
     let convert = |(b, block): (usize, &mut [Interval])| -> PyResult<()> {
         for j in 0..n {
             for i in 0..n {
@@ -779,12 +804,14 @@ fn column_major(lo: &[f64], hi: &[f64], n: usize, what: &str) -> PyResult<Vec<In
     };
     if lo.len() >= PARALLEL_ENTRIES {
         let checked: Vec<PyResult<()>> = out.par_chunks_mut(nn).enumerate().map(convert).collect();
-        checked.into_iter().collect::<PyResult<()>>()?; // the first error, in matrix order
+        checked.into_iter().collect::<PyResult<()>>() // the first error, in matrix order
     } else {
-        out.chunks_mut(nn).enumerate().try_for_each(convert)?;
+        out.chunks_mut(nn).enumerate().try_for_each(convert)
     }
-    Ok(out)
 }
+
+/// The entries of the matrices that [`expm_one`] keeps on the stack: 8 x 8.
+const STACK_ENTRIES: usize = 64;
 
 /// Column-major n x n blocks back to row-major bounds.
 fn row_major(v: &[Interval], n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {

@@ -710,3 +710,37 @@ fn a_nearly_point_matrix_contains_its_corners() {
         fixed::contains(&e.matrix, &reference, 4).unwrap();
     }
 }
+
+/// One matrix at one time through `expm_one_into` is the batch of one, bit
+/// for bit, parameters included; a wrong shape or time is an error.
+#[test]
+fn one_matrix_at_one_time_is_the_batch_of_one() {
+    use ivexpm::{expm_batch_into, expm_one_into};
+    for n in 1usize..=10 {
+        let lo = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 5 + j * 3) % 7) as f64 * 0.2 - 0.6 - (i == j) as u8 as f64
+        });
+        let hi = lo.map(|x| x + 1e-3 * (1.0 + x.abs()));
+        let a = IntervalMatrix::new(&lo, &hi).unwrap();
+        for method in [Method::Taylor, Method::Horner, Method::ScalingSquaring] {
+            for t in [0.0, 0.3, 1.0, -2.5] {
+                let opts = Options::default();
+                let mut one = vec![Interval::ZERO; n * n];
+                let mut batch = vec![Interval::ZERO; n * n];
+                let p = expm_one_into(a.as_slice(), n, t, method, opts, &mut one).unwrap();
+                let q = expm_batch_into(a.as_slice(), n, &[t], method, opts, &mut batch).unwrap();
+                assert_eq!(one, batch, "n={n} t={t} {method:?}");
+                assert_eq!(
+                    (p.order, p.squarings, p.bounded),
+                    (q[0].order, q[0].squarings, q[0].bounded)
+                );
+            }
+        }
+    }
+    let a = paper_matrix();
+    let mut out = vec![Interval::ZERO; 4];
+    let m = Method::ScalingSquaring;
+    assert!(expm_one_into(a.as_slice(), 2, f64::NAN, m, Options::default(), &mut out).is_err());
+    assert!(expm_one_into(a.as_slice(), 3, 1.0, m, Options::default(), &mut out).is_err());
+    assert!(expm_one_into(a.as_slice(), 2, 1.0, m, Options::default(), &mut out[..3]).is_err());
+}

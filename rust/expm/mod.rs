@@ -483,6 +483,36 @@ pub fn expm_batch_into(
     Ok(params)
 }
 
+/// One `n x n` matrix (column-major) at one time into `out`: what
+/// [`expm_batch_into`] gives for a batch of one, bit for bit, on the calling
+/// thread and without a batch's bookkeeping (its doubling chains, shared
+/// bases and job list are five allocations, a fifth of a 4 x 4 call's
+/// fixed cost).
+pub fn expm_one_into(
+    a: &[Interval],
+    n: usize,
+    t: f64,
+    method: Method,
+    opts: Options,
+    out: &mut [Interval],
+) -> Result<ExpmParams, Error> {
+    let nn = n.saturating_mul(n);
+    if n == 0 || a.len() != nn || out.len() != nn {
+        return Err(Error::Shape {
+            what: format!(
+                "expm_one_into: {} entries and an output of {} do not form one n x n matrix with n = {n}",
+                a.len(),
+                out.len()
+            ),
+        });
+    }
+    check_time(t)?;
+    if crate::interrupt::requested() {
+        return Err(Error::Interrupted);
+    }
+    enclose_shared(a, n, t, method, opts, &mut [out], None).map(|p| p[0])
+}
+
 /// One job of a batch under the caller's interrupt token, which rayon's tasks
 /// do not inherit; `Err(Interrupted)` without running once it is requested.
 fn job<T>(
