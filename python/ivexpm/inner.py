@@ -49,6 +49,10 @@ SEARCH_ITERATIONS = 5
 SEARCH_STEPS = (1.0, 0.3, 0.1, 0.03)
 # The finite-difference step of the search's gradient, in half-widths.
 GRADIENT_STEP = 1e-4
+# The Taylor degree and the largest number of squarings of float_responses:
+# beyond 2^60 times 1/2 in norm, A t has no float exponential worth ranking.
+_TAYLOR_DEGREE = 12
+_MAX_SQUARINGS = 60
 # Above this condition number of its eigenvector basis, a point's float
 # trajectory is taken from the core's exponential instead.
 _MAX_CONDITION = 1e8
@@ -265,22 +269,34 @@ def _inverses_or_nan(V: NDArray[Any]) -> NDArray[Any]:
 
 
 def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
-    """exp(A_p t_p) x0 in floating point for pairs of a matrix and a time: (P, N)."""
+    """exp(A_p t_p) x0 in floating point for pairs of a matrix and a time: (P, N).
+
+    By scaling and squaring on the whole stack at once: the Taylor polynomial
+    of degree :data:`_TAYLOR_DEGREE` of ``A t / 2^s`` with ``||A t / 2^s|| <=
+    1/2`` (a relative error near 1e-15), then ``s`` squarings, each pair with
+    its own ``s``. A few stacked products, where an eigen-decomposition per
+    pair was most of the search's time. For ranking points only: not
+    rigorous; NaN where ``A t`` is not finite or beyond 2^:data:`_MAX_SQUARINGS`.
+    """
     P, N = A.shape[0], A.shape[-1]
-    out = np.empty((P, N))
     if P == 0:
-        return out
-    w, V, c, good = _modes(A, x0)
-    if good.any():
-        with np.errstate(all="ignore"):
-            e = np.exp(w[good] * t[good][:, None]) * c[good]
-            out[good] = np.einsum("pim,pm->pi", V[good], e).real
-    if not good.all():
-        # exp(A t) as exp((A t) 1): A t is rounded, which only moves a point
-        # that is ranked, never a bound.
-        with np.errstate(all="ignore"):
-            At = A[~good] * t[~good][:, None, None]
-        out[~good] = _fallback(At, 1.0) @ x0
+        return np.empty((P, N))
+    with np.errstate(all="ignore"):
+        M = A * t[:, None, None]
+        norm = np.abs(M).sum(axis=-1).max(axis=-1)
+        ok = np.isfinite(norm) & (norm <= 2.0**_MAX_SQUARINGS)
+        s = np.zeros(P, dtype=np.int64)
+        big = ok & (norm > 0.5)
+        s[big] = np.ceil(np.log2(norm[big] / 0.5)).astype(np.int64)
+        M = np.where(ok[:, None, None], M * np.ldexp(1.0, -s)[:, None, None], 0.0)
+        eye = np.eye(N)
+        E = eye + M / _TAYLOR_DEGREE
+        for k in range(_TAYLOR_DEGREE - 1, 0, -1):
+            E = eye + (M @ E) / k
+        for q in range(int(s.max())):
+            E = np.where((q < s)[:, None, None], E @ E, E)
+        out: FloatArray = E @ x0
+    out[~ok] = np.nan
     return out
 
 
