@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ivexpm import IntervalMatrix, MacPherson, simulate
-from ivexpm.inner import inner_bounds
+from ivexpm.inner import float_responses, inner_bounds
 from ivexpm.inputs import SNAP, Sine, Step
 from ivexpm.models import DEFAULTS, PAPER_UNCERTAINTY
 from ivexpm.sampling import sample
@@ -184,3 +184,24 @@ def test_overflowing_boxes_give_valid_inner_bounds_without_warnings() -> None:
     assert env.inner_hi[2, 0] > 1e300
     # x1 = e^(-p1 t) for p1 in [1, 2], whatever p0 does.
     assert _exp(-2.0) <= env2.inner_lo[1, 1] and env2.inner_hi[1, 1] <= _exp(-1.0)
+
+
+def test_float_responses_follow_the_exponential_of_each_pair() -> None:
+    # The search's float ranking: exp(A_p t_p) x0 for a stack of pairs, against
+    # scipy's expm one pair at a time; NaN where A t is not finite or too large.
+    import scipy.linalg
+
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(200, 5, 5)) * rng.uniform(0.1, 30.0, size=(200, 1, 1))
+    A[:100] -= 40.0 * np.eye(5)  # stiff and stable half
+    t = rng.uniform(0.0, 10.0, size=200)
+    t[:3] = 0.0
+    x0 = rng.normal(size=5)
+    got = float_responses(A, t, x0)
+    ref = np.array([scipy.linalg.expm(a * s) @ x0 for a, s in zip(A, t)])
+    scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-300
+    assert (np.abs(got - ref) <= 1e-9 * scale).all()
+    bad = np.stack([np.eye(2), np.full((2, 2), np.nan), np.eye(2) * 1e300])
+    out = float_responses(bad, np.array([1.0, 1.0, 1e10]), np.ones(2))
+    assert np.allclose(out[0], np.e) and np.isnan(out[1:]).all()
+    assert float_responses(np.empty((0, 3, 3)), np.empty(0), np.ones(3)).shape == (0, 3)
