@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ivexpm import MacPherson, simulate
@@ -12,6 +14,12 @@ from ivexpm.sampling import sample
 T = np.linspace(0.0, 1.0, 21)
 
 
+def _samples(ax: Any) -> list[np.ndarray]:
+    """The sample curves' y values, from the axes' "samples" collection."""
+    (coll,) = [c for c in ax.collections if c.get_label() == "samples"]
+    return [seg[:, 1] for seg in coll.get_segments()]
+
+
 def test_envelope_plot_has_band_nominal_and_samples() -> None:
     m = MacPherson.paper_uncertain()
     env = simulate(m, T, x0=SNAP)
@@ -19,10 +27,13 @@ def test_envelope_plot_has_band_nominal_and_samples() -> None:
     fig = plot_envelope(env, smp, states=["z_s", "theta"], max_samples=5, title="t")
     ax = [a for a in fig.axes if a.get_visible()]
     assert len(ax) == 2
-    assert len(ax[0].collections) == 2  # the band and the certified inner band
+    # The band, the certified inner band and the samples (one collection).
+    assert [c.get_label() for c in ax[0].collections][2] == "samples"
+    assert len(ax[0].collections) == 3
+    assert len(_samples(ax[0])) == 5
     labels = [t.get_text() for t in ax[0].get_legend().get_texts()]
-    assert "certified inner bound" in labels
-    assert len(ax[0].lines) == 5 + 2 + 1  # samples, the sampled hull, nominal
+    assert "certified inner bound" in labels and "samples" in labels
+    assert len(ax[0].lines) == 2 + 1  # the sampled hull, nominal
     assert ax[0].get_ylabel() == "$z_s$ [m]"
 
 
@@ -99,7 +110,7 @@ def test_deviation_panels_zoom_on_a_tight_band_and_its_samples() -> None:
         unit = {"z_s": "[m]", "theta": "[rad]"}[name]
         assert ax.get_ylabel().endswith(unit)  # type: ignore[attr-defined]
         # The samples are drawn shifted by the nominal too, inside the shifted band.
-        samples = [line.get_ydata() for line in ax.lines if line.get_color() == "0.45"]  # type: ignore[attr-defined]
+        samples = _samples(ax)
         assert len(samples) == min(40, len(smp.trajectories))
         shown_dev = np.concatenate(samples)
         assert np.ptp(shown_dev) > 0.5 * np.ptp(dev)  # visibly spread, not flat at 0

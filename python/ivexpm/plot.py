@@ -242,15 +242,16 @@ def _draw(
             label="certified inner bound",
         )
     if samples is not None:
-        for k, traj in enumerate(samples.trajectories[:max_samples, :, i]):
-            ax.plot(
-                samples.times,
-                minus(traj, samples.times),
-                color="0.45",
-                linewidth=0.4,
-                alpha=0.6,
-                label="samples" if k == 0 else None,
-            )
+        from matplotlib.collections import LineCollection
+
+        # One collection, not a line per sample: the same picture, one artist.
+        curves = [
+            np.column_stack([samples.times, minus(traj, samples.times)])
+            for traj in samples.trajectories[:max_samples, :, i]
+        ]
+        ax.add_collection(
+            LineCollection(curves, colors="0.45", linewidths=0.4, alpha=0.6, label="samples")
+        )
         hull_lo, hull_hi = samples.hull()
         for k, bound in enumerate((hull_lo[:, i], hull_hi[:, i])):
             ax.plot(
