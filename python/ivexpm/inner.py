@@ -49,10 +49,10 @@ SEARCH_ITERATIONS = 5
 SEARCH_STEPS = (1.0, 0.3, 0.1, 0.03)
 # The finite-difference step of the search's gradient, in half-widths.
 GRADIENT_STEP = 1e-4
-# The Taylor degree and the largest number of squarings of float_responses:
-# beyond 2^60 times 1/2 in norm, A t has no float exponential worth ranking.
+# float_responses' Taylor degree, and the largest norm of A t it takes (at
+# most 61 squarings): beyond, exp(A t) has no float value worth ranking.
 _TAYLOR_DEGREE = 12
-_MAX_SQUARINGS = 60
+_MAX_NORM = 2.0**60
 # Above this condition number of its eigenvector basis, a point's float
 # trajectory is taken from the core's exponential instead.
 _MAX_CONDITION = 1e8
@@ -274,9 +274,10 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
     By scaling and squaring on the whole stack at once: the Taylor polynomial
     of degree :data:`_TAYLOR_DEGREE` of ``A t / 2^s`` with ``||A t / 2^s|| <=
     1/2`` (a relative error near 1e-15), then ``s`` squarings, each pair with
-    its own ``s``. A few stacked products, where an eigen-decomposition per
-    pair was most of the search's time. For ranking points only: not
-    rigorous; NaN where ``A t`` is not finite or beyond 2^:data:`_MAX_SQUARINGS`.
+    its own ``s``, in a few stacked products for all pairs (each pair is a
+    matrix of its own, so an eigen-decomposition would serve one value). For
+    ranking points only: not rigorous; NaN where ``A t`` is not finite or its
+    norm exceeds :data:`_MAX_NORM`.
     """
     P, N = A.shape[0], A.shape[-1]
     if P == 0:
@@ -284,7 +285,7 @@ def float_responses(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArray:
     with np.errstate(all="ignore"):
         M = A * t[:, None, None]
         norm = np.abs(M).sum(axis=-1).max(axis=-1)
-        ok = np.isfinite(norm) & (norm <= 2.0**_MAX_SQUARINGS)
+        ok = np.isfinite(norm) & (norm <= _MAX_NORM)
         s = np.zeros(P, dtype=np.int64)
         big = ok & (norm > 0.5)
         s[big] = np.ceil(np.log2(norm[big] / 0.5)).astype(np.int64)
