@@ -1120,5 +1120,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(restore_rounding, m)?)?;
     m.add("MAX_ORDER", crate::expm::MAX_ORDER)?;
     m.add("MAX_SQUARINGS", crate::expm::MAX_SQUARINGS)?;
+    m.add("TAYLOR_MAX_N", crate::taylor::model::MAX_N)?;
     Ok(())
 }

@@ -72,6 +72,33 @@ def test_random_interval_matrices_are_enclosed() -> None:
                     assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j])
 
 
+def test_matrices_above_the_taylor_models_size_keep_the_sensitivities_bounds() -> None:
+    # Past the core's TAYLOR_MAX_N states the Taylor models do not apply; tight
+    # once failed there with the core's size error. Upper bidiagonal, -2 on the
+    # diagonal, 1/2 above, the (0, 1) entry a in [0.45, 0.55]: exp(A) has the
+    # closed form e^-2 c_ij 2^-(j-i-1) / (j-i)!, with c_ij = a in row 0 and 1/2
+    # elsewhere, so each entry's exact range is between its values at a's ends.
+    from ivexpm._core import TAYLOR_MAX_N
+
+    n = TAYLOR_MAX_N + 1
+    mid = -2.0 * np.eye(n) + 0.5 * np.eye(n, k=1)
+    rad = np.zeros((n, n))
+    rad[0, 1] = 0.05
+    E = expm(IntervalMatrix.from_midrad(mid, rad), 1.0, method="tight")
+    plain = expm(IntervalMatrix.from_midrad(mid, rad), 1.0)
+    assert (plain.lo <= E.lo).all() and (E.hi <= plain.hi).all()
+    with mp.workdps(40):
+        for a in (mpf("0.45"), mpf("0.55")):
+            for i, j in itertools.product(range(n), range(n)):
+                if j < i:
+                    exact = mpf(0)
+                else:
+                    c = a if i == 0 else mpf("0.5")
+                    k = j - i
+                    exact = mp.exp(-2) * (c * 2 if k else 1) * mpf("0.5") ** k / mp.factorial(k)
+                assert mpf(E.lo[i, j]) <= exact <= mpf(E.hi[i, j]), (i, j)
+
+
 def test_point_and_batched_inputs() -> None:
     E = expm(np.array([[0.0, 1.0], [-1.0, 0.0]]), math.pi / 2, method="tight")
     assert E.contains(np.array([[0.0, 1.0], [-1.0, 0.0]]))

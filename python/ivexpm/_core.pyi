@@ -11,6 +11,7 @@ __all__ = [
     "MAX_SQUARINGS",
     "TAPE_MAX_POWER",
     "TAPE_OPS",
+    "TAYLOR_MAX_N",
     "Tape",
     "block_basis",
     "elementwise",
@@ -31,6 +32,7 @@ MAX_ORDER: int
 MAX_SQUARINGS: int
 TAPE_OPS: list[str]
 TAPE_MAX_POWER: int
+TAYLOR_MAX_N: int
 
 _Real = SupportsFloat
 _Operand: TypeAlias = "Interval | float | int"

@@ -98,7 +98,8 @@ def expm(
         ``s`` exact squarings (eq. 4, the default). ``"tight"`` treats each
         entry of nonzero width as a parameter and uses :mod:`ivexpm.tight`:
         modal coordinates, sensitivities, monotonicity and, for up to 12
-        uncertain entries, Taylor models in them, so it reaches the exact hull
+        uncertain entries of a matrix of up to ``ivexpm._core.TAYLOR_MAX_N``
+        (64) rows, Taylor models in them, so it reaches the exact hull
         where the signs of the derivatives can be certified. It is slower, and
         takes no ``order``/``squarings``.
     order, squarings : int, optional

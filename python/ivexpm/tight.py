@@ -453,7 +453,9 @@ def _enclose_once(
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
     # all directions in one pass that shares exp(B t), the plain modal enclosure.
     second = second_order and family.center_derivatives is not None
-    models = second and taylor
+    # The core's Taylor models bound their roundings up to TAYLOR_MAX_N states;
+    # a larger matrix keeps the sensitivities' bounds alone.
+    models = second and taylor and B.shape[0] <= _core.TAYLOR_MAX_N
     hessian_pass = second and (not models or d <= HESSIAN_PASS_MAX_D)
     pairs = [(j, k) for j in range(d) for k in range(j, d)] if hessian_pass else []
     zero = IntervalMatrix(np.zeros((B.shape[0], B.shape[0])))
