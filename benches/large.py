@@ -89,6 +89,56 @@ def main() -> None:
     )
     t_batch = best_time(lambda: ivexpm.expm(batch, 1.0), budget=2.0, most=5)
     print(f"batch of 1000 16 x 16: {t_batch / 1000 * 1e6:.1f} us per matrix")
+    independent_entries()
+    tight_on_large_matrices()
+
+
+def sampled_hull(A: ivexpm.IntervalMatrix, count: int, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """The hull of exp(M) over random vertices and interior points M of A (float
+    expm: an inner estimate of the true hull, far wider than its rounding)."""
+    from scipy.linalg import expm as float_expm
+
+    rng = np.random.default_rng(seed)
+    lo, hi = np.full(A.shape, np.inf), np.full(A.shape, -np.inf)
+    for k in range(count):
+        u = rng.integers(0, 2, A.shape) if k % 2 == 0 else rng.random(A.shape)
+        E = float_expm(A.lo + (A.hi - A.lo) * u)
+        lo, hi = np.minimum(lo, E), np.maximum(hi, E)
+    return lo, hi
+
+
+def independent_entries() -> None:
+    """A stable 8 x 8 with all 64 entries independent (relative radius 5 %): the
+    widths over the sampled hull's, worst entry and median."""
+    A = ivexpm.IntervalMatrix.from_midrad(stable(8, 3).mid, 0.05 * np.abs(stable(8, 3).mid))
+    lo, hi = sampled_hull(A, 4000)
+    print("\nstable 8 x 8, 64 independent entries (5 %), width / sampled hull (4 000 points):")
+    for method in ("scaling_squaring", "tight"):
+        E = ivexpm.expm(A, 1.0, method=method)
+        ratio = (E.hi - E.lo) / (hi - lo)
+        print(f"  {method:17s} worst {ratio.max():6.2f}  median {np.median(ratio):6.2f}")
+
+
+def tight_on_large_matrices() -> None:
+    """method="tight" where d of the n^2 entries are uncertain (10 %): its time and
+    its widths over scaling and squaring's (the tight result is intersected with it)."""
+    print("\ntight on large matrices, d entries at 10 %: time, width / scaling_squaring's")
+    for n, d in ((24, 24), (32, 4), (64, 1)):
+        mid = stable(n, 1).mid
+        which = np.random.default_rng(0).choice(n * n, size=d, replace=False)
+        rad = np.zeros(n * n)
+        rad[which] = 0.1 * np.abs(mid.ravel()[which]) + 1e-2
+        A = ivexpm.IntervalMatrix.from_midrad(mid, rad.reshape(n, n))
+        t0 = time.perf_counter()
+        E = ivexpm.expm(A, 1.0, method="tight")
+        elapsed = time.perf_counter() - t0
+        S = ivexpm.expm(A, 1.0)
+        ratio = (E.hi - E.lo) / (S.hi - S.lo)
+        print(
+            f"  n = {n:3d}, d = {d:2d}: {elapsed:6.2f} s, median {np.median(ratio):.3f}, "
+            f"least {ratio.min():.3f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -236,8 +236,9 @@ def _expm_tight(
     The tight method refines its pieces where the bounds of the times it is
     given need it, so a batch of times would make each result depend on the
     others; here every distinct time is its own call, and a negative time is
-    exp((-M) |t|). Above :data:`ivexpm.tight.TIGHT_MAX_WORK` the matrix gets
-    scaling and squaring alone, with a warning.
+    exp((-M) |t|). Where the estimated cost passes
+    :data:`ivexpm.tight.TIGHT_MAX_WORK` the matrix gets scaling and squaring
+    alone, with a warning.
     """
     from ivexpm import tight
 

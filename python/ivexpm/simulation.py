@@ -204,7 +204,9 @@ def simulate(
         For ``method="tight"``: then, while a piece limits the envelope at some
         (time, state) point with twice its remainder above 0.4 % of the width
         there, the worst such piece is halved, up to this many pieces in all.
-        Default: :data:`ivexpm.tight.TAYLOR_MAX_PIECES`; at most
+        Default: :data:`ivexpm.tight.TAYLOR_MAX_PIECES` (64), fewer from 17
+        states on, where each piece costs more
+        (:data:`ivexpm.tight.TAYLOR_PIECE_WORK`); at most
         2^taylor_levels turns it off. At most
         :data:`ivexpm.tight.TAYLOR_PIECES_LIMIT` (512).
     tube : bool

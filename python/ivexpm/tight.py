@@ -262,25 +262,34 @@ def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> Interval
 SPLIT_FRACTION = 1e-3
 
 
-# The tight method's largest problem, in multiply-adds of one squaring of its
-# sensitivity pass: d uncertain parameters times N^3 for an N x N matrix.
-# Beyond it the pass costs seconds to minutes and memory grows with d N^2
-# (a 24 x 24 matrix with all 576 entries uncertain took 3 s, a 64 x 64 one
-# did not finish), and its bounds are wider than plain scaling and squaring
-# anyway (7x on that 24 x 24 matrix), so callers use scaling and squaring.
-TIGHT_MAX_WORK = 2**21
+# The tight method's largest problem, in units of n^3 multiply-adds: its cost is
+# about n^3 (d + TIGHT_FIXED_WORK) for d uncertain parameters of an n x n matrix,
+# one n^3 per direction of the sensitivity pass and TIGHT_FIXED_WORK for what
+# every problem pays (the modal basis, its verified inverse, the transforms).
+# Fitted on stable random matrices at t = 1 (n = 24-128, d = 1-96: within 1.3x).
+# The limit allows a 128 x 128 matrix with one uncertain entry (about 10 s here)
+# and a 48 x 48 one with 48; beyond, callers use scaling and squaring, whose
+# bounds the first-order pass of many parameters rarely improves anyway.
+TIGHT_FIXED_WORK = 5
+TIGHT_MAX_WORK = 6 * 2**21
+
+
+def tight_work(n: int, d: int) -> int:
+    """The tight method's estimated cost for d uncertain parameters of an n x n
+    matrix, in n^3 multiply-adds (see :data:`TIGHT_MAX_WORK`)."""
+    return n**3 * (d + TIGHT_FIXED_WORK)
 
 
 def tight_applies(n: int, d: int, stacklevel: int) -> bool:
     """Whether the tight method takes an n x n problem with d uncertain parameters
     (see :data:`TIGHT_MAX_WORK`). If not, it warns (at ``stacklevel`` above the
     caller) that the result is scaling and squaring's, which callers then use."""
-    if d * n**3 <= TIGHT_MAX_WORK:
+    if tight_work(n, d) <= TIGHT_MAX_WORK:
         return True
     warnings.warn(
-        f'method="tight" takes at most d n^3 = {TIGHT_MAX_WORK} (d uncertain parameters '
-        f"of an n x n matrix); this one has d = {d}, n = {n}, so the result is "
-        'method="scaling_squaring"\'s',
+        f'method="tight" takes at most n^3 (d + {TIGHT_FIXED_WORK}) = {TIGHT_MAX_WORK} '
+        f"(d uncertain parameters of an n x n matrix); this one has d = {d}, n = {n}, "
+        'so the result is method="scaling_squaring"\'s',
         stacklevel=stacklevel + 1,
     )
     return False
@@ -376,7 +385,8 @@ def enclose(
     order-2 Taylor models in p (:mod:`ivexpm.taylor_model`), computed on
     2^``taylor_levels`` pieces of the box (default :data:`TAYLOR_LEVELS`; see
     :func:`_taylor_pieces`), and then halved where they limit the envelope, up
-    to ``taylor_pieces`` pieces (default :data:`TAYLOR_MAX_PIECES`; see
+    to ``taylor_pieces`` pieces (default :data:`TAYLOR_MAX_PIECES`, fewer for
+    more than 16 states: see :data:`TAYLOR_PIECE_WORK` and
     :func:`_taylor_bounds`); the halves of a bisection skip them, since the
     models have their own pieces.
 
@@ -403,8 +413,10 @@ def enclose(
         second_order = d <= SECOND_ORDER_MAX
     if splits is None:
         splits = default_splits(d, second_order)
-    levels = TAYLOR_LEVELS if taylor_levels is None else taylor_levels
-    pieces = TAYLOR_MAX_PIECES if taylor_pieces is None else taylor_pieces
+    # By default the models' pieces follow their cost, about n^3 each.
+    budget = max(1, TAYLOR_PIECE_WORK // np.shape(R)[0] ** 3)
+    pieces = min(TAYLOR_MAX_PIECES, budget) if taylor_pieces is None else taylor_pieces
+    levels = min(TAYLOR_LEVELS, pieces.bit_length() - 1) if taylor_levels is None else taylor_levels
     lo, hi, free_spread = _enclose_once(
         family, times, R, second_order, taylor, levels, max(pieces, 2**levels)
     )
@@ -825,6 +837,10 @@ def _piece_bound(
 # against 1.0151 in 1.2 s) and lets the wide box go on to 64 pieces.
 TAYLOR_REFINE_SHARE = 4e-3
 TAYLOR_MAX_PIECES = 64
+# The models' work, in pieces times n^3 for n states: a piece's response costs
+# about 5 us per n^3 here (1.35 s at n = 64, with few parameters), so 64 pieces
+# up to n = 16, then fewer (8 at n = 32, one from n = 64) in place of minutes.
+TAYLOR_PIECE_WORK = 2**18
 # The width below which an entry's share is taken of this fraction of its
 # state's peak instead: a response that has decayed to a millionth of its peak
 # is not refined for digits no plot or requirement can see (after a snap,
