@@ -262,34 +262,38 @@ def _modal(T: IntervalMatrix, Ti: IntervalMatrix, M: IntervalMatrix) -> Interval
 SPLIT_FRACTION = 1e-3
 
 
-# The tight method's largest problem, in units of n^3 multiply-adds: its cost is
-# about n^3 (d + TIGHT_FIXED_WORK) for d uncertain parameters of an n x n matrix,
-# one n^3 per direction of the sensitivity pass and TIGHT_FIXED_WORK for what
-# every problem pays (the modal basis, its verified inverse, the transforms).
-# Fitted on stable random matrices at t = 1 (n = 24-128, d = 1-96: within 1.3x).
-# The limit allows a 128 x 128 matrix with one uncertain entry (about 10 s here)
-# and a 48 x 48 one with 48; beyond, callers use scaling and squaring, whose
-# bounds the first-order pass of many parameters rarely improves anyway.
+# The tight method's largest problem, in multiply-adds: its cost is about n^3
+# (d + h + TIGHT_FIXED_WORK) for d uncertain parameters of an n x n matrix, one
+# n^3 per direction of the sensitivity pass, one per pair of second derivatives
+# where the Hessian pass runs (h = d (d + 1) / 2, else 0), and TIGHT_FIXED_WORK
+# for what every problem pays (the modal basis, its verified inverse, the
+# transforms). Fitted on stable random matrices at t = 1 (n = 24-128, d = 1-96:
+# within 1.3x). The limit allows a 128 x 128 matrix with one uncertain entry
+# (about 10 s here) and a 48 x 48 one with 48; beyond, callers use scaling and
+# squaring, whose bounds the first-order pass of many parameters rarely improves.
 TIGHT_FIXED_WORK = 5
-TIGHT_MAX_WORK = 6 * 2**21
+TIGHT_MAX_WORK = 8 * 2**21
 
 
 def tight_work(n: int, d: int) -> int:
     """The tight method's estimated cost for d uncertain parameters of an n x n
-    matrix, in n^3 multiply-adds (see :data:`TIGHT_MAX_WORK`)."""
-    return n**3 * (d + TIGHT_FIXED_WORK)
+    matrix, in multiply-adds (see :data:`TIGHT_MAX_WORK`)."""
+    hessian = d <= SECOND_ORDER_MAX and (n > _core.TAYLOR_MAX_N or d <= HESSIAN_PASS_MAX_D)
+    pairs = d * (d + 1) // 2 if hessian else 0
+    return n**3 * (d + pairs + TIGHT_FIXED_WORK)
 
 
 def tight_applies(n: int, d: int, stacklevel: int) -> bool:
     """Whether the tight method takes an n x n problem with d uncertain parameters
     (see :data:`TIGHT_MAX_WORK`). If not, it warns (at ``stacklevel`` above the
     caller) that the result is scaling and squaring's, which callers then use."""
-    if tight_work(n, d) <= TIGHT_MAX_WORK:
+    work = tight_work(n, d)
+    if work <= TIGHT_MAX_WORK:
         return True
     warnings.warn(
-        f'method="tight" takes at most n^3 (d + {TIGHT_FIXED_WORK}) = {TIGHT_MAX_WORK} '
-        f"(d uncertain parameters of an n x n matrix); this one has d = {d}, n = {n}, "
-        'so the result is method="scaling_squaring"\'s',
+        f'method="tight" takes at most {TIGHT_MAX_WORK} multiply-adds (estimated from the '
+        f"size n and the number d of uncertain parameters); this one has n = {n}, d = {d}, "
+        f'about {work}, so the result is method="scaling_squaring"\'s',
         stacklevel=stacklevel + 1,
     )
     return False
