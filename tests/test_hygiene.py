@@ -576,3 +576,41 @@ def test_results_and_state_spaces_round_trip() -> None:
     for other in (pickle.loads(pickle.dumps(ss)), copy.deepcopy(ss)):
         assert other == ss and not other.A.hi.flags.writeable
     assert ivexpm.MacPherson.paper_uncertain().state_space() == ss
+
+
+def _package_imports() -> dict[str, set[str]]:
+    """Each module of the package and the package modules it imports, at its top
+    level or inside a function (a deferred import is still a dependency)."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(ivexpm.__file__).parent
+    names = {f.stem for f in root.glob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name in names:
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse((root / f"{name}.py").read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module == "ivexpm":
+                deps |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("ivexpm."):
+                deps.add(node.module.split(".")[1])  # type: ignore[union-attr]
+            elif isinstance(node, ast.Import):
+                deps |= {a.name.split(".")[1] for a in node.names if a.name.startswith("ivexpm.")}
+        graph[name] = (deps & names) - {name, "__init__"}
+    return graph
+
+
+def test_the_package_has_no_import_cycle() -> None:
+    graph = _package_imports()
+    assert graph["tight"] and "exponential" in graph  # the walk sees the modules
+    done: set[str] = set()
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        assert name not in path, "import cycle: " + " -> ".join((*path, name))
+        if name not in done:
+            for dep in sorted(graph[name]):
+                visit(dep, (*path, name))
+            done.add(name)
+
+    for name in sorted(graph):
+        visit(name, ())

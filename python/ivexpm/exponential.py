@@ -9,7 +9,7 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _core
+from ivexpm import _core, _schemes, tight
 from ivexpm._enclose import outward_arrays
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array, count, real
@@ -197,7 +197,6 @@ def _expm(
             raise ValueError(f"{where} = {times[bad[0]]} is not finite")
 
     batch = M.shape[:-2]
-    batch_size = math.prod(batch)
     lead: tuple[int, ...] = batch if scalar_t else (times.size, *batch)
     if method == TIGHT:
         if k_order is not None or k_sq is not None:
@@ -205,21 +204,9 @@ def _expm(
         if return_info:
             raise ValueError('return_info is not available for method="tight"')
         return _expm_tight(M, times, lead)
-    lo, hi, packed = _core.expm(
-        np.ascontiguousarray(M.lo).ravel(),
-        np.ascontiguousarray(M.hi).ravel(),
-        batch_size,
-        n,
-        times,
-        method,
-        [*lead, n, n],
-        k_order,
-        k_sq,
-    )
-    result = IntervalMatrix._trusted(lo, hi)
+    result, packed = _schemes.enclose(M, times, lead, method, k_order, k_sq)
     if not return_info:
         return result
-    packed = packed.reshape(*lead, 3)
     info = ExpmInfo(
         packed[..., 0].copy(),
         packed[..., 1].astype(np.uint32),
@@ -240,8 +227,6 @@ def _expm_tight(
     :data:`ivexpm.tight.TIGHT_MAX_WORK` the matrix gets scaling and squaring
     alone, with a warning.
     """
-    from ivexpm import tight
-
     n = M.shape[-1]
     shape = (*lead, n, n)
     flat_lo = M.lo.reshape(-1, n, n)

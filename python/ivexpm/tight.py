@@ -56,13 +56,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _core, _tape, taylor_model
+from ivexpm import _core, _schemes, _tape, taylor_model
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._residual import real_residual
 from ivexpm._validate import as_float_array, count, entry, flag, real
 from ivexpm.blocks import block_basis
-from ivexpm.exponential import expm
 from ivexpm.matrix import IntervalMatrix
 from ivexpm.taylor_model import quadratic_min
 
@@ -456,7 +455,7 @@ def _enclose_once(
     RI = IntervalMatrix(R)
     if d == 0:
         # A point matrix: its own exponential is tighter than any transform.
-        direct = expm(A_c, times) @ RI
+        direct = _schemes.at_times(A_c, times) @ RI
         return direct.lo.copy(), direct.hi.copy(), None
     T, Ti = modal_basis(A_c.mid)
     Ti_R = Ti @ RI
@@ -486,7 +485,7 @@ def _enclose_once(
 
     def point_response(M: IntervalMatrix, ts: FloatArray) -> IntervalMatrix:
         # In modal coordinates too: the same enclosure, several times faster.
-        return T @ (expm(_modal(T, Ti, M), ts) @ Ti_R)
+        return T @ (_schemes.at_times(_modal(T, Ti, M), ts) @ Ti_R)
 
     centre = point_response(A_c, times)
     # The output's Hessian over the box where it was computed, (k, pairs, N, q);
@@ -1288,6 +1287,7 @@ def function_family(
 
     The damped oscillator with uncertain stiffness k and damping c:
 
+    >>> from ivexpm import expm
     >>> f = lambda p: [[0.0, 1.0], [-p[0], -p[1]]]
     >>> fam = function_family(f, [3.9, 0.9], [4.1, 1.1])
     >>> lo, hi = enclose(fam, np.array([1.0]), np.eye(2))
@@ -1484,6 +1484,7 @@ def affine_family(
 
     The damped oscillator with an uncertain stiffness, k in 4 + [-0.1, 0.1]:
 
+    >>> from ivexpm import expm
     >>> A0 = [[0.0, 1.0], [-4.0, -1.0]]
     >>> fam = affine_family(A0, [[[0, 0], [-1, 0]]], [-0.1], [0.1])
     >>> lo, hi = enclose(fam, np.array([1.0]), np.eye(2))
