@@ -164,7 +164,7 @@ print(ivexpm.expm(-np.eye(2))[0, 0].contains(0.36787944117144233))  # still usab
         (
             "5 * rng.normal(size=(20000, 8, 8))",
             "ivexpm.expm(A, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])",
-            "exponential.py",
+            "_schemes.py",
             120,
         ),
         # The tightest product of two 1000 x 1000 interval matrices, which runs
