@@ -27,7 +27,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyFloat, PyInt};
+use pyo3::types::PyFloat;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -160,7 +160,7 @@ pub struct PyInterval {
 ///
 /// Floats are taken exactly, as are integers up to 2^53. Other integers,
 /// `Fraction`, `Decimal` and numpy scalars (`longdouble` among them) are
-/// enclosed outward by `ivexpm._enclose`: the interval holds the exact number
+/// enclosed outward (`python_real`): the interval holds the exact number
 /// given, and a magnitude beyond `f64::MAX` gives `[MAX, inf]` (or
 /// `[-inf, -MAX]`). Strings are not operands.
 fn operand(x: &Bound<'_, PyAny>) -> PyResult<Option<Interval>> {
@@ -174,31 +174,6 @@ fn operand(x: &Bound<'_, PyAny>) -> PyResult<Option<Interval>> {
         Some((lo, hi)) => Ok(Some(Interval::checked(lo, hi, "operand")?)),
         None => Ok(None),
     }
-}
-
-/// Floats (lo, hi) around the exact value of a real number `x`, unchecked
-/// (NaN stays NaN), or `None` when `x` is not one: floats and integers up to
-/// 2^53 directly, anything else by `ivexpm._enclose.real_bounds`.
-fn real_bounds(x: &Bound<'_, PyAny>, what: &str) -> PyResult<Option<(f64, f64)>> {
-    if x.is_instance_of::<PyFloat>() {
-        let f: f64 = x.extract()?;
-        return Ok(Some((f, f)));
-    }
-    if x.is_instance_of::<PyInt>()
-        && let Ok(v) = x.extract::<i64>()
-        && v.unsigned_abs() <= 1 << 53
-    {
-        return Ok(Some((v as f64, v as f64)));
-    }
-    let found = x
-        .py()
-        .import("ivexpm._enclose")?
-        .getattr("real_bounds")?
-        .call1((x, what))?;
-    if found.is_none() {
-        return Ok(None);
-    }
-    Ok(Some(found.extract()?))
 }
 
 /// A constructor argument: a real number, or a decimal string such as "0.1",
@@ -1093,6 +1068,9 @@ fn restore_rounding(mode: i32) {
     crate::fpenv::restore(mode);
 }
 
+#[path = "python_real.rs"]
+mod python_real;
+use python_real::real_bounds;
 #[path = "python_tape.rs"]
 mod python_tape;
 
@@ -1113,6 +1091,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(python_real::py_real_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(block_basis, m)?)?;
     m.add_function(wrap_pyfunction!(python_engine::mode_models, m)?)?;
     m.add_function(wrap_pyfunction!(python_engine::modal_envelope, m)?)?;

@@ -614,3 +614,16 @@ def test_the_package_has_no_import_cycle() -> None:
 
     for name in sorted(graph):
         visit(name, ())
+
+
+def test_the_core_imports_nothing_of_the_package() -> None:
+    # The core sits below the package: it may use the standard library and
+    # numpy, but a call back into ivexpm would be a cycle across the languages.
+    import pathlib
+    import re
+
+    sources = sorted((pathlib.Path(__file__).parent.parent / "rust").rglob("*.rs"))
+    assert sources
+    for path in sources:
+        found = re.search(r'import\(\s*"ivexpm', path.read_text(encoding="utf-8"))
+        assert found is None, f"{path.name} imports the package"

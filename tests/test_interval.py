@@ -104,3 +104,21 @@ def test_empty_results_raise_value_error() -> None:
         Interval(0, 1).intersection(Interval(2, 3))
     with pytest.raises(TypeError):
         Interval(1) + "a"  # type: ignore[operator]
+
+
+@settings(max_examples=1500)
+@given(
+    st.one_of(
+        st.integers(-(2**1100), 2**1100),
+        st.fractions(max_denominator=10**30),
+        st.decimals(allow_nan=False, allow_infinity=False, places=None),
+        st.builds(lambda f: f"{f}", st.fractions(max_denominator=10**12)),
+        st.builds(lambda m, e: f"{m}e{e}", st.integers(-(10**25), 10**25), st.integers(-330, 330)),
+    )
+)
+def test_constructed_bounds_are_the_tightest_floats_around_the_exact_number(x: object) -> None:
+    # The core's conversion (ints, Fraction, Decimal, decimal and fraction
+    # strings): the floats just below and just above the exact rational.
+    exact = Fraction(x)  # type: ignore[arg-type]
+    iv = Interval(x)  # type: ignore[arg-type]
+    assert is_down(iv.lo, exact) and is_up(iv.hi, exact)

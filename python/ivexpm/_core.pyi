@@ -22,6 +22,7 @@ __all__ = [
     "face_bounds",
     "matmul",
     "midrad",
+    "real_bounds",
     "modal_envelope",
     "mode_models",
     "restore_rounding",
@@ -120,6 +121,7 @@ def elementwise(
 def midrad(
     lo: NDArray[np.float64], hi: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def real_bounds(x: object, what: str) -> tuple[float, float] | None: ...
 def matmul(
     alo: NDArray[np.float64],
     ahi: NDArray[np.float64],

@@ -20,14 +20,13 @@ True
 from __future__ import annotations
 
 import math
-import numbers
-from decimal import Decimal
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ivexpm import _core
 from ivexpm._validate import as_float_array
 
 _MAX = float(np.finfo(np.float64).max)
@@ -51,90 +50,13 @@ def round_up(q: Fraction) -> float:
     return -round_down(-q)
 
 
-def _bounds_of_rational(q: Fraction) -> tuple[float, float]:
-    return round_down(q), round_up(q)
-
-
-def _parse(text: str, what: str) -> tuple[float, float]:
-    s = text.strip()
-    if s.startswith("[") and s.endswith("]"):
-        parts = [p.strip() for p in s[1:-1].split(",")]
-        if len(parts) == 1 and parts[0]:
-            return _parse(parts[0], what)
-        if len(parts) != 2 or not all(parts):
-            raise ValueError(f"{what} = {text!r} is not an interval literal such as '[0.1, 0.2]'")
-        lo, _ = _parse(parts[0], what)
-        _, hi = _parse(parts[1], what)
-        if lo > hi:
-            raise ValueError(f"{what} = {text!r} has its lower bound above its upper bound")
-        return lo, hi
-    low = s.lower()
-    if low in ("inf", "+inf", "infinity", "+infinity"):
-        return math.inf, math.inf
-    if low in ("-inf", "-infinity"):
-        return -math.inf, -math.inf
-    try:
-        q = Fraction(s)
-    except (ValueError, ZeroDivisionError):
-        raise ValueError(
-            f"{what} = {text!r} is not a decimal number, a fraction such as '1/3', "
-            "or an interval literal such as '[0.1, 0.2]'"
-        ) from None
-    return _bounds_of_rational(q)
-
-
 def real_bounds(x: Any, what: str) -> tuple[float, float] | None:
     """Floats (lo, hi) with lo <= x <= hi exactly, or None if ``x`` is no real number.
 
-    NaN gives (nan, nan), for the caller to reject with its own message.
+    NaN gives (nan, nan), for the caller to reject with its own message. The
+    core's, which ``Interval`` and its arithmetic use too.
     """
-    if isinstance(x, float):  # numpy's float64 too
-        return x, x
-    if isinstance(x, (int, np.integer)):  # bool too
-        v = int(x)
-        if -_EXACT_INT <= v <= _EXACT_INT:
-            return float(v), float(v)
-        return _bounds_of_rational(Fraction(v))
-    if isinstance(x, numbers.Rational):
-        return _bounds_of_rational(Fraction(int(x.numerator), int(x.denominator)))
-    if isinstance(x, Decimal):
-        if x.is_nan():
-            return math.nan, math.nan
-        if x.is_infinite():
-            inf = math.copysign(math.inf, float(x))
-            return inf, inf
-        return _bounds_of_rational(Fraction(x))
-    if isinstance(x, np.floating):  # float16, float32, longdouble
-        if not np.isfinite(x):
-            f = float(x)
-            return f, f
-        num, den = x.as_integer_ratio()
-        return _bounds_of_rational(Fraction(num, den))
-    if isinstance(x, str):
-        return _parse(x, what)
-    if isinstance(x, np.ndarray) and x.ndim == 0:
-        return real_bounds(x[()], what)
-    if isinstance(x, (complex, np.complexfloating, bytes)):
-        return None
-    if hasattr(x, "as_integer_ratio"):
-        num, den = x.as_integer_ratio()
-        return _bounds_of_rational(Fraction(num, den))
-    if isinstance(x, numbers.Real) or hasattr(x, "__float__"):
-        # Another real type (mpmath's mpf, say): float() is assumed faithful
-        # (within an ulp) and comparisons with floats exact, as they are for
-        # the numeric types of the scientific stack.
-        try:
-            f = float(x)
-        except OverflowError:
-            return (_MAX, math.inf) if x > 0 else (-math.inf, -_MAX)
-        except (TypeError, ValueError):
-            return None
-        if math.isnan(f) or x == f:
-            return f, f
-        if math.isinf(f):
-            return (_MAX, math.inf) if f > 0 else (-math.inf, -_MAX)
-        return (f, math.nextafter(f, math.inf)) if x > f else (math.nextafter(f, -math.inf), f)
-    return None
+    return _core.real_bounds(x, what)
 
 
 def array_bounds(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
