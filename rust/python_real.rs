@@ -91,14 +91,15 @@ pub(super) fn real_bounds(x: &Bound<'_, PyAny>, what: &str) -> PyResult<Option<(
         return fraction_bounds(&fraction_type(py)?.call1((x,))?).map(Some);
     }
     if x.is_instance(np_floating(py)?)? {
-        // float16, float32, longdouble
-        let f: f64 = py.get_type::<PyFloat>().call1((x,))?.extract()?;
+        // float16, float32, longdouble; float() only where it is exact (a
+        // longdouble beyond the floats' range would overflow, with a warning).
         let finite: bool = py
             .import("numpy")?
             .getattr("isfinite")?
             .call1((x,))?
             .is_truthy()?;
         if !finite {
+            let f: f64 = py.get_type::<PyFloat>().call1((x,))?.extract()?;
             return Ok(Some((f, f)));
         }
         return ratio_bounds(x).map(Some);

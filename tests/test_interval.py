@@ -122,3 +122,19 @@ def test_constructed_bounds_are_the_tightest_floats_around_the_exact_number(x: o
     exact = Fraction(x)  # type: ignore[arg-type]
     iv = Interval(x)  # type: ignore[arg-type]
     assert is_down(iv.lo, exact) and is_up(iv.hi, exact)
+
+
+def test_a_longdouble_beyond_the_floats_is_enclosed_without_a_warning() -> None:
+    import warnings
+
+    import numpy as np
+
+    big = np.longdouble("1e400")
+    if not np.isfinite(big):
+        pytest.skip("longdouble is float64 on this platform")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        iv = Interval(big)  # type: ignore[arg-type]
+        neg = Interval(-big)  # type: ignore[arg-type]
+    assert (iv.lo, iv.hi) == (1.7976931348623157e308, math.inf)
+    assert (neg.lo, neg.hi) == (-math.inf, -1.7976931348623157e308)
