@@ -12,8 +12,8 @@ from mpmath import mp, mpf
 
 from ivexpm import IntervalMatrix, expm
 from ivexpm.taylor_model import Response
-from ivexpm.tight import modal_basis, sensitivities, verified_inverse
-from oracle import exact_inverse, expm_mp
+from ivexpm.tight import modal_basis, sensitivities
+from oracle import expm_mp
 
 PAPER = IntervalMatrix([[-9, 0], [1, 2]], [[-7, 0], [1, 2]])
 GN = IntervalMatrix([[0, 1], [0, -3]], [[0, 1], [0, -2]])
@@ -118,23 +118,17 @@ def test_tight_rejects_overrides() -> None:
 
 @pytest.mark.parametrize("tiny", [False, True])
 def test_exact_residuals_match_rationals(tiny: bool) -> None:
-    """I - W V summed exactly: the real bracket holds the rational value and is at
-    most one float step wide; each complex part is the nearest float to it. With
-    a tiny entry (below 2^-400) the integer path runs instead of the split one."""
-    from ivexpm._residual import _splittable, complex_residual, real_residual
+    """I - W V summed exactly: each complex part is the nearest float to its
+    rational value. With a tiny entry (below 2^-400) the integer path runs
+    instead of the split one."""
+    from ivexpm._residual import _splittable, complex_residual
 
     rng = np.random.default_rng(5)
     n = 4
     V = rng.normal(size=(n, n)) * np.logspace(-3, 3, n)  # badly scaled columns
     if tiny:
         V[1, 2] = 1e-130
-    W = np.linalg.inv(V)
-    assert _splittable(W, V) is not tiny
-    lo, hi = real_residual(W, V)
-    for i, j in itertools.product(range(n), range(n)):
-        exact = Fraction(int(i == j)) - sum(Fraction(W[i, k]) * Fraction(V[k, j]) for k in range(n))
-        assert Fraction(lo[i, j]) <= exact <= Fraction(hi[i, j])
-        assert hi[i, j] <= np.nextafter(lo[i, j], np.inf)
+    assert _splittable(np.linalg.inv(V), V) is not tiny
     Vc = V + 1j * rng.normal(size=(n, n))
     Wc = np.linalg.inv(Vc)
     C = complex_residual(Wc, Vc)
@@ -150,17 +144,6 @@ def test_exact_residuals_match_rationals(tiny: bool) -> None:
             for k in range(n)
         )
         assert C[i, j].real == float(re) and C[i, j].imag == float(im)
-
-
-def test_verified_inverse_contains_the_exact_inverse() -> None:
-    t = np.array([[2.0, 1.0, 0.5], [0.1, 3.0, 1.0], [1.0, 0.0, 1.5]])
-    inv = verified_inverse(t)
-    assert inv is not None
-    m = exact_inverse(t)
-    n = 3
-    for i, j in itertools.product(range(n), range(n)):
-        assert Fraction(inv.lo[i, j]) <= m[i][j] <= Fraction(inv.hi[i, j])
-    assert verified_inverse(np.array([[1.0, 1.0], [1.0, 1.0]])) is None
 
 
 def test_modal_basis_keeps_defective_blocks_and_falls_back_on_bad_input() -> None:

@@ -1,4 +1,4 @@
-"""Exact residuals I - W V of float matrices, for verified inverses.
+"""Exact residuals I - W V of complex float matrices, for verified inverses.
 
 A residual computed in floats (or in interval arithmetic) is off by about
 u |W| |V|, which is u cond(V) where the residual itself is that small; the
@@ -12,13 +12,11 @@ Two exact ways, the same results:
   four half-products of a b is a float exactly, barring underflow and
   overflow (the entries' magnitudes are checked first). ``math.fsum`` keeps
   exact partial sums and rounds once: to nearest in CPython on IEEE doubles,
-  and in any case to one of the two floats around the exact sum, which is all
-  the bracket needs. The fsum of the same terms minus that float gives the
-  sign of the difference, exactly (the exact difference is a sum of floats, a
-  multiple of the smallest subnormal, so it does not round to zero).
+  and in any case to one of the two floats around the exact sum: within a
+  float step of it, which is what the callers' error bounds take.
 - **Integers** (any finite floats). Every float is an integer times a power of
   two, so each entry's sum of products is an exact integer N times 2^e; only
-  the final rounding to a float bracket is done on a fraction.
+  the final rounding to nearest is done on a fraction.
 """
 
 from __future__ import annotations
@@ -54,16 +52,6 @@ def _exact(products: Iterable[tuple[float, float, int]], constant: int) -> Fract
     return Fraction(total) * (Fraction(2) ** low)
 
 
-def _bracket(x: Fraction) -> tuple[float, float]:
-    """The floats just below and above x (the same float where x is one)."""
-    near = float(x)  # correctly rounded
-    exact = Fraction(near)
-    lo = near if exact <= x else math.nextafter(near, -math.inf)
-    hi = near if exact >= x else math.nextafter(near, math.inf)
-    return lo, hi
-
-
-# Veltkamp's constant for doubles, 2^27 + 1: x * it - (x * it - x) is x's top 26 bits.
 _SPLITTER = 134217729.0
 # Nonzero magnitudes in [2^-400, 2^500] keep the splits and the half-products
 # of every pair clear of underflow and overflow (products >= 2^-906 > 2^-1022).
@@ -93,37 +81,6 @@ def _products(a: FloatArray, b: FloatArray) -> FloatArray:
     bh, bl = _halves(b)
     parts = [x[:, :, None] * y[None, :, :] for x in (ah, al) for y in (bh, bl)]  # (n, k, n)
     return np.concatenate(parts, axis=1).transpose(0, 2, 1)  # (n, n, 4 k)
-
-
-def _nearest_and_side(terms: list[float]) -> tuple[float, float]:
-    """The exact sum of ``terms`` rounded to nearest, and a float with the sign of
-    the exact sum minus that (0 where it is exact)."""
-    near = math.fsum(terms)
-    terms.append(-near)
-    side = math.fsum(terms)
-    terms.pop()
-    return near, side
-
-
-def real_residual(W: FloatArray, V: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Bounds (lo, hi) of I - W V, each entry one float step wide at most."""
-    n = V.shape[0]
-    lo = np.empty((n, n))
-    hi = np.empty((n, n))
-    if _splittable(W, V):
-        P = -_products(W, V)  # negation is exact
-        for i in range(n):
-            for j in range(n):
-                terms = P[i, j].tolist() + ([1.0] if i == j else [])
-                near, side = _nearest_and_side(terms)
-                lo[i, j] = near if side >= 0 else math.nextafter(near, -math.inf)
-                hi[i, j] = near if side <= 0 else math.nextafter(near, math.inf)
-        return lo, hi
-    for i in range(n):
-        for j in range(n):
-            terms = ((float(W[i, k]), float(V[k, j]), -1) for k in range(n))
-            lo[i, j], hi[i, j] = _bracket(_exact(terms, int(i == j)))
-    return lo, hi
 
 
 def complex_residual(W: ComplexArray, V: ComplexArray) -> ComplexArray:

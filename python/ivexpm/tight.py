@@ -59,7 +59,6 @@ from numpy.typing import ArrayLike, NDArray
 from ivexpm import _core, _schemes, _tape, taylor_model
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
-from ivexpm._residual import real_residual
 from ivexpm._validate import as_float_array, count, entry, flag, real
 from ivexpm.blocks import block_basis
 from ivexpm.matrix import IntervalMatrix
@@ -151,40 +150,6 @@ def modal_basis(a: FloatArray) -> tuple[IntervalMatrix, IntervalMatrix]:
     if basis is None or not basis.condition <= _MAX_CONDITION:
         return IntervalMatrix(eye), IntervalMatrix(eye)
     return IntervalMatrix(basis.T), basis.Ti
-
-
-def verified_inverse(t: FloatArray) -> IntervalMatrix | None:
-    """An interval matrix that contains the exact inverse of the float matrix ``t``.
-
-    With R ~ inv(t) and the residual C = I - R t computed exactly (rationals,
-    then rounded outward), t^-1 = (I - C)^-1 R = R + C R + C^2 (I - C)^-1 R.
-    If ||C|| < 1/2 the last term is at most ||C||^2 ||R|| / (1 - ||C||)
-    entrywise (infinity norms, rounded up). The width is then about an ulp of
-    R, not u cond(t) ||R|| as from a residual in interval arithmetic (40 times
-    tighter for the suspension's modal basis, cond 400).
-    """
-    n = t.shape[0]
-    try:
-        r = np.linalg.inv(t)
-    except np.linalg.LinAlgError:
-        return None
-    if not (np.isfinite(r).all() and np.isfinite(t).all()):
-        return None
-    c_lo, c_hi = real_residual(np.asarray(r, dtype=np.float64), t)
-    C = IntervalMatrix(c_lo, c_hi)
-    mag = np.maximum(np.abs(c_lo), np.abs(c_hi))
-    slack = 1.0 + 4.0 * n * np.finfo(float).eps  # covers the float sums below
-    norm_c = float(mag.sum(axis=1).max()) * slack
-    if not norm_c < 0.5:
-        return None
-    norm_r = float(np.abs(r).sum(axis=1).max()) * slack
-    err = norm_c * norm_c * norm_r / (1.0 - norm_c) * slack * slack
-    err = float(np.nextafter(err, np.inf))
-    return (
-        IntervalMatrix(r)
-        + C @ IntervalMatrix(r)
-        + IntervalMatrix(np.full((n, n), -err), np.full((n, n), err))
-    )
 
 
 def sensitivities(
