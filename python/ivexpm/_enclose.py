@@ -19,8 +19,6 @@ True
 
 from __future__ import annotations
 
-import math
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -29,25 +27,8 @@ from numpy.typing import NDArray
 from ivexpm import _core
 from ivexpm._validate import as_float_array
 
-_MAX = float(np.finfo(np.float64).max)
 # Integers of at most this magnitude are floats exactly.
 _EXACT_INT = 2**53
-
-
-def round_down(q: Fraction) -> float:
-    """The largest float <= q (-inf below -MAX)."""
-    try:
-        f = float(q)  # correctly rounded to nearest
-    except OverflowError:
-        return _MAX if q > 0 else -math.inf
-    if math.isinf(f):
-        return _MAX if f > 0 else -math.inf
-    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
-
-
-def round_up(q: Fraction) -> float:
-    """The smallest float >= q (+inf above MAX)."""
-    return -round_down(-q)
 
 
 def real_bounds(x: Any, what: str) -> tuple[float, float] | None:

@@ -14,7 +14,6 @@ import functools
 from fractions import Fraction
 
 from ivexpm._core import Interval
-from ivexpm._enclose import round_down, round_up
 
 # The tail bound below needs a decreasing tail; the geometry's angles are far
 # inside this range, and larger arguments would only cost more terms.
@@ -40,7 +39,7 @@ def _series(x: Fraction, first_power: int) -> Interval:
         # alternating tail lies between 0 and the next term.
         if abs(nxt) <= abs(term) and abs(nxt) <= _TAIL and k > abs(x):
             lo, hi = sorted((total, total + nxt))
-            return Interval(round_down(lo), round_up(hi))
+            return Interval(lo, hi)  # each bound rounded outward by the core
         term = nxt
 
 
