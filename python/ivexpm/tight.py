@@ -1115,11 +1115,6 @@ def stack(mats: Sequence[IntervalMatrix]) -> IntervalMatrix:
     return IntervalMatrix(np.stack([m.lo for m in mats]), np.stack([m.hi for m in mats]))
 
 
-def stack_slopes(per_key: Sequence[Sequence[IntervalMatrix]]) -> list[IntervalMatrix]:
-    """``derivatives_at``'s layout from the d slopes at each key: one (P, N, N) per slope."""
-    return [stack([slopes[j] for slopes in per_key]) for j in range(len(per_key[0]))]
-
-
 def _constant(
     derivatives: Sequence[IntervalMatrix],
 ) -> Callable[[FloatArray], Sequence[IntervalMatrix]]:
