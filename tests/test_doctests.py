@@ -7,7 +7,6 @@ import doctest
 import pytest
 
 import ivexpm
-import ivexpm._exact
 import ivexpm._progress
 import ivexpm._validate
 import ivexpm.blocks
@@ -31,7 +30,6 @@ MODULES = [
     ivexpm,
     ivexpm.matrix,
     ivexpm.exponential,
-    ivexpm._exact,
     ivexpm._validate,
     ivexpm._progress,
     ivexpm.blocks,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from mpmath import mp, mpf
 
-from ivexpm import Interval, MacPherson, _exact
+from ivexpm import Interval, MacPherson
 from ivexpm.models import DEFAULTS, PHYSICAL
 from ivexpm.tight import function_family
 from model_oracle import matrices_mp
@@ -20,24 +20,28 @@ from model_oracle import matrices_mp
 @pytest.mark.parametrize("x", [0.0, 1e-8, 0.1, -0.3, 0.5, 1.0, math.radians(85), 2.5, -3.1, 7.9])
 def test_sin_cos_enclose_40_digit_values(x: float) -> None:
     with mp.workdps(40):
-        for f, ref in ((_exact.sin, mp.sin), (_exact.cos, mp.cos)):
-            r = f(x)
+        for f, ref in ((Interval.sin, mp.sin), (Interval.cos, mp.cos)):
+            r = f(Interval(x))
             exact = ref(mpf(x))
             assert mpf(r.lo) <= exact <= mpf(r.hi)
-            assert r.hi <= math.nextafter(r.lo, math.inf)  # at most one float wide
+            assert r.wid <= 1e-15  # a few float steps at most
 
 
-def test_sin_of_an_exact_sum() -> None:
+def test_sin_cos_of_an_exact_sum_and_of_wide_and_huge_intervals() -> None:
     a, b = math.radians(75), math.radians(10)
     with mp.workdps(40):
         exact = mp.sin(mpf(a) + mpf(b))  # not sin(a + b rounded)
-    r = _exact.sin(a, b)
-    assert mpf(r.lo) <= exact <= mpf(r.hi)
-
-
-def test_sin_refuses_huge_arguments() -> None:
-    with pytest.raises(ValueError, match="outside"):
-        _exact.sin(100.0)
+        r = (Interval(a) + b).sin()
+        assert mpf(r.lo) <= exact <= mpf(r.hi)
+        # Intervals that hold extremes, and large arguments: sampled values inside.
+        for lo, hi in ((0.5, 2.0), (-4.0, 4.0), (3.0, 3.3), (1e6, 1e6 + 0.5), (100.0, 100.0)):
+            s, c = Interval(lo, hi).sin(), Interval(lo, hi).cos()
+            for k in range(11):
+                y = mpf(lo) + (mpf(hi) - mpf(lo)) * k / 10
+                assert mpf(s.lo) <= mp.sin(y) <= mpf(s.hi), (lo, hi, k)
+                assert mpf(c.lo) <= mp.cos(y) <= mpf(c.hi), (lo, hi, k)
+            assert -1.0 <= s.lo and s.hi <= 1.0
+        assert Interval(0.5, 2.0).sin().hi == 1.0  # sin reaches 1 at pi/2 inside
 
 
 # --- monotone enclosures ----------------------------------------------------------

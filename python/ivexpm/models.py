@@ -30,7 +30,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ivexpm import _core, _exact, _tape
+from ivexpm import _core, _tape
 from ivexpm._core import Interval
 from ivexpm._fpenv import nearest_rounding
 from ivexpm._validate import as_float_array, real
@@ -603,16 +603,17 @@ def _geometry(lA_: float, lB_: float, lC: float, alpha: float, theta0: float) ->
     lA, lB = Interval(lA_), Interval(lB_)
     a = lA.sqr() + lB.sqr()
     b = 2.0 * lA * lB
-    sin_b = _exact.sin(alpha, theta0)
-    cos_b = _exact.cos(alpha, theta0)
+    # The angle alpha + theta0, summed outward, then its sin and cos by the core.
+    angle = Interval(alpha) + theta0
+    sin_b, cos_b = angle.sin(), angle.cos()
     strut2 = a - b * cos_b
     if strut2.lo <= 0.0:
         raise ValueError("lA, lB and alpha + theta0 give a strut of zero length")
     P = -(b * sin_b) / (2.0 * strut2.sqrt())
     return _Geometry(
         L=Interval(lC),
-        c=_exact.cos(theta0),
-        S=_exact.sin(theta0).sqr(),
+        c=Interval(theta0).cos(),
+        S=Interval(theta0).sin().sqr(),
         P=P,
         G=P.sqr(),
     )
