@@ -138,3 +138,21 @@ def test_a_longdouble_beyond_the_floats_is_enclosed_without_a_warning() -> None:
         neg = Interval(-big)  # type: ignore[arg-type]
     assert (iv.lo, iv.hi) == (1.7976931348623157e308, math.inf)
     assert (neg.lo, neg.hi) == (-math.inf, -1.7976931348623157e308)
+
+
+@settings(max_examples=600)
+@given(
+    st.floats(-60.0, 60.0),
+    st.sampled_from([0.0, 1e-12, 1e-4, 2e-3, 0.3, 2.0, 7.0]),
+    st.floats(0.0, 1.0),
+)
+def test_sin_and_cos_contain_40_digit_values(x: float, width: float, at: float) -> None:
+    from mpmath import mp, mpf
+
+    iv = Interval(x, x + width)
+    s, c = iv.sin(), iv.cos()
+    with mp.workdps(40):
+        for y in (mpf(iv.lo), mpf(iv.hi), mpf(iv.lo) + (mpf(iv.hi) - mpf(iv.lo)) * mpf(at)):
+            assert mpf(s.lo) <= mp.sin(y) <= mpf(s.hi)
+            assert mpf(c.lo) <= mp.cos(y) <= mpf(c.hi)
+    assert -1.0 <= s.lo <= s.hi <= 1.0 and -1.0 <= c.lo <= c.hi <= 1.0
