@@ -198,18 +198,6 @@ fn type_name(x: &Bound<'_, PyAny>) -> String {
         .unwrap_or_default()
 }
 
-/// `(sin y, cos y)` for `Interval.sin` and `.cos`: the full series where `y`
-/// is narrow (a few float steps wide at a point), and where it is wide the
-/// hull of the ends and of the extremes inside, which the series would give
-/// as [-1, 1] once `y` reaches past a quadrant.
-fn sin_cos(y: Interval) -> (Interval, Interval) {
-    if y.wid() <= 1e-3 {
-        crate::expm::modal::sin_cos(y)
-    } else {
-        crate::engine::narrow::sin_cos_narrow(y)
-    }
-}
-
 fn wrap(inner: Interval) -> PyInterval {
     PyInterval { inner }
 }
@@ -262,12 +250,12 @@ impl PyInterval {
     /// sin of every value of the interval, rounded outward.
     fn sin(&self) -> Self {
         let _nearest = NearestRounding::new();
-        wrap(sin_cos(black_box(self.inner)).0)
+        wrap(crate::engine::narrow::sin_cos_interval(black_box(self.inner)).0)
     }
     /// cos of every value of the interval, rounded outward.
     fn cos(&self) -> Self {
         let _nearest = NearestRounding::new();
-        wrap(sin_cos(black_box(self.inner)).1)
+        wrap(crate::engine::narrow::sin_cos_interval(black_box(self.inner)).1)
     }
     fn sqrt(&self) -> PyResult<Self> {
         let _nearest = NearestRounding::new();

@@ -98,6 +98,19 @@ pub fn exp(x: Interval) -> Option<Interval> {
     v.is_bounded().then_some(v)
 }
 
+/// Enclosures of `(sin y, cos y)` for every `y` in `y`, for one interval on
+/// its own (`Interval.sin` and `.cos`): the full series where `y` is narrow
+/// (1 to 5 float steps wide at a point), and where it is wide the hull of
+/// the ends and of the extremes inside, which the series would give as
+/// [-1, 1] once `y` reaches past a quadrant.
+pub fn sin_cos_interval(y: Interval) -> (Interval, Interval) {
+    if y.wid() <= NARROW {
+        sin_cos(y)
+    } else {
+        sin_cos_narrow(y)
+    }
+}
+
 /// Enclosures of `(sin y, cos y)` for every `y` in `y`.
 pub fn sin_cos_narrow(y: Interval) -> (Interval, Interval) {
     if !y.is_bounded() || y.mag() > 1e9 {
