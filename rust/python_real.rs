@@ -24,21 +24,12 @@ use pyo3::types::{PyBytes, PyComplex, PyFloat, PyInt, PyString, PyTuple, PyType}
 /// Integers of at most this magnitude are floats exactly.
 const EXACT_INT: u64 = 1 << 53;
 
-/// A type of the standard library or numpy, imported once.
-fn python_type<'py>(
-    py: Python<'py>,
-    cell: &'static PyOnceLock<Py<PyType>>,
-    module: &str,
-    name: &str,
-) -> PyResult<&'py Bound<'py, PyType>> {
-    cell.import(py, module, name)
-}
-
+/// Types of the standard library and numpy, each imported once.
 macro_rules! python_types {
     ($($fn_name:ident => $module:literal . $name:literal;)*) => {$(
         fn $fn_name(py: Python<'_>) -> PyResult<&Bound<'_, PyType>> {
             static CELL: PyOnceLock<Py<PyType>> = PyOnceLock::new();
-            python_type(py, &CELL, $module, $name)
+            CELL.import(py, $module, $name)
         }
     )*};
 }
@@ -210,46 +201,48 @@ fn faithful_bounds(x: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
 /// A decimal number, a fraction (`"1/3"`), an infinity or an IEEE 1788
 /// interval literal (`"[0.1, 0.2]"`, `"[0.5]"`), enclosed outward.
 fn parse(py: Python<'_>, text: &str, what: &str) -> PyResult<(f64, f64)> {
-    {
-        let shown = PyString::new(py, text).repr()?.to_string();
-        let s = text.trim();
-        if s.len() >= 2 && s.starts_with('[') && s.ends_with(']') {
-            let parts: Vec<&str> = s[1..s.len() - 1].split(',').map(str::trim).collect();
-            if parts.len() == 1 && !parts[0].is_empty() {
-                return parse(py, parts[0], what);
-            }
-            if parts.len() != 2 || parts.iter().any(|p| p.is_empty()) {
-                return Err(PyValueError::new_err(format!(
-                    "{what} = {shown} is not an interval literal such as '[0.1, 0.2]'"
-                )));
-            }
-            let (lo, _) = parse(py, parts[0], what)?;
-            let (_, hi) = parse(py, parts[1], what)?;
-            if lo > hi {
-                return Err(PyValueError::new_err(format!(
-                    "{what} = {shown} has its lower bound above its upper bound"
-                )));
-            }
-            return Ok((lo, hi));
+    // The text as Python shows it, for the errors only.
+    let shown = || -> PyResult<String> { Ok(PyString::new(py, text).repr()?.to_string()) };
+    let s = text.trim();
+    if s.len() >= 2 && s.starts_with('[') && s.ends_with(']') {
+        let parts: Vec<&str> = s[1..s.len() - 1].split(',').map(str::trim).collect();
+        if parts.len() == 1 && !parts[0].is_empty() {
+            return parse(py, parts[0], what);
         }
-        match s.to_lowercase().as_str() {
-            "inf" | "+inf" | "infinity" | "+infinity" => return Ok((f64::INFINITY, f64::INFINITY)),
-            "-inf" | "-infinity" => return Ok((f64::NEG_INFINITY, f64::NEG_INFINITY)),
-            _ => {}
+        if parts.len() != 2 || parts.iter().any(|p| p.is_empty()) {
+            return Err(PyValueError::new_err(format!(
+                "{what} = {} is not an interval literal such as '[0.1, 0.2]'",
+                shown()?
+            )));
         }
-        match fraction_type(py)?.call1((s,)) {
-            Ok(q) => fraction_bounds(&q),
-            Err(e)
-                if e.is_instance_of::<PyValueError>(py)
-                    || e.is_instance_of::<PyZeroDivisionError>(py) =>
-            {
-                Err(PyValueError::new_err(format!(
-                    "{what} = {shown} is not a decimal number, a fraction such as '1/3', \
-                     or an interval literal such as '[0.1, 0.2]'"
-                )))
-            }
-            Err(e) => Err(e),
+        let (lo, _) = parse(py, parts[0], what)?;
+        let (_, hi) = parse(py, parts[1], what)?;
+        if lo > hi {
+            return Err(PyValueError::new_err(format!(
+                "{what} = {} has its lower bound above its upper bound",
+                shown()?
+            )));
         }
+        return Ok((lo, hi));
+    }
+    match s.to_lowercase().as_str() {
+        "inf" | "+inf" | "infinity" | "+infinity" => return Ok((f64::INFINITY, f64::INFINITY)),
+        "-inf" | "-infinity" => return Ok((f64::NEG_INFINITY, f64::NEG_INFINITY)),
+        _ => {}
+    }
+    match fraction_type(py)?.call1((s,)) {
+        Ok(q) => fraction_bounds(&q),
+        Err(e)
+            if e.is_instance_of::<PyValueError>(py)
+                || e.is_instance_of::<PyZeroDivisionError>(py) =>
+        {
+            Err(PyValueError::new_err(format!(
+                "{what} = {} is not a decimal number, a fraction such as '1/3', \
+                 or an interval literal such as '[0.1, 0.2]'",
+                shown()?
+            )))
+        }
+        Err(e) => Err(e),
     }
 }
 

@@ -7,6 +7,7 @@ import doctest
 import pytest
 
 import ivexpm
+import ivexpm._enclose
 import ivexpm._progress
 import ivexpm._validate
 import ivexpm.blocks
@@ -30,6 +31,7 @@ MODULES = [
     ivexpm,
     ivexpm.matrix,
     ivexpm.exponential,
+    ivexpm._enclose,
     ivexpm._validate,
     ivexpm._progress,
     ivexpm.blocks,

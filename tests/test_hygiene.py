@@ -625,5 +625,6 @@ def test_the_core_imports_nothing_of_the_package() -> None:
     sources = sorted((pathlib.Path(__file__).parent.parent / "rust").rglob("*.rs"))
     assert sources
     for path in sources:
-        found = re.search(r'import\(\s*"ivexpm', path.read_text(encoding="utf-8"))
+        # import("ivexpm..."), import(py, "ivexpm...") and PyOnceLock's import(py, "ivexpm...", ..)
+        found = re.search(r'import\([^)]*"ivexpm', path.read_text(encoding="utf-8"))
         assert found is None, f"{path.name} imports the package"

@@ -1,20 +1,16 @@
-"""Outward float enclosures of the exact numbers a user passes in.
+"""Outward float enclosures of the exact numbers in the arrays a user passes in.
 
-A float64 holds every float64, float32 and integer up to 2^53 exactly; other
-inputs need rounding, and rounding to nearest can leave the number the user
-meant outside the interval: ``float(2**53 + 1)`` is ``2**53``. Here each such
-number becomes the two floats around it, as IEEE 1788 libraries do with
-decimal strings: Python ints, ``Fraction`` (any ``numbers.Rational``),
-``Decimal``, numpy integers and floats (``longdouble`` among them), decimal
-strings (``"0.1"``, ``"1/3"``, ``"-2.5e-3"``, ``"inf"``) and IEEE 1788
-interval literals (``"[0.1, 0.2]"``). A magnitude beyond the largest float
-gives ``[MAX, inf]`` or ``[-inf, -MAX]``, never an error.
+A float64 array holds every float64, float32 and integer up to 2^53 exactly;
+other entries need rounding, and rounding to nearest can leave the number the
+user meant outside the interval: ``float(2**53 + 1)`` is ``2**53``. Such
+arrays become two, the floats around each entry. A single number is the
+core's (``_core.real_bounds``: Python ints, ``Fraction``, ``Decimal``, numpy
+scalars, decimal strings and IEEE 1788 interval literals), which ``Interval``
+and its arithmetic use too.
 
->>> real_bounds(2**53 + 1, "x")
-(9007199254740992.0, 9007199254740994.0)
->>> lo, hi = real_bounds("0.1", "x")
->>> lo < 0.1 == hi
-True
+>>> lo, hi = outward_arrays([2**53 + 1, 0.5], "x")
+>>> lo.tolist(), hi.tolist()
+([9007199254740992.0, 0.5], [9007199254740994.0, 0.5])
 """
 
 from __future__ import annotations
@@ -29,15 +25,6 @@ from ivexpm._validate import as_float_array
 
 # Integers of at most this magnitude are floats exactly.
 _EXACT_INT = 2**53
-
-
-def real_bounds(x: Any, what: str) -> tuple[float, float] | None:
-    """Floats (lo, hi) with lo <= x <= hi exactly, or None if ``x`` is no real number.
-
-    NaN gives (nan, nan), for the caller to reject with its own message. The
-    core's, which ``Interval`` and its arithmetic use too.
-    """
-    return _core.real_bounds(x, what)
 
 
 def array_bounds(x: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
@@ -98,7 +85,7 @@ def _elementwise(arr: NDArray[Any], name: str) -> tuple[NDArray[np.float64], NDA
     hi = np.empty(arr.shape)
     for index, v in np.ndenumerate(arr):
         where = name + ("[" + ", ".join(map(str, index)) + "]" if index else "")
-        found = None if isinstance(v, (bytes, str)) else real_bounds(v, where)
+        found = None if isinstance(v, (bytes, str)) else _core.real_bounds(v, where)
         if found is None:
             if isinstance(v, (complex, np.complexfloating)):
                 raise TypeError(f"{where} must be real, got complex values")

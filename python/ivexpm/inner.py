@@ -223,12 +223,12 @@ def float_trajectories(A: FloatArray, t: FloatArray, x0: FloatArray) -> FloatArr
     return out
 
 
-def _fallback(A: FloatArray, t: FloatArray | float) -> FloatArray:
-    """exp(A_j t) for a stack A (J, N, N) where the eigenbases are unusable, by
-    one batched call to the core: (J, N, N) for one time, (k, J, N, N) for k.
-    NaN (a point that ranks nowhere) where A_j is not finite."""
+def _fallback(A: FloatArray, t: FloatArray) -> FloatArray:
+    """exp(A_j t_k) for a stack A (J, N, N) where the eigenbases are unusable, by
+    one batched call to the core: (k, J, N, N). NaN (a point that ranks
+    nowhere) where A_j is not finite."""
     finite = np.isfinite(A).all(axis=(-2, -1))
-    E = np.full((*np.shape(t), *A.shape), np.nan)
+    E = np.full((t.size, *A.shape), np.nan)
     if finite.any():
         with np.errstate(all="ignore"):
             E[..., finite, :, :] = expm(IntervalMatrix(A[finite]), t).mid

@@ -242,9 +242,21 @@ TIGHT_MAX_WORK = 8 * 2**21
 def tight_work(n: int, d: int) -> int:
     """The tight method's estimated cost for d uncertain parameters of an n x n
     matrix, in multiply-adds (see :data:`TIGHT_MAX_WORK`)."""
-    hessian = d <= SECOND_ORDER_MAX and (n > _core.TAYLOR_MAX_N or d <= HESSIAN_PASS_MAX_D)
+    hessian = _runs_hessian_pass(n, d, d <= SECOND_ORDER_MAX, taylor=True)
     pairs = d * (d + 1) // 2 if hessian else 0
     return n**3 * (d + pairs + TIGHT_FIXED_WORK)
+
+
+def _runs_models(n: int, second: bool, taylor: bool) -> bool:
+    """Whether a pass over n states runs the Taylor models: with second order,
+    and up to TAYLOR_MAX_N states, where the core bounds their roundings (a
+    larger matrix keeps the sensitivities' bounds alone)."""
+    return second and taylor and n <= _core.TAYLOR_MAX_N
+
+
+def _runs_hessian_pass(n: int, d: int, second: bool, taylor: bool) -> bool:
+    """Whether a pass runs the interval Hessian (see HESSIAN_PASS_MAX_D)."""
+    return second and (not _runs_models(n, second, taylor) or d <= HESSIAN_PASS_MAX_D)
 
 
 def tight_applies(n: int, d: int, stacklevel: int) -> bool:
@@ -433,10 +445,8 @@ def _enclose_once(
     # Sensitivities over the box: g_j = T [exp([[B, B_j], [0, B]] t)]_12 T^-1 R,
     # all directions in one pass that shares exp(B t), the plain modal enclosure.
     second = second_order and family.center_derivatives is not None
-    # The core's Taylor models bound their roundings up to TAYLOR_MAX_N states;
-    # a larger matrix keeps the sensitivities' bounds alone.
-    models = second and taylor and B.shape[0] <= _core.TAYLOR_MAX_N
-    hessian_pass = second and (not models or d <= HESSIAN_PASS_MAX_D)
+    models = _runs_models(B.shape[0], second, taylor)
+    hessian_pass = _runs_hessian_pass(B.shape[0], d, second, taylor)
     pairs = [(j, k) for j in range(d) for k in range(j, d)] if hessian_pass else []
     zero = IntervalMatrix(np.zeros((B.shape[0], B.shape[0])))
     Z = [(family.second or {}).get(p) for p in pairs]
