@@ -42,10 +42,10 @@ use rayon::prelude::*;
 const U: f64 = f64::EPSILON / 2.0;
 
 /// Multiply-adds (`n k p`) from which a product is split into column blocks
-/// on the thread pool: about a millisecond of float work.
-const PARALLEL_WORK: usize = 1 << 21;
+/// on the thread pool: about 0.1 ms of float work (from n = 51 for a square).
+const PARALLEL_WORK: usize = 1 << 17;
 
-/// Columns of the result per block: the grain of parallelism, and of
+/// The most columns of the result per block: the grain of parallelism, and of
 /// polling for an interrupt (a block of an 800 x 800 product is a few
 /// milliseconds).
 const BLOCK_COLUMNS: usize = 32;
@@ -61,21 +61,92 @@ fn gamma(m: usize) -> f64 {
 /// normal number (and at least `x` when it is subnormal).
 const INFLATE: f64 = 1.0 + 8.0 * U;
 
+cpu_dispatched! { "avx2",
 /// A midpoint and a radius for each entry, with `x ⊆ <mid, rad>`.
 ///
 /// Any float will do as the midpoint. The distances to the bounds are
 /// rounded to nearest, exactly where they are subnormal and within `u`
 /// otherwise, so one inflation covers them.
 fn split(x: &[Interval]) -> (Vec<f64>, Vec<f64>) {
-    let mut mid = Vec::with_capacity(x.len());
-    let mut rad = Vec::with_capacity(x.len());
-    for v in x {
-        // Halving first cannot overflow.
-        let m = 0.5 * v.lo() + 0.5 * v.hi();
-        mid.push(m);
-        rad.push((m - v.lo()).abs().max((v.hi() - m).abs()) * INFLATE);
-    }
+    // Halving first cannot overflow.
+    let mid: Vec<f64> = x.iter().map(|v| 0.5 * v.lo() + 0.5 * v.hi()).collect();
+    let rad = x
+        .iter()
+        .zip(&mid)
+        .map(|(v, m)| larger((m - v.lo()).abs(), (v.hi() - m).abs()) * INFLATE)
+        .collect();
     (mid, rad)
+}
+}
+
+/// The larger of two numbers that are not NaN, in one instruction (`f64::max`
+/// also handles NaN, which these are not).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+cpu_dispatched! { "avx2",
+/// The radius product's left factor `[|ma| ra]` (n x 2k) and the largest
+/// `|ma_il|` of each row.
+fn left_factor(ma: &[f64], ra: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut abs_a = Vec::with_capacity(2 * ma.len());
+    abs_a.extend(ma.iter().map(|x| x.abs()));
+    abs_a.extend_from_slice(ra);
+    let mut row_max = vec![0.0_f64; n];
+    for col in abs_a[..ma.len()].chunks_exact(n) {
+        for (m, x) in row_max.iter_mut().zip(col) {
+            *m = larger(*m, *x);
+        }
+    }
+    (abs_a, row_max)
+}
+}
+
+cpu_dispatched! { "avx2",
+/// The radius product's right factor `[q1; q2]` (2k x p), column by column:
+/// `q1 = (rb + c |mb|)(1 + 8u)` and `q2 = (|mb| + rb)(1 + 8u)`.
+fn right_factor(mb: &[f64], rb: &[f64], k: usize, c: f64) -> Vec<f64> {
+    let mut q = Vec::with_capacity(2 * mb.len());
+    for (m, r) in mb.chunks_exact(k).zip(rb.chunks_exact(k)) {
+        q.extend(m.iter().zip(r).map(|(m, r)| (r + c * m.abs()) * INFLATE));
+        q.extend(m.iter().zip(r).map(|(m, r)| (m.abs() + r) * INFLATE));
+    }
+    q
+}
+}
+
+cpu_dispatched! { "avx2",
+/// A block's bounds from its midpoints `mid` and radius sums `rad` (n rows):
+/// `R = fl(S scale + tail_i)`, widened to `R' = fl(fl(fl(4 u |M|) + R)(1 + 8 u))`,
+/// for which `fl(M -+ R')` lies outside `M -+ R` (docs/algorithms.md, step 5).
+/// Entries whose midpoint or radius overflowed are `[-inf, +inf]`.
+fn finish(mid: &[f64], rad: &[f64], tail: &[f64], scale: f64, out: &mut [Interval]) {
+    let n = tail.len();
+    let mut finite = true;
+    let columns = out.chunks_exact_mut(n).zip(mid.chunks_exact(n)).zip(rad.chunks_exact(n));
+    for ((o, m), s) in columns {
+        for (((o, m), s), tail) in o.iter_mut().zip(m).zip(s).zip(tail) {
+            let r = s * scale + tail;
+            let wide = (m.abs() * (4.0 * U) + r) * INFLATE;
+            // False where m or r is NaN or infinite (or their sum overflows).
+            finite &= m.abs() + r < f64::INFINITY;
+            *o = Interval::from_bounds(m - wide, m + wide);
+        }
+    }
+    if !finite {
+        let tails = tail.iter().cycle();
+        for (((o, m), s), tail) in out.iter_mut().zip(mid).zip(rad).zip(tails) {
+            if !(m.is_finite() && (s * scale + tail).is_finite()) {
+                *o = Interval::ENTIRE;
+            }
+        }
+    }
+}
 }
 
 /// `out = a b` for column-major `a` (n x k) and `b` (k x p) with finite
@@ -106,27 +177,13 @@ pub(crate) fn mul_into(
         split_b = split(b);
         (&split_b.0, &split_b.1)
     };
-    // [|ma| ra], n x 2k: the columns of |ma|, then those of ra.
-    let mut abs_a = Vec::with_capacity(2 * n * k);
-    abs_a.extend(ma.iter().map(|x| x.abs()));
-    abs_a.extend_from_slice(&ra);
+    // [|ma| ra], n x 2k: the columns of |ma|, then those of ra; and
     // max_l |ma_il|, row by row.
-    let mut row_max = vec![0.0_f64; n];
-    for col in ma.chunks_exact(n) {
-        for (m, x) in row_max.iter_mut().zip(col) {
-            *m = m.max(x.abs());
-        }
-    }
+    let (abs_a, row_max) = left_factor(&ma, &ra, n);
     // [q1; q2], 2k x p, column by column: each a sum rounded to nearest
     // (exact where it is subnormal), then inflated; q1's product c |mb| may
     // also underflow, by at most η/2, which `tail` pays for below.
-    let c = mul_up(2.0, gamma(k));
-    let mut q = Vec::with_capacity(2 * k * p);
-    for j in 0..p {
-        let (m, r) = (&mb[j * k..][..k], &rb[j * k..][..k]);
-        q.extend(m.iter().zip(r).map(|(m, r)| (r + c * m.abs()) * INFLATE));
-        q.extend(m.iter().zip(r).map(|(m, r)| (m.abs() + r) * INFLATE));
-    }
+    let q = right_factor(mb, rb, k, mul_up(2.0, gamma(k)));
     // R >= S scale + tail'_i in row i, with scale = 1 / (1 - γ_2k) and
     // tail'_i = 2 k η scale + 2 k η + k max_l |ma_il| η, all rounded up;
     // computed per entry as fl(fl(S scale') + tail_i), where
@@ -163,30 +220,17 @@ pub(crate) fn mul_into(
             &DMatrixView::from_slice(&q[2 * j0 * k..][..2 * k * cols], 2 * k, cols),
             0.0,
         );
-        // The radii column by column (a loop that vectorizes), then the bounds.
-        for col in rad.chunks_exact_mut(n) {
-            for (s, tail) in col.iter_mut().zip(&tail) {
-                *s = *s * scale + tail;
-            }
-        }
-        // The bounds M -+ R, rounded outward by widening R to
-        // R' = fl(fl(fl(4 u |M|) + R)(1 + 8 u)), for which fl(M -+ R') lies
-        // outside M -+ R (R >= 6 η; docs/algorithms.md, step 5).
-        for ((o, m), r) in out.iter_mut().zip(&mid).zip(&rad) {
-            let wide = (m.abs() * (4.0 * U) + r) * INFLATE;
-            *o = if m.is_finite() && r.is_finite() {
-                Interval::from_bounds(m - wide, m + wide)
-            } else {
-                Interval::ENTIRE
-            };
-        }
+        finish(&mid, &rad, &tail, scale, out);
     };
     if n * k * p < PARALLEL_WORK {
         block(0, out);
         return;
     }
+    // Blocks of at most BLOCK_COLUMNS columns, at least two, of equal widths
+    // (give or take one), so that both cores have work.
+    let cols = p.div_ceil(p.div_ceil(BLOCK_COLUMNS).max(2));
     let token = crate::interrupt::current();
-    out.par_chunks_mut(n * BLOCK_COLUMNS)
+    out.par_chunks_mut(n * cols)
         .enumerate()
         .for_each(|(i, chunk)| {
             if token.is_requested() {
@@ -194,7 +238,7 @@ pub(crate) fn mul_into(
                 // an enclosure.
                 chunk.fill(Interval::ENTIRE);
             } else {
-                block(i * BLOCK_COLUMNS, chunk);
+                block(i * cols, chunk);
             }
         });
 }
