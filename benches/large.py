@@ -107,16 +107,55 @@ def sampled_hull(A: ivexpm.IntervalMatrix, count: int, seed: int = 0) -> tuple[n
     return lo, hi
 
 
+def polished_hull(
+    A: ivexpm.IntervalMatrix, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled hull widened by the vertices that push each entry's
+    linearisation at the centre to its ends (2 n^2 of them): true values too,
+    and near the ends of the true hull where random vertices fall far short."""
+    from scipy.linalg import expm as float_expm
+    from scipy.linalg import expm_frechet
+
+    n = A.shape[0]
+    mid, rad = 0.5 * (A.lo + A.hi), 0.5 * (A.hi - A.lo)
+    frechet = np.empty((n, n, n, n))
+    for i in range(n):
+        for j in range(n):
+            unit = np.zeros((n, n))
+            unit[i, j] = 1.0
+            frechet[i, j] = expm_frechet(mid, unit, compute_expm=False)
+    lo, hi = lo.copy(), hi.copy()
+    for row in range(n):
+        for col in range(n):
+            for sign in (-1.0, 1.0):
+                M = np.clip(mid + sign * np.sign(frechet[:, :, row, col]) * rad, A.lo, A.hi)
+                E = float_expm(M)
+                lo, hi = np.minimum(lo, E), np.maximum(hi, E)
+    return lo, hi
+
+
 def independent_entries() -> None:
     """A stable 8 x 8 with all 64 entries independent (relative radius 5 %): the
-    widths over the sampled hull's, worst entry and median."""
+    widths over the sampled hull's and over the polished hull's, worst entry
+    and median."""
     A = ivexpm.IntervalMatrix.from_midrad(stable(8, 3).mid, 0.05 * np.abs(stable(8, 3).mid))
     lo, hi = sampled_hull(A, 4000)
-    print("\nstable 8 x 8, 64 independent entries (5 %), width / sampled hull (4 000 points):")
+    plo, phi = polished_hull(A, lo, hi)
+    print("\nstable 8 x 8, 64 independent entries (5 %), width / hull:")
+    print("  (sampled: 4 000 random vertices and points; polished: and the 128 vertices")
+    print("  that push each entry's linearisation to its ends)")
+    ratio = (phi - plo) / (hi - lo)
+    print(f"  polished / sampled  worst {ratio.max():6.2f}  median {np.median(ratio):6.2f}")
     for method in ("scaling_squaring", "tight"):
+        t0 = time.perf_counter()
         E = ivexpm.expm(A, 1.0, method=method)
-        ratio = (E.hi - E.lo) / (hi - lo)
-        print(f"  {method:17s} worst {ratio.max():6.2f}  median {np.median(ratio):6.2f}")
+        dt = time.perf_counter() - t0
+        for name, (h_lo, h_hi) in (("sampled", (lo, hi)), ("polished", (plo, phi))):
+            ratio = (E.hi - E.lo) / (h_hi - h_lo)
+            print(
+                f"  {method:17s} / {name:8s} worst {ratio.max():6.2f}  "
+                f"median {np.median(ratio):6.2f}  ({dt * 1e3:.1f} ms)"
+            )
 
 
 def tight_on_large_matrices() -> None:

@@ -15,6 +15,7 @@
 //! small exponential keeps the GIL too ([`in_core_held`]).
 
 use crate::error::{zeroed, Error};
+use crate::expm::centered::expm_centered_into;
 use crate::expm::{expm_batch_into, expm_one_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::interrupt::Interrupt;
@@ -897,6 +898,34 @@ fn expm_sensitivities<'py>(
     ))
 }
 
+/// exp(A t_k) by the centred form with derivatives at the centre
+/// (`expm::centered`), for a row-major interval matrix A (n, n) with finite
+/// bounds and times (k,). Returns flat row-major bounds of E (k, n, n).
+#[pyfunction]
+fn expm_centered<'py>(
+    py: Python<'py>,
+    lo: PyReadonlyArray1<'py, f64>,
+    hi: PyReadonlyArray1<'py, f64>,
+    n: usize,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Pair<'py>> {
+    let (lo, hi) = (read(&lo, "lo")?, read(&hi, "hi")?);
+    let times = read(&times, "times")?;
+    let e = in_core(py, || -> PyResult<_> {
+        let a = column_major(lo, hi, n, "A")?;
+        if a.len() != n * n {
+            return Err(PyValueError::new_err(
+                "expm_centered: A must be one n x n matrix",
+            ));
+        }
+        let mut e = zeroed(times.len().saturating_mul(n * n), "the exponentials")?;
+        expm_centered_into(&a, n, times, &mut e)?;
+        Ok(e)
+    })?;
+    let (elo, ehi) = row_major(&e, n)?;
+    Ok((elo.into_pyarray(py), ehi.into_pyarray(py)))
+}
+
 /// Order-2 Taylor models of exp(A(p) t_k) X0 over the box |p - c| <= r
 /// (see the crate's `taylor` module): A's real coefficient blocks `a`
 /// (1 + d + d (d + 1) / 2 blocks of n x n, row-major) and remainder bound
@@ -1099,6 +1128,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm, m)?)?;
     m.add_function(wrap_pyfunction!(expm_one, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
+    m.add_function(wrap_pyfunction!(expm_centered, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(python_real::py_real_bounds, m)?)?;

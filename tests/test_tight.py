@@ -72,6 +72,46 @@ def test_random_interval_matrices_are_enclosed() -> None:
                     assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j])
 
 
+@pytest.mark.parametrize("t", [1.0, -0.4])
+def test_independent_entries_contain_the_linearisations_extreme_vertices(t: float) -> None:
+    # All 36 entries of a stable 6 x 6 vary on their own (the centred form with
+    # derivatives at the centre). The vertices that push each entry's
+    # linearisation to its ends are the hardest points, and they lie far
+    # outside what random vertices reach.
+    from scipy.linalg import expm_frechet
+
+    rng = np.random.default_rng(21)
+    n = 6
+    mid = rng.standard_normal((n, n)) / np.sqrt(n) - 1.5 * np.eye(n)
+    rad = 0.05 * np.abs(mid)
+    A = IntervalMatrix.from_midrad(mid, rad)
+    E = expm(A, t, method="tight")
+    S = expm(A, t)
+    frechet = np.empty((n, n, n, n))  # [i, j] = d exp(M t) / d m_ij at the centre
+    for i, j in itertools.product(range(n), range(n)):
+        unit = np.zeros((n, n))
+        unit[i, j] = t
+        frechet[i, j] = expm_frechet(mid * t, unit, compute_expm=False)
+    vertices = [
+        mid + sign * np.sign(frechet[:, :, row, col]) * rad
+        for row in range(n)
+        for col in range(n)
+        for sign in (-1.0, 1.0)
+    ]
+    vertices += [A.lo + (A.hi - A.lo) * rng.integers(0, 2, (n, n)) for _ in range(8)]
+    values = []
+    for M in vertices:
+        M = np.clip(M, A.lo, A.hi)
+        exact = expm_mp(M.tolist(), t, digits=30)
+        values.append([[float(v) for v in row] for row in exact])
+        for i, j in itertools.product(range(n), range(n)):
+            assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j]), (i, j)
+    spread = np.array(values)
+    hull = spread.max(axis=0) - spread.min(axis=0)
+    assert np.all(E.wid <= S.wid)
+    assert np.all(E.wid <= 1.4 * hull)  # measured 1.21 and 1.07; scaling and squaring 1.63, 1.23
+
+
 def test_matrices_above_the_taylor_models_size_keep_the_sensitivities_bounds() -> None:
     # Past the core's TAYLOR_MAX_N states the Taylor models do not apply; tight
     # once failed there with the core's size error. Upper bidiagonal, -2 on the

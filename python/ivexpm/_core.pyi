@@ -19,6 +19,7 @@ __all__ = [
     "expm",
     "expm_one",
     "expm_sensitivities",
+    "expm_centered",
     "face_bounds",
     "matmul",
     "midrad",
@@ -155,6 +156,15 @@ def expm_one(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
     """Read-only bounds of exp(A t) for one C-contiguous float64 n x n matrix
     at one finite time, or None for any other input (``expm`` then takes it)."""
+
+def expm_centered(
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    n: int,
+    times: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Flat row-major bounds of exp(A t_k), (k, n, n), by the centred form with
+    the derivatives at the centre, for one row-major n x n matrix with finite bounds."""
 
 def expm_sensitivities(
     lo: NDArray[np.float64],

@@ -1234,9 +1234,24 @@ def modal_bounds(
 
 @nearest_rounding
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n)."""
+    """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n).
+
+    The core's centred form with derivatives at the centre
+    (``_core.expm_centered``), and, for up to :data:`SECOND_ORDER_MAX` uncertain
+    entries, their intersection with the entries taken as parameters
+    (:func:`enclose`). With more, :func:`enclose` runs first order, and on
+    stable and Metzler matrices of 4 to 16 states (1-20 % boxes) it narrowed
+    no entry of the centred form, at five to ten times its cost.
+    """
     n = M.shape[-1]
-    return enclose(entry_family(M), times, np.eye(n))
+    c_lo, c_hi = _core.expm_centered(M.lo.ravel(), M.hi.ravel(), n, times)
+    shape = (times.size, n, n)
+    lo, hi = c_lo.reshape(shape), c_hi.reshape(shape)
+    family = entry_family(M)
+    if np.size(family.radius) > SECOND_ORDER_MAX:
+        return lo, hi
+    e_lo, e_hi = enclose(family, times, np.eye(n))
+    return np.maximum(lo, e_lo), np.minimum(hi, e_hi)
 
 
 @nearest_rounding

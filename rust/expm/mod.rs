@@ -10,6 +10,7 @@
 
 mod balance;
 pub mod blocks;
+pub mod centered;
 mod horner;
 pub(crate) mod modal;
 mod remainder;
