@@ -96,12 +96,14 @@ def expm(
         The paper's schemes (§4): the truncated Taylor series with interval
         powers, its Horner form (eq. 3), or Horner on ``A t / 2^s`` followed by
         ``s`` exact squarings (eq. 4, the default). ``"tight"`` treats each
-        entry of nonzero width as a parameter and uses :mod:`ivexpm.tight`:
-        modal coordinates, sensitivities, monotonicity and, for up to 12
-        uncertain entries of a matrix of up to ``ivexpm._core.TAYLOR_MAX_N``
-        (64) rows, Taylor models in them, so it reaches the exact hull
-        where the signs of the derivatives can be certified. It is slower, and
-        takes no ``order``/``squarings``.
+        entry of nonzero width as a parameter: a centred form with the
+        derivatives at the centre and a second-order remainder over the box
+        (near the hull where many entries vary independently), and, for up to
+        12 uncertain entries, :mod:`ivexpm.tight`'s modal coordinates,
+        sensitivities, monotonicity and (up to ``ivexpm._core.TAYLOR_MAX_N``,
+        64, rows) Taylor models in them, so it reaches the exact hull where
+        the signs of the derivatives can be certified. It is slower, and takes
+        no ``order``/``squarings``.
     order, squarings : int, optional
         Override the series order K and the number of squarings s, which are
         otherwise chosen from ``||A t||``. An override that leaves no rigorous
