@@ -15,7 +15,7 @@
 //! small exponential keeps the GIL too ([`in_core_held`]).
 
 use crate::error::{zeroed, Error};
-use crate::expm::centered::expm_centered_into;
+use crate::expm::centered::{expm_centered_family_into, expm_centered_into, Family};
 use crate::expm::{expm_batch_into, expm_one_into, expm_sensitivities_into, Method, Options};
 use crate::fpenv::NearestRounding;
 use crate::interrupt::Interrupt;
@@ -926,6 +926,79 @@ fn expm_centered<'py>(
     Ok((elo.into_pyarray(py), ehi.into_pyarray(py)))
 }
 
+/// exp(A(p) t_k) R over a box of parameters by the centred form
+/// (`expm::centered`): row-major enclosures of A(c) (n, n), of the slopes
+/// dA/dp_j at c (d, n, n), of the second derivatives over the box for the
+/// pairs j <= l (pairs, n, n; empty for an affine family) and of A over the
+/// box (n, n); the radii (d,), a float R (n, q) and the times (k,). Returns
+/// flat row-major bounds of (k, n, q).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn expm_centered_family<'py>(
+    py: Python<'py>,
+    centre: (PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>),
+    slopes: (PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>),
+    second: (PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>),
+    whole: (PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>),
+    radii: PyReadonlyArray1<'py, f64>,
+    n: usize,
+    right: PyReadonlyArray1<'py, f64>,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Pair<'py>> {
+    let c = (read(&centre.0, "centre lo")?, read(&centre.1, "centre hi")?);
+    let sl = (read(&slopes.0, "slopes lo")?, read(&slopes.1, "slopes hi")?);
+    let se = (read(&second.0, "second lo")?, read(&second.1, "second hi")?);
+    let w = (read(&whole.0, "whole lo")?, read(&whole.1, "whole hi")?);
+    let (radii, right, times) = (
+        read(&radii, "radii")?,
+        read(&right, "R")?,
+        read(&times, "times")?,
+    );
+    let e = in_core(py, || -> PyResult<_> {
+        if n == 0 || !right.len().is_multiple_of(n) {
+            return Err(PyValueError::new_err(format!(
+                "expm_centered_family: R has {} entries, not n x q with n = {n}",
+                right.len()
+            )));
+        }
+        let q = right.len() / n;
+        let blocks = |b: (&[f64], &[f64]), what: &str| -> PyResult<Vec<Interval>> {
+            if b.0.is_empty() && b.1.is_empty() {
+                Ok(Vec::new())
+            } else {
+                column_major(b.0, b.1, n, what)
+            }
+        };
+        let centre = column_major(c.0, c.1, n, "centre")?;
+        let whole = column_major(w.0, w.1, n, "whole")?;
+        let (slopes, second) = (blocks(sl, "slopes")?, blocks(se, "second")?);
+        let r: Vec<f64> = (0..n * q).map(|k| right[(k % n) * q + k / n]).collect();
+        let family = Family {
+            centre: &centre,
+            slopes: &slopes,
+            radii,
+            second: &second,
+            whole: &whole,
+        };
+        let mut e = zeroed(times.len().saturating_mul(n * q), "the bounds")?;
+        expm_centered_family_into(&family, n, &r, q, times, &mut e)?;
+        // Column-major n x q blocks to row-major bounds.
+        let (mut lo, mut hi) = (
+            zeroed(e.len(), "the bounds")?,
+            zeroed(e.len(), "the bounds")?,
+        );
+        for (b, block) in e.chunks_exact(n * q).enumerate() {
+            for (k, x) in block.iter().enumerate() {
+                let at = b * n * q + (k % n) * q + k / n;
+                lo[at] = x.lo();
+                hi[at] = x.hi();
+            }
+        }
+        Ok((lo, hi))
+    })?;
+    Ok((e.0.into_pyarray(py), e.1.into_pyarray(py)))
+}
+
 /// Order-2 Taylor models of exp(A(p) t_k) X0 over the box |p - c| <= r
 /// (see the crate's `taylor` module): A's real coefficient blocks `a`
 /// (1 + d + d (d + 1) / 2 blocks of n x n, row-major) and remainder bound
@@ -1129,6 +1202,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expm_one, m)?)?;
     m.add_function(wrap_pyfunction!(expm_sensitivities, m)?)?;
     m.add_function(wrap_pyfunction!(expm_centered, m)?)?;
+    m.add_function(wrap_pyfunction!(expm_centered_family, m)?)?;
     m.add_function(wrap_pyfunction!(taylor_response, m)?)?;
     m.add_function(wrap_pyfunction!(face_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(python_real::py_real_bounds, m)?)?;

@@ -407,6 +407,62 @@ def test_adaptive_pieces_contain_30_digit_states_of_random_affine_families(seed:
                 assert mpf(float(low[s, i, 0])) <= E[i][0] <= mpf(float(high[s, i, 0])), (p, t, i)
 
 
+def test_many_parameters_contain_the_linearisations_extreme_vertices() -> None:
+    """A 5x5 affine family with 20 parameters at 2 % (past SECOND_ORDER_MAX, so
+    first order but for the centred form): exp(A(p) t) R holds at the vertices
+    that push each entry's linearisation to its ends (40-digit matrices,
+    30-digit exponentials), within 1.5x of their hull at t = 0.5."""
+    from scipy.linalg import expm_frechet
+
+    from ivexpm.tight import affine_family, enclose
+
+    rng = np.random.default_rng(8)
+    n, d = 5, 20
+    A0 = rng.standard_normal((n, n)) / np.sqrt(n) - np.eye(n)
+    terms = []
+    for _ in range(d):
+        term = np.zeros((n, n))
+        where = rng.choice(n * n, 3, replace=False)
+        term.flat[where] = 0.02 * A0.flat[where] + 0.002
+        terms.append(term)
+    R = np.array([[1.0, 0.0], [0.0, -1.0], [0.5, 0.0], [0.0, 2.0], [0.0, 0.0]])
+    times = np.array([0.5, 2.0])
+    low, high = enclose(affine_family(A0, terms, -np.ones(d), np.ones(d)), times, R)
+    for s, t in enumerate(times):
+        slopes = np.stack([expm_frechet(A0 * t, T * t, compute_expm=False) @ R for T in terms])
+        points = [
+            sign * np.sign(slopes[:, i, j])
+            for i in range(n)
+            for j in range(2)
+            for sign in (-1.0, 1.0)
+        ]
+        points += [rng.choice([-1.0, 1.0], d) for _ in range(3)]
+        values = []
+        for p in points:
+            with mp.workdps(40):
+                M = [
+                    [
+                        mpf(float(A0[i, j]))
+                        + sum(mpf(p[k]) * mpf(float(terms[k][i, j])) for k in range(d))
+                        for j in range(n)
+                    ]
+                    for i in range(n)
+                ]
+            E = expm_mp(M, float(t), digits=30)
+            Y = [
+                [sum(E[i][m] * mpf(float(R[m, j])) for m in range(n)) for j in range(2)]
+                for i in range(n)
+            ]
+            values.append([[float(v) for v in row] for row in Y])
+            for i, j in itertools.product(range(n), range(2)):
+                assert mpf(float(low[s, i, j])) <= Y[i][j] <= mpf(float(high[s, i, j])), (t, i, j)
+        if t == 0.5:
+            spread = np.array(values)
+            hull = spread.max(axis=0) - spread.min(axis=0)
+            wide = hull > 1e-3 * np.abs(spread).max()
+            assert np.all((high[s] - low[s])[wide] <= 1.5 * hull[wide])
+
+
 def test_taylor_models_contain_30_digit_values_and_bound_their_faces() -> None:
     """exp(A(p) t) X0 - Q(p - c) lies within R for sampled p (the oracle at 30 digits),
     and the face bounds hold at the faces' points."""

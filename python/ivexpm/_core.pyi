@@ -20,6 +20,7 @@ __all__ = [
     "expm_one",
     "expm_sensitivities",
     "expm_centered",
+    "expm_centered_family",
     "face_bounds",
     "matmul",
     "midrad",
@@ -165,6 +166,21 @@ def expm_centered(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Flat row-major bounds of exp(A t_k), (k, n, n), by the centred form with
     the derivatives at the centre, for one row-major n x n matrix with finite bounds."""
+
+def expm_centered_family(
+    centre: tuple[NDArray[np.float64], NDArray[np.float64]],
+    slopes: tuple[NDArray[np.float64], NDArray[np.float64]],
+    second: tuple[NDArray[np.float64], NDArray[np.float64]],
+    whole: tuple[NDArray[np.float64], NDArray[np.float64]],
+    radii: NDArray[np.float64],
+    n: int,
+    right: NDArray[np.float64],
+    times: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Flat row-major bounds of exp(A(p) t_k) R, (k, n, q), over a box of
+    parameters by the centred form: (lo, hi) pairs of flat row-major A(c),
+    dA/dp_j at c (d, n, n), d2A/dp_j dp_l over the box for j <= l (empty for an
+    affine family) and A over the box; the radii, R (n, q) and the times."""
 
 def expm_sensitivities(
     lo: NDArray[np.float64],

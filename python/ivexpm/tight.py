@@ -454,6 +454,9 @@ def _enclose_once(
     E, F, S = sensitivities(B, B_js, times, B_jks if hessian_pass else None)
     plain = T @ (E @ Ti_R)  # (k, N, q)
     lo, hi = plain.lo.copy(), plain.hi.copy()
+    centred = _centred(family, A_c, times, R)
+    if centred is not None:
+        lo, hi = np.maximum(lo, centred[0]), np.minimum(hi, centred[1])
     grads = T @ (F @ Ti_R)  # (k, d, N, q), all directions in two products
     g_lo = np.moveaxis(grads.lo, 1, -1).copy()  # (k, N, q, d)
     g_hi = np.moveaxis(grads.hi, 1, -1).copy()
@@ -1095,6 +1098,43 @@ def _mean_value(
     return out
 
 
+def _centred(
+    family: ParametricMatrix, A_c: IntervalMatrix, times: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """The core's centred form with the slopes at the centre (``expm/centered.rs``),
+    (k, N, q); None where the family gives no slopes at the centre, or no second
+    derivatives and is not known to be affine."""
+    slopes, second = family.center_derivatives, family.second
+    if slopes is None or second is None:
+        return None
+    d = int(np.size(family.radius))
+    n = A_c.shape[-1]
+    empty = (np.zeros(0), np.zeros(0))
+    stacked = stack(list(slopes)) if d else None
+    slope_pair = empty if stacked is None else (stacked.lo.ravel(), stacked.hi.ravel())
+    second_pair = empty
+    if second:
+        zero = np.zeros((n, n))
+        pairs = [second.get((j, k)) for j in range(d) for k in range(j, d)]
+        s_lo = np.stack([zero if m is None else m.lo for m in pairs])
+        s_hi = np.stack([zero if m is None else m.hi for m in pairs])
+        second_pair = (s_lo.ravel(), s_hi.ravel())
+    box = family.box
+    right = np.ascontiguousarray(R, dtype=np.float64)
+    lo, hi = _core.expm_centered_family(
+        (A_c.lo.ravel(), A_c.hi.ravel()),
+        slope_pair,
+        second_pair,
+        (box.lo.ravel(), box.hi.ravel()),
+        np.ascontiguousarray(family.radius, dtype=np.float64),
+        n,
+        right.ravel(),
+        times,
+    )
+    shape = (times.size, n, right.shape[1])
+    return lo.reshape(shape), hi.reshape(shape)
+
+
 def _intersect(a: IntervalMatrix, b: IntervalMatrix) -> IntervalMatrix:
     return IntervalMatrix(np.maximum(a.lo, b.lo), np.minimum(a.hi, b.hi))
 
@@ -1236,22 +1276,19 @@ def modal_bounds(
 def expm_tight(M: IntervalMatrix, times: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Bounds of exp(A t_k) for every A in the interval matrix ``M`` (n, n): (k, n, n).
 
-    The core's centred form with derivatives at the centre
-    (``_core.expm_centered``), and, for up to :data:`SECOND_ORDER_MAX` uncertain
-    entries, their intersection with the entries taken as parameters
-    (:func:`enclose`). With more, :func:`enclose` runs first order, and on
-    stable and Metzler matrices of 4 to 16 states (1-20 % boxes) it narrowed
-    no entry of the centred form, at five to ten times its cost.
+    Up to :data:`SECOND_ORDER_MAX` uncertain entries, :func:`enclose` with the
+    entries as parameters (its centred form included); with more, the core's
+    centred form alone (``_core.expm_centered``): there :func:`enclose` runs
+    first order, and on stable and Metzler matrices of 4 to 16 states (1-20 %
+    boxes) it narrowed no entry of the centred form, at five to ten times its cost.
     """
     n = M.shape[-1]
-    c_lo, c_hi = _core.expm_centered(M.lo.ravel(), M.hi.ravel(), n, times)
-    shape = (times.size, n, n)
-    lo, hi = c_lo.reshape(shape), c_hi.reshape(shape)
     family = entry_family(M)
-    if np.size(family.radius) > SECOND_ORDER_MAX:
-        return lo, hi
-    e_lo, e_hi = enclose(family, times, np.eye(n))
-    return np.maximum(lo, e_lo), np.minimum(hi, e_hi)
+    if np.size(family.radius) <= SECOND_ORDER_MAX:
+        return enclose(family, times, np.eye(n))
+    lo, hi = _core.expm_centered(M.lo.ravel(), M.hi.ravel(), n, times)
+    shape = (times.size, n, n)
+    return lo.reshape(shape), hi.reshape(shape)
 
 
 @nearest_rounding

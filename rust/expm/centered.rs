@@ -1,45 +1,239 @@
-//! A centred form of `exp(A t)` for interval matrices whose entries vary
-//! independently, with the derivatives taken at the centre.
+//! A centred form of `exp(A(p) t) R` over a box of parameters, with the
+//! derivatives taken at the centre.
 //!
-//! For `A = A_c + Δ`, Taylor's theorem along the segment from `A_c` gives
+//! Let `A(c)` be the matrix at the box's centre and `M(δ) = A(c + δ) - A(c)`.
+//! Taylor's theorem along the segment `τ ↦ A(c) + τ M` gives
 //!
 //! ```text
-//! exp(A t) = exp(A_c t) + sum_ij F_ij Δ_ij + R,
-//! R = ∫_0^1 (1 - τ) H(A_c + τΔ, Δ) dτ,
+//! exp(A(c + δ) t) = exp(A(c) t) + L(M) + ∫_0^1 (1 - τ) H(A(c) + τ M, M) dτ,
 //! ```
 //!
-//! where `F_ij` is the derivative of `exp(A t)` at `A_c` along the unit
-//! matrix `E_ij`, and `H(X, Δ)` the second derivative at `X` along `Δ`
-//! twice. The weights `2 (1 - τ)` are non-negative and integrate to one, so
-//! `R` lies in half the hull of `H(X, Δ)` over `X` in the box and `Δ` in
-//! `D = A - A_c`: one interval evaluation of `H` over the box and `D` (the
-//! sensitivities' second derivative with `A_DD = 0`) encloses it.
+//! with `L` the derivative of `exp(A t)` at `A(c)` (linear in its direction)
+//! and `H(X, M)` the second derivative at `X` along `M` twice. The weights
+//! `2 (1 - τ)` are non-negative and integrate to one, and `A(c) + τ M` lies
+//! in any box that holds `A(c)` and `A(c + δ)`, so the last term lies in half
+//! the hull of `H(X, M)` over `X` in the enclosure of `A` over the box and
+//! `M` in `D`, that enclosure less `A(c)`: one interval evaluation of `H`, the
+//! sensitivities' second derivative along `D` with `A_DD = 0`.
 //!
-//! The first-order part is where the width is: its range over the box is
-//! exactly `sum_ij |F_ij| rad(Δ_ij)` around `exp(A_c t)`, the hull of the
-//! linearisation, with each `F_ij` a thin enclosure at a point. Interval
-//! arithmetic over the whole box instead lets every entry of `A` take a
-//! different value in each product, which is what makes scaling and
-//! squaring wide on boxes with many independent entries. The second-order
-//! part is a worst case over the box, so the result is a little wider than
-//! the hull; it is intersected with the box's own exponential.
+//! The first-order part splits as `L(M) = sum_j F_j δ_j + L(N(δ))`, where
+//! `F_j` is the derivative along `dA/dp_j` at `c` and `N(δ)` the rest of
+//! `M`, of second order: `N ∈ sum_j ½ A_jj [0, r_j²] + sum_{j<l} A_jl [-r_j r_l,
+//! r_j r_l]` with the second derivatives `A_jl` of `A` over the box (zero for
+//! an affine family). The `F_j` are thin enclosures from one pass at the
+//! centre with a direction per parameter, and the range of `sum_j F_j R δ_j`
+//! over the box is `sum_j |F_j R| r_j` around `exp(A(c) t) R`: the hull of the
+//! linearisation. What is left above the hull is the remainder, a worst case
+//! over the box. The result is intersected with `exp(A t) R` over the box,
+//! from the same pass as `H`.
 //!
-//! The cost is one exponential of `A_c` with a derivative per uncertain entry
-//! (about `d` times an exponential's work), and one with a second derivative
-//! over the box.
+//! An interval matrix is the family of its entries ([`expm_centered_into`]).
+//! Interval arithmetic over the whole box lets each entry take a different
+//! value in each product, which is what makes scaling and squaring wide there.
 
 use super::expm_sensitivities_into;
 use crate::error::{zeroed, Error};
 use crate::interval::Interval;
+use crate::matrix::mul_into;
+use crate::round::{div_up, mul_up};
 use rayon::prelude::*;
 
 /// Directions per job of the centre's derivatives: the grain at which the
-/// uncertain entries are spread over the thread pool.
+/// parameters are spread over the thread pool.
 const DIRECTIONS_PER_JOB: usize = 16;
 
-/// Encloses `exp(A t_k)` by the centred form (module documentation), for a
-/// column-major n x n interval matrix `a` with finite bounds, writing time `k`
-/// to block `k` of `out` (n x n each).
+/// A family `A(p)` over a box `|p - c| <= r` of `d` parameters, as the
+/// centred form needs it. Matrices are column-major n x n, one after another.
+pub struct Family<'a> {
+    /// An enclosure of `A(c)`.
+    pub centre: &'a [Interval],
+    /// Enclosures of `dA/dp_j` at `c`, d matrices.
+    pub slopes: &'a [Interval],
+    /// The radii `r_j`.
+    pub radii: &'a [f64],
+    /// Enclosures of `d2A/dp_j dp_l` over the box for the pairs `j <= l` in
+    /// the order (0, 0), (0, 1), ..., (1, 1), ...; empty where `A` is affine.
+    pub second: &'a [Interval],
+    /// An enclosure of `A(p)` over the box.
+    pub whole: &'a [Interval],
+}
+
+/// Encloses `exp(A(p) t_k) R` for every `p` in the box by the centred form
+/// (module documentation), for a float `R` (n x q, column-major), writing
+/// time `k` to block `k` of `out` (n x q each). Where a bound of the family
+/// is not finite the result is `[-inf, +inf]`.
+pub fn expm_centered_family_into(
+    family: &Family<'_>,
+    n: usize,
+    right: &[f64],
+    q: usize,
+    times: &[f64],
+    out: &mut [Interval],
+) -> Result<(), Error> {
+    let nn = n * n;
+    let d = family.radii.len();
+    let pairs = d * (d + 1) / 2;
+    if n == 0
+        || family.centre.len() != nn
+        || family.whole.len() != nn
+        || family.slopes.len() != d * nn
+        || !(family.second.is_empty() || family.second.len() == pairs * nn)
+        || right.len() != n * q
+        || out.len() != times.len() * n * q
+    {
+        return Err(Error::Shape {
+            what: format!(
+                "expm_centered_family_into: A(c) has {} entries, the slopes {}, the second \
+                 derivatives {}, the box {} and R {} (n = {n}, d = {d}, q = {q}), for {} times \
+                 and a result of {}",
+                family.centre.len(),
+                family.slopes.len(),
+                family.second.len(),
+                family.whole.len(),
+                right.len(),
+                times.len(),
+                out.len()
+            ),
+        });
+    }
+    let bounded = |m: &[Interval]| m.iter().all(|x| x.is_bounded());
+    let finite = [family.centre, family.slopes, family.second, family.whole]
+        .iter()
+        .all(|m| bounded(m))
+        && family.radii.iter().all(|r| r.is_finite() && *r >= 0.0)
+        && right.iter().all(|x| x.is_finite());
+    if !finite {
+        out.fill(Interval::ENTIRE);
+        return Ok(());
+    }
+    // The second-order rest N of A(c + δ) - A(c), and D = A(box) - A(c).
+    let mut rest = vec![Interval::ZERO; nn];
+    if !family.second.is_empty() {
+        let mut p = 0;
+        for j in 0..d {
+            for l in j..d {
+                let c = if j == l {
+                    Interval::from_bounds(
+                        0.0,
+                        div_up(mul_up(family.radii[j], family.radii[j]), 2.0),
+                    )
+                } else {
+                    let m = mul_up(family.radii[j], family.radii[l]);
+                    Interval::from_bounds(-m, m)
+                };
+                for (r, &s) in rest.iter_mut().zip(&family.second[p * nn..][..nn]) {
+                    *r = *r + c * s;
+                }
+                p += 1;
+            }
+        }
+    }
+    let offsets: Vec<Interval> = family
+        .whole
+        .iter()
+        .zip(family.centre)
+        .map(|(&w, &c)| w - c)
+        .collect();
+    let r_matrix: Vec<Interval> = right.iter().map(|&x| Interval::from_bounds(x, x)).collect();
+    let k = times.len();
+    let nq = n * q;
+    let times_r = |m: &[Interval]| -> Vec<Interval> {
+        let mut o = vec![Interval::ZERO; m.len() / n * q];
+        for (o, m) in o.chunks_exact_mut(nq).zip(m.chunks_exact(nn)) {
+            mul_into(m, &r_matrix, o, n, n, q);
+        }
+        o
+    };
+
+    // exp(A t) over the box, and H over the box along D (A_DD = 0).
+    let mut e_box = zeroed(k * nn, "the box's exponentials")?;
+    let mut f_box = zeroed(k * nn, "the box's derivatives")?;
+    let mut h_box = zeroed(k * nn, "the second derivatives")?;
+    let no_second = vec![Interval::ZERO; nn];
+    expm_sensitivities_into(
+        family.whole,
+        &offsets,
+        &no_second,
+        n,
+        times,
+        &mut e_box,
+        &mut f_box,
+        &mut h_box,
+    )?;
+    drop(f_box);
+
+    // exp(A(c) t) R and sum_j F_j R [-r_j, r_j] + L(N) R, the directions in
+    // jobs on the pool (direction d is N, with the coefficient one).
+    let affine = family.second.is_empty();
+    let count = if affine { d } else { d + 1 };
+    let direction = |j: usize| {
+        if j < d {
+            &family.slopes[j * nn..][..nn]
+        } else {
+            &rest[..]
+        }
+    };
+    let coefficient = |j: usize| {
+        if j < d {
+            Interval::from_bounds(-family.radii[j], family.radii[j])
+        } else {
+            Interval::ONE
+        }
+    };
+    let linear = |range: std::ops::Range<usize>| -> Result<(Vec<Interval>, Vec<Interval>), Error> {
+        let m = range.len();
+        let mut dirs = zeroed(m * nn, "the directions")?;
+        for (block, j) in dirs.chunks_exact_mut(nn).zip(range.clone()) {
+            block.copy_from_slice(direction(j));
+        }
+        let mut e = zeroed(k * nn, "the centre's exponentials")?;
+        let mut f = zeroed(k * m * nn, "the centre's derivatives")?;
+        expm_sensitivities_into(family.centre, &dirs, &[], n, times, &mut e, &mut f, &mut [])?;
+        let mut sum = vec![Interval::ZERO; k * nq];
+        if m > 0 {
+            let fr = times_r(&f); // k * m blocks of n x q
+            for (s, fr) in sum.chunks_exact_mut(nq).zip(fr.chunks_exact(m * nq)) {
+                for (g, j) in fr.chunks_exact(nq).zip(range.clone()) {
+                    let c = coefficient(j);
+                    for (s, &g) in s.iter_mut().zip(g) {
+                        *s = *s + g * c;
+                    }
+                }
+            }
+        }
+        Ok((times_r(&e), sum))
+    };
+    let ranges: Vec<std::ops::Range<usize>> = (0..count.max(1))
+        .step_by(DIRECTIONS_PER_JOB)
+        .map(|j0| j0..(j0 + DIRECTIONS_PER_JOB).min(count))
+        .collect();
+    let parts: Vec<(Vec<Interval>, Vec<Interval>)> = if ranges.len() <= 1 {
+        vec![linear(ranges.first().cloned().unwrap_or(0..0))?]
+    } else {
+        ranges
+            .into_par_iter()
+            .map(linear)
+            .collect::<Result<_, _>>()?
+    };
+
+    let half_h: Vec<Interval> = h_box.iter().map(|h| h.scale(0.5)).collect();
+    let (h_r, box_r) = (times_r(&half_h), times_r(&e_box));
+    let centre_exp = &parts[0].0;
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut x = centre_exp[i] + h_r[i];
+        for (_, sum) in &parts {
+            x = x + sum[i];
+        }
+        // Both enclose exp(A(p) t) R for every p in the box, so they meet; an
+        // overflow in either leaves the other.
+        *o = x.intersection(box_r[i]).unwrap_or(box_r[i]);
+    }
+    Ok(())
+}
+
+/// Encloses `exp(A t_k)` by the centred form, for a column-major n x n
+/// interval matrix `a` with finite bounds whose uncertain entries are the
+/// parameters, writing time `k` to block `k` of `out` (n x n each).
 pub fn expm_centered_into(
     a: &[Interval],
     n: usize,
@@ -47,14 +241,9 @@ pub fn expm_centered_into(
     out: &mut [Interval],
 ) -> Result<(), Error> {
     let nn = n * n;
-    if n == 0 || a.len() != nn || out.len() != times.len() * nn {
+    if n == 0 || a.len() != nn {
         return Err(Error::Shape {
-            what: format!(
-                "expm_centered_into: A has {} entries and the result {} (n = {n}, {} times)",
-                a.len(),
-                out.len(),
-                times.len()
-            ),
+            what: format!("expm_centered_into: A has {} entries (n = {n})", a.len()),
         });
     }
     if let Some(i) = a.iter().position(|x| !x.is_bounded()) {
@@ -67,66 +256,28 @@ pub fn expm_centered_into(
             ),
         });
     }
-    // The centre, and the offsets D = A - A_c, rounded outward.
     let centre: Vec<Interval> = a
         .iter()
         .map(|x| Interval::from_bounds(x.mid(), x.mid()))
         .collect();
-    let offsets: Vec<Interval> = a.iter().zip(&centre).map(|(&x, &c)| x - c).collect();
     let uncertain: Vec<usize> = (0..nn).filter(|&i| a[i].lo() < a[i].hi()).collect();
-
-    // exp(A t) over the box, and H over the box along D (A_DD = 0).
-    let k = times.len();
-    let mut e_box = zeroed(k * nn, "the box's exponentials")?;
-    let mut f_box = zeroed(k * nn, "the box's derivatives")?;
-    let mut h_box = zeroed(k * nn, "the second derivatives")?;
-    let no_second = vec![Interval::ZERO; nn];
-    expm_sensitivities_into(
-        a, &offsets, &no_second, n, times, &mut e_box, &mut f_box, &mut h_box,
-    )?;
-
-    // exp(A_c t) and sum_ij F_ij D_ij, the directions in jobs on the pool.
-    let jobs: Vec<&[usize]> = uncertain.chunks(DIRECTIONS_PER_JOB).collect();
-    let linear = |entries: &[usize]| -> Result<(Vec<Interval>, Vec<Interval>), Error> {
-        let mut sum = vec![Interval::ZERO; k * nn];
-        if entries.is_empty() {
-            let mut e = zeroed(k * nn, "the centre's exponentials")?;
-            expm_sensitivities_into(&centre, &[], &[], n, times, &mut e, &mut [], &mut [])?;
-            return Ok((e, sum));
-        }
-        let mut dirs = zeroed(entries.len() * nn, "the directions")?;
-        for (j, &i) in entries.iter().enumerate() {
-            dirs[j * nn + i] = Interval::ONE;
-        }
-        let mut e = zeroed(k * nn, "the centre's exponentials")?;
-        let mut f = zeroed(k * dirs.len(), "the centre's derivatives")?;
-        expm_sensitivities_into(&centre, &dirs, &[], n, times, &mut e, &mut f, &mut [])?;
-        for (s, f) in sum.chunks_exact_mut(nn).zip(f.chunks_exact(dirs.len())) {
-            for (fj, &i) in f.chunks_exact(nn).zip(entries) {
-                for (s, &g) in s.iter_mut().zip(fj) {
-                    *s = *s + g * offsets[i];
-                }
-            }
-        }
-        Ok((e, sum))
-    };
-    let parts: Vec<(Vec<Interval>, Vec<Interval>)> = if jobs.len() <= 1 {
-        vec![linear(jobs.first().copied().unwrap_or(&[]))?]
-    } else {
-        jobs.into_par_iter().map(linear).collect::<Result<_, _>>()?
-    };
-
-    let centre_exp = &parts[0].0;
-    for (i, o) in out.iter_mut().enumerate() {
-        let mut x = centre_exp[i] + h_box[i].scale(0.5);
-        for (_, sum) in &parts {
-            x = x + sum[i];
-        }
-        // Both enclose exp(M t) for every M in the box, so they meet; a NaN
-        // or an overflow in either leaves the other.
-        *o = x.intersection(e_box[i]).unwrap_or(e_box[i]);
+    let mut slopes = vec![Interval::ZERO; uncertain.len() * nn];
+    let mut radii = Vec::with_capacity(uncertain.len());
+    for (j, &i) in uncertain.iter().enumerate() {
+        slopes[j * nn + i] = Interval::ONE;
+        radii.push((a[i] - centre[i]).mag());
     }
-    Ok(())
+    let identity: Vec<f64> = (0..nn)
+        .map(|i| if i % (n + 1) == 0 { 1.0 } else { 0.0 })
+        .collect();
+    let family = Family {
+        centre: &centre,
+        slopes: &slopes,
+        radii: &radii,
+        second: &[],
+        whole: a,
+    };
+    expm_centered_family_into(&family, n, &identity, n, times, out)
 }
 
 #[cfg(test)]
@@ -198,6 +349,42 @@ mod tests {
         for (x, &other) in out.iter().zip(ss.matrix.as_slice()) {
             assert!(x.intersection(other).is_ok() && x.wid() < 1e-14, "{x:?}");
         }
+    }
+
+    #[test]
+    fn a_family_that_is_not_affine_holds_its_samples() {
+        // A(p) = [[-p^2, p], [0, -2]] for p in [0.9, 1.1], times R = [1, -1]^T:
+        // A(c) at p = 1, dA/dp = [[-2, 1], [0, 0]] there, d2A/dp2 = [[-2, 0], [0, 0]].
+        let iv = |lo: f64, hi: f64| Interval::from_bounds(lo, hi);
+        let z = Interval::ZERO;
+        let centre = [iv(-1.0, -1.0), z, iv(1.0, 1.0), iv(-2.0, -2.0)];
+        let slopes = [iv(-2.0, -2.0), z, iv(1.0, 1.0), z];
+        let second = [iv(-2.0, -2.0), z, z, z];
+        let whole = [iv(-1.21, -0.81), z, iv(0.9, 1.1), iv(-2.0, -2.0)];
+        let family = Family {
+            centre: &centre,
+            slopes: &slopes,
+            radii: &[0.1000000000000001],
+            second: &second,
+            whole: &whole,
+        };
+        let mut out = vec![Interval::ZERO; 2];
+        expm_centered_family_into(&family, 2, &[1.0, -1.0], 1, &[0.8], &mut out).unwrap();
+        for s in 0..=40 {
+            let p = 0.9 + 0.2 * s as f64 / 40.0;
+            let e = exp_triangular(-0.8 * p * p, 0.8 * p, -1.6);
+            let y = [e[0] - e[2], -e[3]];
+            for i in 0..2 {
+                assert!(
+                    out[i].contains(y[i]),
+                    "p = {p}, entry {i}: {:?} misses {}",
+                    out[i],
+                    y[i]
+                );
+            }
+        }
+        // Near the range: |dy0/dp| is about 1.1 here, over a width of 0.2.
+        assert!(out[0].wid() < 0.3, "{:?}", out[0]);
     }
 
     #[test]
