@@ -96,6 +96,9 @@ pub fn expm_centered_family_into(
             ),
         });
     }
+    if q == 0 || times.is_empty() {
+        return Ok(()); // nothing to enclose
+    }
     let bounded = |m: &[Interval]| m.iter().all(|x| x.is_bounded());
     let finite = [family.centre, family.slopes, family.second, family.whole]
         .iter()
@@ -370,6 +373,9 @@ mod tests {
         };
         let mut out = vec![Interval::ZERO; 2];
         expm_centered_family_into(&family, 2, &[1.0, -1.0], 1, &[0.8], &mut out).unwrap();
+        // No columns or no times: nothing to do, and no panic.
+        expm_centered_family_into(&family, 2, &[], 0, &[0.8], &mut []).unwrap();
+        expm_centered_family_into(&family, 2, &[1.0, -1.0], 1, &[], &mut []).unwrap();
         for s in 0..=40 {
             let p = 0.9 + 0.2 * s as f64 / 40.0;
             let e = exp_triangular(-0.8 * p * p, 0.8 * p, -1.6);
