@@ -108,7 +108,8 @@ def test_independent_entries_contain_the_linearisations_extreme_vertices(t: floa
             assert mpf(E.lo[i, j]) <= exact[i][j] <= mpf(E.hi[i, j]), (i, j)
     spread = np.array(values)
     hull = spread.max(axis=0) - spread.min(axis=0)
-    assert np.all(E.wid <= S.wid)
+    # E is intersected with S, so E <= S always holds; the centred form must narrow it.
+    assert np.median(E.wid / S.wid) < 0.99  # measured 0.913 (t = 1) and 0.978 (t = -0.4)
     assert np.all(E.wid <= 1.4 * hull)  # measured 1.21 and 1.07; scaling and squaring 1.63, 1.23
 
 
