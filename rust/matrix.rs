@@ -249,7 +249,8 @@ pub(crate) fn square_into(x: &[Interval], out: &mut [Interval], n: usize) {
 
 /// Lane kernels for the sizes that matter most, compiled with AVX2 and FMA and run when the CPU has them:
 /// 2 to 8 for models, and 10 to 18 for the block matrices of the sensitivities
-/// (`[[A, dA], [0, A]]` of 4- to 9-state systems, used by python/ivexpm/tight.py).
+/// (`[[A, dA], [0, A]]` of 4- to 9-state systems, used by python/ivexpm/tight.py);
+/// the sizes between take the next lane kernel, padded ([`padded_size`]).
 macro_rules! lane_kernels {
     ($($n:literal => $mul:ident, $sq:ident;)*) => {
         $(
@@ -274,7 +275,15 @@ macro_rules! lane_kernels {
                 let done = match n {
                     $($n => $mul(a, b, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(a, b, out, n, n, n),
-                    _ => false,
+                    _ => match padded_size(n) {
+                        Some(m) => {
+                            let mut product = vec![Interval::ZERO; m * m];
+                            mul_into_outward(&pad(a, n, m), &pad(b, n, m), &mut product, m);
+                            unpad(&product, m, out, n);
+                            return;
+                        }
+                        None => false,
+                    },
                 };
                 if done {
                     return;
@@ -292,7 +301,15 @@ macro_rules! lane_kernels {
                 let done = match n {
                     $($n => $sq(x, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(x, x, out, n, n, n),
-                    _ => false,
+                    _ => match padded_size(n) {
+                        Some(m) => {
+                            let mut square = vec![Interval::ZERO; m * m];
+                            square_into_outward(&pad(x, n, m), &mut square, m);
+                            unpad(&square, m, out, n);
+                            return;
+                        }
+                        None => false,
+                    },
                 };
                 if done {
                     return;
@@ -321,6 +338,38 @@ lane_kernels! {
     12 => mul12, square12;
     16 => mul16, square16;
     18 => mul18, square18;
+}
+
+/// The lane size that a size below [`MIDRAD_FROM`] without its own lane
+/// kernel is padded to, with zero rows and columns: the padded product's
+/// leading block is the product itself (the extra terms are exact zeros),
+/// and each lane kernel is a large share of the build. Measured (stable
+/// random matrices, radii 1e-3): 13 to 15 padded to 16 take 150 us for an
+/// exponential, against 150 to 360 us in lanes of their own and 0.8 to
+/// 1.3 ms in the scalar kernels.
+fn padded_size(n: usize) -> Option<usize> {
+    match n {
+        9 => Some(10),
+        11 => Some(12),
+        13..=15 => Some(16),
+        _ => None,
+    }
+}
+
+/// `x` (n x n, column-major) in the leading block of an m x m zero matrix.
+fn pad(x: &[Interval], n: usize, m: usize) -> Vec<Interval> {
+    let mut y = vec![Interval::ZERO; m * m];
+    for (to, from) in y.chunks_exact_mut(m).zip(x[..n * n].chunks_exact(n)) {
+        to[..n].copy_from_slice(from);
+    }
+    y
+}
+
+/// The leading n x n block of `y` (m x m, column-major), into `out`.
+fn unpad(y: &[Interval], m: usize, out: &mut [Interval], n: usize) {
+    for (to, from) in out[..n * n].chunks_exact_mut(n).zip(y.chunks_exact(m)) {
+        to.copy_from_slice(&from[..n]);
+    }
 }
 
 /// Whether every bound is finite (the lane kernels' precondition), without
@@ -580,7 +629,8 @@ pub(crate) mod tests {
     /// The lane kernels round once per entry by an a-priori error bound
     /// (crate::lanes); the result must contain the exact value of each
     /// entry's interval expression, computed here in rationals, and stay
-    /// within a few ulps of it. Magnitudes reach the subnormal range and
+    /// within the lanes' error bound of it, also for the sizes padded to the next lane
+    /// kernel (9, 11, 13 to 15). Magnitudes reach the subnormal range and
     /// 2^500, where products underflow.
     #[test]
     fn lane_kernels_contain_the_exact_entries() {
@@ -591,7 +641,7 @@ pub(crate) mod tests {
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        for n in (1..=12).chain([16, 18]) {
+        for n in (1..=16).chain([18]) {
             for trial in 0..12 {
                 let scale = [1.0, 4.0, 1e-160, 1e-300, 2f64.powi(250), 1e-3][trial % 6];
                 let x: Vec<Interval> = (0..n * n)
@@ -625,11 +675,23 @@ pub(crate) mod tests {
                                     q(got.lo()) <= lo && hi <= q(got.hi()),
                                     "{what} {path} n={n} scale={scale:e} ({i}, {j}): {got:?} misses [{lo}, {hi}]"
                                 );
-                                let slack = 1e-14 * got.mag() + 1e-300;
+                                // Twice the lanes' a-priori bound, (m + 4) u A
+                                // for m terms (the padded size) whose
+                                // magnitudes sum to A (crate::lanes), and a few
+                                // ulps for the rationals' rounding to floats.
+                                let terms = (0..n).map(|l| {
+                                    x[i + l * n].mag()
+                                        * other.map_or(x[l + j * n], |y| y[l + j * n]).mag()
+                                });
+                                let m = padded_size(n).unwrap_or(n) as f64;
+                                let u = f64::EPSILON / 2.0;
+                                let slack = 2.0 * (m + 4.0) * u * terms.sum::<f64>()
+                                    + 4.0 * u * got.mag()
+                                    + 1e-300;
                                 assert!(
                                     got.lo() >= lo.to_f64().unwrap() - slack
                                         && got.hi() <= hi.to_f64().unwrap() + slack,
-                                    "{what} {path} n={n} ({i}, {j}): {got:?} is loose"
+                                    "{what} {path} n={n} ({i}, {j}) scale={scale:e}: {got:?} is loose against [{lo}, {hi}]"
                                 );
                             }
                         }

@@ -124,9 +124,10 @@ def test_containment_of_sampled_point_matrices(n: int) -> None:
         assert_encloses_samples(A, t, enclosures, sample_points(A, 100, rng))
 
 
-@pytest.mark.parametrize("n", [17, 24])
+@pytest.mark.parametrize("n", [11, 15, 17, 24])
 def test_large_matrices_enclose_40_digit_exponentials(n: int) -> None:
-    # From n = 17 on, the products are midpoint-radius ones on float matrix
+    # 11 and 15 run in the lane kernels of 12 and 16, padded with zeros; from
+    # n = 17 on, the products are midpoint-radius ones on float matrix
     # products (rust/midrad.rs). Two boxes: thin (a large model's relative
     # radius 1e-3) and wide (0.1), with ||A t|| up to about 30.
     rng = np.random.default_rng(200 + n)
