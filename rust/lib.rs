@@ -32,6 +32,7 @@ pub mod matrix;
 mod midrad;
 mod policy;
 pub mod round;
+mod shifted;
 pub mod tape;
 pub mod taylor;
 

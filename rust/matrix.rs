@@ -269,6 +269,9 @@ macro_rules! lane_kernels {
         /// [`mul_into`] of square n x n matrices with [`Outward`] rounding, for the exponential.
         pub(crate) fn mul_into_outward(a: &[Interval], b: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&a[..n * n]) && all_bounded(&b[..n * n]) {
+                if shifted_into(a, Some(b), out, n) {
+                    return;
+                }
                 // A lane size on a CPU without the lane kernels' features
                 // (n = 18 too) takes the tightest product below: as rigorous,
                 // outward at each operation, so its last bits may differ.
@@ -298,6 +301,9 @@ macro_rules! lane_kernels {
         /// to a few units in the last place, and only the product scales.
         pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&x[..n * n]) {
+                if shifted_into(x, None, out, n) {
+                    return;
+                }
                 let done = match n {
                     $($n => $sq(x, out).is_some(),)*
                     _ if n >= MIDRAD_FROM => return crate::midrad::mul_into(x, x, out, n, n, n),
@@ -338,6 +344,36 @@ lane_kernels! {
     12 => mul12, square12;
     16 => mul16, square16;
     18 => mul18, square18;
+}
+
+macro_rules! shifted_kernels {
+    ($($n:literal => $name:ident;)*) => {
+        $(
+            cpu_only! { ["avx2", "fma"],
+                fn $name(a: &[Interval], b: Option<&[Interval]>, out: &mut [Interval]) -> bool {
+                    crate::shifted::mul_into::<$n>(a, b, out)
+                }
+            }
+        )*
+
+        /// `out = a b` (`a a` for `b = None`) by [`crate::shifted`], for finite
+        /// n x n factors whose entries keep one sign: as tight as the lane
+        /// kernels up to a few units of rounding, at a third of their time.
+        /// `false` where it does not apply; the caller then takes the lanes.
+        fn shifted_into(a: &[Interval], b: Option<&[Interval]>, out: &mut [Interval], n: usize) -> bool {
+            match n {
+                $($n => $name(a, b, out) == Some(true),)*
+                _ => false,
+            }
+        }
+    };
+}
+
+shifted_kernels! {
+    10 => shifted10;
+    12 => shifted12;
+    16 => shifted16;
+    18 => shifted18;
 }
 
 /// The lane size that a size below [`MIDRAD_FROM`] without its own lane
@@ -642,11 +678,20 @@ pub(crate) mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for n in (1..=16).chain([18]) {
-            for trial in 0..12 {
+            for trial in 0..18 {
                 let scale = [1.0, 4.0, 1e-160, 1e-300, 2f64.powi(250), 1e-3][trial % 6];
+                // From trial 12 on, entries keep one sign and the diagonal is
+                // positive: the shifted kernels' case (crate::shifted).
+                let one_sign = trial >= 12;
                 let x: Vec<Interval> = (0..n * n)
                     .map(|k| {
-                        let (m, r) = (rnd() * scale, rnd().abs() * 0.5 * scale);
+                        let (mut m, mut r) = (rnd() * scale, rnd().abs() * 0.5 * scale);
+                        if one_sign {
+                            if k % (n + 1) == 0 {
+                                m = m.abs() + 0.5 * scale;
+                            }
+                            r = m.abs() * rnd().abs() * 0.6;
+                        }
                         if k % 5 == 3 {
                             Interval::new(m, m).unwrap() // points, whose products may be exact
                         } else {
