@@ -282,12 +282,27 @@ pub fn sum_of_products_range(terms: &[(&Af, &Af)], piece: &Piece) -> CInterval {
         for (pi, x) in gg.into_iter().enumerate() {
             acc.h[pi] = acc.h[pi] + a.c * b.h[pi] + b.c * a.h[pi] + x;
         }
-        for k in 0..d {
-            for m in 0..d {
-                for q in m..d {
-                    let pi = pair_index(m, q, d);
+        // Most second derivatives of a model's entries, and all of a
+        // first-order form's, are exact zeros: their products add exact zeros
+        // to the cubic sums, so skipping them leaves every bit as it was
+        // (with 15 parameters, this loop was most of a piece's time).
+        let zero = CInterval::ZERO;
+        for m in 0..d {
+            for q in m..d {
+                let pi = pair_index(m, q, d);
+                let (ah, bh) = (a.h[pi], b.h[pi]);
+                if ah == zero && bh == zero {
+                    continue;
+                }
+                for k in 0..d {
                     let s = slot(k, m, q);
-                    cubic[s] = cubic[s] + a.g[k] * b.h[pi] + b.g[k] * a.h[pi];
+                    cubic[s] = if ah == zero {
+                        cubic[s] + a.g[k] * bh
+                    } else if bh == zero {
+                        cubic[s] + b.g[k] * ah
+                    } else {
+                        cubic[s] + a.g[k] * bh + b.g[k] * ah
+                    };
                 }
             }
         }
