@@ -110,9 +110,11 @@ impl Af {
 
     /// The second-order part's range.
     pub fn second(&self, p: &Piece) -> CInterval {
+        // Terms of exact zeros add exact zeros: skipped, the same bits.
         self.h
             .iter()
             .zip(&p.pairs)
+            .filter(|(h, _)| **h != CInterval::ZERO)
             .fold(CInterval::ZERO, |s, (&h, &q)| s + h.scale(q))
     }
 
@@ -279,14 +281,23 @@ pub fn sum_of_products_range(terms: &[(&Af, &Af)], piece: &Piece) -> CInterval {
             acc.g[k] = acc.g[k] + a.c * b.g[k] + b.c * a.g[k];
         }
         let gg = Af::outer(&a.g, &b.g);
+        let zero = CInterval::ZERO;
         for (pi, x) in gg.into_iter().enumerate() {
-            acc.h[pi] = acc.h[pi] + a.c * b.h[pi] + b.c * a.h[pi] + x;
+            // Exact zeros skipped, as in the cubic sums below: the same bits.
+            let (ah, bh) = (a.h[pi], b.h[pi]);
+            let mut v = acc.h[pi];
+            if bh != zero {
+                v = v + a.c * bh;
+            }
+            if ah != zero {
+                v = v + b.c * ah;
+            }
+            acc.h[pi] = v + x;
         }
         // Most second derivatives of a model's entries, and all of a
         // first-order form's, are exact zeros: their products add exact zeros
         // to the cubic sums, so skipping them leaves every bit as it was
         // (with 15 parameters, this loop was most of a piece's time).
-        let zero = CInterval::ZERO;
         for m in 0..d {
             for q in m..d {
                 let pi = pair_index(m, q, d);
