@@ -358,7 +358,7 @@ macro_rules! shifted_kernels {
 
         /// `out = a b` (`a a` for `b = None`) by [`crate::shifted`], for finite
         /// n x n factors whose entries keep one sign: as tight as the lane
-        /// kernels up to a few units of rounding, at a third of their time.
+        /// kernels up to a few units of rounding, in about half their time.
         /// `false` where it does not apply; the caller then takes the lanes.
         fn shifted_into(a: &[Interval], b: Option<&[Interval]>, out: &mut [Interval], n: usize) -> bool {
             match n {
@@ -377,12 +377,10 @@ shifted_kernels! {
 }
 
 /// The lane size that a size below [`MIDRAD_FROM`] without its own lane
-/// kernel is padded to, with zero rows and columns: the padded product's
-/// leading block is the product itself (the extra terms are exact zeros),
-/// and each lane kernel is a large share of the build. Measured (stable
-/// random matrices, radii 1e-3): 13 to 15 padded to 16 take 150 us for an
-/// exponential, against 150 to 360 us in lanes of their own and 0.8 to
-/// 1.3 ms in the scalar kernels.
+/// kernel is padded to, with zero rows and columns, rather than taking the
+/// scalar kernels (several times slower): the padded product's leading block
+/// is the product itself (the extra terms are exact zeros), and each lane
+/// kernel of its own would be a large share of the build (docs/performance.md).
 fn padded_size(n: usize) -> Option<usize> {
     match n {
         9 => Some(10),
