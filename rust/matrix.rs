@@ -299,6 +299,8 @@ macro_rules! lane_kernels {
         /// From [`MIDRAD_FROM`] on, a midpoint-radius product `x x`, not the
         /// exact square: for the thin entries of large models the two agree
         /// to a few units in the last place, and only the product scales.
+        /// At the lane sizes 10 to 18, the shifted product where it equals the
+        /// exact square in exact arithmetic ([`shifted_into`]), else the lanes.
         pub(crate) fn square_into_outward(x: &[Interval], out: &mut [Interval], n: usize) {
             if all_bounded(&x[..n * n]) {
                 if shifted_into(x, None, out, n) {
